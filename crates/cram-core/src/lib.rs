@@ -1,0 +1,22 @@
+//! # cram-core
+//!
+//! Neuroadaptive control of elastic-joint robots with the CMAC-RBF Associative Memory
+//! (CRAM), after Macnab & D'Eleuterio, *Neuroadaptive control of elastic-joint robots using
+//! robust performance enhancement*. Pure Rust: no Python, no allocation in the control loop.
+//!
+//! The crate is split by concept:
+//! - [`plant`]: Spong's reduced model of an n-link planar elastic-joint arm, and the rigid arm;
+//! - [`integrator`]: fixed-step classical RK4 with zero-order-hold input;
+//! - [`network`]: the CRAM network (sparse CMAC cells, spline × RBF basis, normalisation);
+//! - [`trajectory`]: desired joint trajectories, including the paper's catching task;
+//! - [`controller`]: neuroadaptive backstepping schemes A–E, rigid-robot variants, baselines;
+//! - [`trial`]: the closed loop, per-trial metrics, logs and the multi-trial learner.
+//!
+//! Everything generic over the number of joints `N` is written with const generics so the
+//! hot loop works on static-size `nalgebra` types; the paper's two-link arm is the default.
+
+pub mod integrator;
+pub mod plant;
+pub mod validate;
+
+pub use plant::{ElasticArm, ElasticArmParams, ElasticState, PlantError, RigidArm, RigidArmParams, RigidState};

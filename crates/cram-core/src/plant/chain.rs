@@ -1,0 +1,240 @@
+//! Rigid-body dynamics of a planar serial chain of uniform rods with a point mass at each
+//! link's tip, in relative joint angles (`θ_i` measured from link `i−1`).
+//!
+//! With absolute link angles `q = Tθ` (`T` lower-triangular ones) the kinetic energy is
+//! `½ Σ β_ij cos(q_i − q_j) q̇_i q̇_j`, with
+//! - `β_ii = m_i l_i²/3 + mt_i l_i² + l_i² Σ_{k>i}(m_k + mt_k)`,
+//! - `β_ij = l_i (m_j l_j/2 + mt_j l_j + l_j Σ_{k>j}(m_k + mt_k))` for `i < j`,
+//!
+//! so `M(θ) = Tᵀ M_q T` and the bias forces are `Tᵀ(c + g)` with
+//! `c_i = Σ_j β_ij sin(q_i − q_j) q̇_j²` and `g_i = g cos(q_i) a_i`.
+
+use nalgebra::{SMatrix, SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use super::PlantError;
+use crate::validate;
+
+/// Physical parameters of the links: the part shared by the rigid and the elastic arm.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkParams<const N: usize> {
+    /// Mass of each uniform rod, kg.
+    pub link_masses: SVector<f64, N>,
+    /// Point mass at the end of each link, kg.
+    pub tip_masses: SVector<f64, N>,
+    /// Length of each link, m.
+    pub lengths: SVector<f64, N>,
+    /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
+    #[serde(default)]
+    pub gravity: f64,
+}
+
+impl Default for LinkParams<2> {
+    /// Table I of the paper.
+    fn default() -> Self {
+        Self {
+            link_masses: Vector2::new(1.0, 1.0),
+            tip_masses: Vector2::new(2.0, 1.0),
+            lengths: Vector2::new(1.0, 1.0),
+            gravity: 0.0,
+        }
+    }
+}
+
+impl<const N: usize> LinkParams<N> {
+    /// Reject non-physical values, naming the field.
+    pub fn validate(&self) -> Result<(), PlantError> {
+        validate::all_positive("link_masses", &self.link_masses)?;
+        validate::all_non_negative("tip_masses", &self.tip_masses)?;
+        validate::all_positive("lengths", &self.lengths)?;
+        validate::finite("gravity", self.gravity)?;
+        Ok(())
+    }
+}
+
+/// Precomputed inertia coefficients of a chain; built once, used every step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SerialChain<const N: usize> {
+    /// `β_ij` of the module doc (symmetric).
+    beta: SMatrix<f64, N, N>,
+    /// `a_i = m_i l_i/2 + mt_i l_i + l_i Σ_{k>i}(m_k + mt_k)`, first moment about joint i.
+    moment: SVector<f64, N>,
+    lengths: SVector<f64, N>,
+    gravity: f64,
+}
+
+impl<const N: usize> SerialChain<N> {
+    /// Build the coefficients from validated parameters.
+    pub fn new(p: &LinkParams<N>) -> Result<Self, PlantError> {
+        p.validate()?;
+        let mut outboard = SVector::<f64, N>::zeros();
+        let mut acc = 0.0;
+        for i in (0..N).rev() {
+            outboard[i] = acc;
+            acc += p.link_masses[i] + p.tip_masses[i];
+        }
+        let mut moment = SVector::<f64, N>::zeros();
+        for i in 0..N {
+            let l = p.lengths[i];
+            moment[i] = p.link_masses[i] * l / 2.0 + p.tip_masses[i] * l + l * outboard[i];
+        }
+        let mut beta = SMatrix::<f64, N, N>::zeros();
+        for i in 0..N {
+            let l = p.lengths[i];
+            beta[(i, i)] = p.link_masses[i] * l * l / 3.0 + (p.tip_masses[i] + outboard[i]) * l * l;
+            for j in (i + 1)..N {
+                beta[(i, j)] = l * moment[j];
+                beta[(j, i)] = beta[(i, j)];
+            }
+        }
+        Ok(Self { beta, moment, lengths: p.lengths, gravity: p.gravity })
+    }
+
+    /// Absolute link angles `q = Tθ`.
+    #[inline]
+    pub fn absolute(theta: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut q = *theta;
+        for i in 1..N {
+            q[i] += q[i - 1];
+        }
+        q
+    }
+
+    /// `Tᵀ v`: suffix sums, mapping absolute-angle forces to relative joint torques.
+    #[inline]
+    fn to_joint(mut v: SVector<f64, N>) -> SVector<f64, N> {
+        for i in (0..N.saturating_sub(1)).rev() {
+            v[i] += v[i + 1];
+        }
+        v
+    }
+
+    /// `Tᵀ A T` for a matrix in absolute angles.
+    #[inline]
+    fn congruence(a: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+        // (A T)_{:,j} = Σ_{k>=j} A_{:,k}; then Tᵀ(·) sums rows the same way.
+        let mut at = *a;
+        for j in (0..N.saturating_sub(1)).rev() {
+            let next = at.column(j + 1).into_owned();
+            let mut col = at.column_mut(j);
+            col += next;
+        }
+        for i in (0..N.saturating_sub(1)).rev() {
+            let next = at.row(i + 1).into_owned();
+            let mut row = at.row_mut(i);
+            row += next;
+        }
+        at
+    }
+
+    /// Mass matrix `M(θ)` in relative joint angles.
+    pub fn mass_matrix(&self, theta: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        let q = Self::absolute(theta);
+        let mut mq = self.beta;
+        for i in 0..N {
+            for j in (i + 1)..N {
+                let v = self.beta[(i, j)] * (q[i] - q[j]).cos();
+                mq[(i, j)] = v;
+                mq[(j, i)] = v;
+            }
+        }
+        Self::congruence(&mq)
+    }
+
+    /// Time derivative `Ṁ(θ, θ̇)` of the mass matrix.
+    pub fn mass_matrix_dot(&self, theta: &SVector<f64, N>, theta_dot: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        let q = Self::absolute(theta);
+        let qd = Self::absolute(theta_dot);
+        let mut mq = SMatrix::<f64, N, N>::zeros();
+        for i in 0..N {
+            for j in (i + 1)..N {
+                let v = -self.beta[(i, j)] * (q[i] - q[j]).sin() * (qd[i] - qd[j]);
+                mq[(i, j)] = v;
+                mq[(j, i)] = v;
+            }
+        }
+        Self::congruence(&mq)
+    }
+
+    /// Mass matrix and bias forces (Coriolis, centrifugal, gravity) `f(θ, θ̇)` so that
+    /// `M θ̈ + f = τ`, sharing the trigonometry.
+    #[inline]
+    pub fn mass_and_bias(
+        &self,
+        theta: &SVector<f64, N>,
+        theta_dot: &SVector<f64, N>,
+    ) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
+        let q = Self::absolute(theta);
+        let qd = Self::absolute(theta_dot);
+        let mut mq = self.beta;
+        let mut c = SVector::<f64, N>::zeros();
+        for i in 0..N {
+            for j in (i + 1)..N {
+                let (s, co) = (q[i] - q[j]).sin_cos();
+                let b = self.beta[(i, j)];
+                mq[(i, j)] = b * co;
+                mq[(j, i)] = b * co;
+                // sin(q_i − q_j) is odd in (i, j).
+                c[i] += b * s * qd[j] * qd[j];
+                c[j] -= b * s * qd[i] * qd[i];
+            }
+        }
+        if self.gravity != 0.0 {
+            for i in 0..N {
+                c[i] += self.gravity * q[i].cos() * self.moment[i];
+            }
+        }
+        (Self::congruence(&mq), Self::to_joint(c))
+    }
+
+    /// Gravity torques `∂V/∂θ` alone.
+    pub fn gravity_torque(&self, theta: &SVector<f64, N>) -> SVector<f64, N> {
+        let q = Self::absolute(theta);
+        Self::to_joint(SVector::from_fn(|i, _| self.gravity * q[i].cos() * self.moment[i]))
+    }
+
+    /// `∂(gravity torque)/∂θ`, the gravity stiffness used by the linearisation.
+    pub fn gravity_stiffness(&self, theta: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        let q = Self::absolute(theta);
+        let d =
+            SMatrix::<f64, N, N>::from_diagonal(&SVector::from_fn(|i, _| -self.gravity * q[i].sin() * self.moment[i]));
+        Self::congruence(&d)
+    }
+
+    /// Kinetic energy `½ θ̇ᵀ M θ̇`.
+    pub fn kinetic_energy(&self, theta: &SVector<f64, N>, theta_dot: &SVector<f64, N>) -> f64 {
+        0.5 * theta_dot.dot(&(self.mass_matrix(theta) * theta_dot))
+    }
+
+    /// Gravitational potential energy (zero at the base height).
+    pub fn potential_energy(&self, theta: &SVector<f64, N>) -> f64 {
+        let q = Self::absolute(theta);
+        // V = g Σ_i a_i sin(q_i): each link's first moment about its joint, plus outboard mass.
+        self.gravity * (0..N).map(|i| self.moment[i] * q[i].sin()).sum::<f64>()
+    }
+
+    /// Tip position `(x, y)`.
+    pub fn tip(&self, theta: &SVector<f64, N>) -> Vector2<f64> {
+        let q = Self::absolute(theta);
+        (0..N).fold(Vector2::zeros(), |p, i| p + self.lengths[i] * Vector2::new(q[i].cos(), q[i].sin()))
+    }
+
+    /// Tip Jacobian `∂(x, y)/∂θ`.
+    pub fn jacobian(&self, theta: &SVector<f64, N>) -> SMatrix<f64, 2, N> {
+        let q = Self::absolute(theta);
+        let mut jac = SMatrix::<f64, 2, N>::zeros();
+        // Column j collects every link at or beyond joint j.
+        let mut acc = Vector2::zeros();
+        for i in (0..N).rev() {
+            acc += self.lengths[i] * Vector2::new(-q[i].sin(), q[i].cos());
+            jac.set_column(i, &acc);
+        }
+        jac
+    }
+
+    /// Link lengths.
+    pub fn lengths(&self) -> &SVector<f64, N> {
+        &self.lengths
+    }
+}

@@ -1,0 +1,230 @@
+//! Spong's reduced model of the elastic-joint arm:
+//!
+//! `M(θ)θ̈ + f(θ, θ̇) + K(θ − φ) + D(θ̇ − φ̇) = 0` (58) and `Jφ̈ − K(θ − φ) − D(θ̇ − φ̇) = u` (59).
+
+use nalgebra::{DMatrix, SMatrix, SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use super::{ElasticState, LinkParams, PlantError, SerialChain};
+use crate::integrator::{rk4_hold, Dynamics};
+use crate::validate;
+
+/// Physical parameters of the elastic-joint arm. `Default` is Table I of the paper with the
+/// joint damping of `SPEC.md` §1 (damping ratio 0.0015 on both elastic modes at θ = 0).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElasticArmParams<const N: usize> {
+    /// Mass of each uniform rod, kg.
+    pub link_masses: SVector<f64, N>,
+    /// Point mass at the end of each link, kg.
+    pub tip_masses: SVector<f64, N>,
+    /// Length of each link, m.
+    pub lengths: SVector<f64, N>,
+    /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
+    #[serde(default)]
+    pub gravity: f64,
+    /// Motor inertias after gear reduction, the diagonal of J, kg·m².
+    pub motor_inertias: SVector<f64, N>,
+    /// Joint stiffnesses, the diagonal of K, N·m/rad.
+    pub stiffness: SVector<f64, N>,
+    /// Joint damping, the diagonal of D, N·m·s/rad.
+    pub damping: SVector<f64, N>,
+}
+
+impl Default for ElasticArmParams<2> {
+    fn default() -> Self {
+        let links = LinkParams::default();
+        Self {
+            link_masses: links.link_masses,
+            tip_masses: links.tip_masses,
+            lengths: links.lengths,
+            gravity: links.gravity,
+            motor_inertias: Vector2::new(0.4, 0.2),
+            stiffness: Vector2::new(10.0, 5.0),
+            damping: Vector2::new(0.00627658, 0.002175),
+        }
+    }
+}
+
+impl<const N: usize> ElasticArmParams<N> {
+    /// The rigid-body part of the parameters.
+    pub fn links(&self) -> LinkParams<N> {
+        LinkParams {
+            link_masses: self.link_masses,
+            tip_masses: self.tip_masses,
+            lengths: self.lengths,
+            gravity: self.gravity,
+        }
+    }
+
+    /// Reject non-physical values, naming the field.
+    pub fn validate(&self) -> Result<(), PlantError> {
+        self.links().validate()?;
+        validate::all_positive("motor_inertias", &self.motor_inertias)?;
+        validate::all_positive("stiffness", &self.stiffness)?;
+        validate::all_non_negative("damping", &self.damping)?;
+        Ok(())
+    }
+}
+
+/// One elastic vibration mode of the linearised arm.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Mode {
+    /// Undamped natural frequency, Hz.
+    pub frequency_hz: f64,
+    /// Damping ratio ζ.
+    pub damping_ratio: f64,
+}
+
+/// The elastic-joint arm, built from validated parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElasticArm<const N: usize> {
+    params: ElasticArmParams<N>,
+    chain: SerialChain<N>,
+    inv_motor_inertia: SVector<f64, N>,
+}
+
+impl ElasticArm<2> {
+    /// The paper's two-link arm (Table I).
+    pub fn paper() -> Self {
+        Self::new(ElasticArmParams::default()).expect("Table I is valid")
+    }
+}
+
+impl<const N: usize> ElasticArm<N> {
+    /// Build an arm; fails with the offending parameter named.
+    pub fn new(params: ElasticArmParams<N>) -> Result<Self, PlantError> {
+        params.validate()?;
+        Ok(Self {
+            chain: SerialChain::new(&params.links())?,
+            inv_motor_inertia: params.motor_inertias.map(|j| 1.0 / j),
+            params,
+        })
+    }
+
+    /// The parameters it was built from.
+    pub fn params(&self) -> &ElasticArmParams<N> {
+        &self.params
+    }
+
+    /// The rigid-body part of the model.
+    pub fn chain(&self) -> &SerialChain<N> {
+        &self.chain
+    }
+
+    /// Spring and damper torque acting on the motors, `K(θ − φ) + D(θ̇ − φ̇)`.
+    #[inline]
+    pub fn joint_torque(&self, x: &ElasticState<N>) -> SVector<f64, N> {
+        (x.theta - x.phi).component_mul(&self.params.stiffness)
+            + (x.theta_dot - x.phi_dot).component_mul(&self.params.damping)
+    }
+
+    /// Link accelerations θ̈ from (58).
+    #[inline]
+    pub fn link_acceleration(&self, x: &ElasticState<N>) -> SVector<f64, N> {
+        let (m, f) = self.chain.mass_and_bias(&x.theta, &x.theta_dot);
+        solve_spd(m, -(f + self.joint_torque(x)))
+    }
+
+    /// Motor accelerations φ̈ from (59).
+    #[inline]
+    pub fn motor_acceleration(&self, x: &ElasticState<N>, u: &SVector<f64, N>) -> SVector<f64, N> {
+        (u + self.joint_torque(x)).component_mul(&self.inv_motor_inertia)
+    }
+
+    /// One RK4 step of length `h` with torque `u` held, in place.
+    #[inline]
+    pub fn step(&self, x: &mut ElasticState<N>, u: &SVector<f64, N>, h: f64) {
+        rk4_hold(self, x, u, h, 1);
+    }
+
+    /// Total energy: kinetic (links and motors), spring and gravity.
+    pub fn energy(&self, x: &ElasticState<N>) -> f64 {
+        let spring = x.theta - x.phi;
+        self.chain.kinetic_energy(&x.theta, &x.theta_dot)
+            + 0.5 * x.phi_dot.dot(&x.phi_dot.component_mul(&self.params.motor_inertias))
+            + 0.5 * spring.dot(&spring.component_mul(&self.params.stiffness))
+            + self.chain.potential_energy(&x.theta)
+    }
+
+    /// Motor angles that hold the links still at `theta` against gravity: `φ = θ + K⁻¹ g(θ)`.
+    pub fn equilibrium(&self, theta: &SVector<f64, N>) -> ElasticState<N> {
+        let phi = theta + self.chain.gravity_torque(theta).component_div(&self.params.stiffness);
+        ElasticState { theta: *theta, theta_dot: SVector::zeros(), phi, phi_dot: SVector::zeros() }
+    }
+
+    /// Elastic modes of the arm linearised about rest at `theta`, sorted by frequency.
+    /// The rigid-body (zero-frequency) modes of the unconstrained chain are left out.
+    pub fn modes(&self, theta: &SVector<f64, N>) -> Result<Vec<Mode>, PlantError> {
+        let m = self.chain.mass_matrix(theta);
+        let m_inv = m.try_inverse().ok_or(PlantError::Modes("singular mass matrix"))?;
+        let k = SMatrix::<f64, N, N>::from_diagonal(&self.params.stiffness);
+        let d = SMatrix::<f64, N, N>::from_diagonal(&self.params.damping);
+        let j_inv = SMatrix::<f64, N, N>::from_diagonal(&self.inv_motor_inertia);
+        let kg = self.chain.gravity_stiffness(theta);
+        let n = N;
+        let mut a = DMatrix::<f64>::zeros(4 * n, 4 * n);
+        let blocks: [(usize, usize, SMatrix<f64, N, N>); 10] = [
+            (0, 1, SMatrix::identity()),
+            (1, 0, -m_inv * (k + kg)),
+            (1, 1, -m_inv * d),
+            (1, 2, m_inv * k),
+            (1, 3, m_inv * d),
+            (2, 3, SMatrix::identity()),
+            (3, 0, j_inv * k),
+            (3, 1, j_inv * d),
+            (3, 2, -j_inv * k),
+            (3, 3, -j_inv * d),
+        ];
+        for (r, c, b) in blocks {
+            a.view_mut((r * n, c * n), (n, n)).copy_from(&b);
+        }
+        let scale = a.amax().max(1.0);
+        let eig = a.complex_eigenvalues();
+        let mut modes: Vec<Mode> = eig
+            .iter()
+            .filter(|l| l.im > 0.0 && l.norm() > 1e-7 * scale)
+            .map(|l| Mode { frequency_hz: l.norm() / (2.0 * std::f64::consts::PI), damping_ratio: -l.re / l.norm() })
+            .collect();
+        if modes.iter().any(|m| !m.frequency_hz.is_finite()) {
+            return Err(PlantError::Modes("non-finite eigenvalue"));
+        }
+        modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+        Ok(modes)
+    }
+}
+
+impl<const N: usize> Dynamics for ElasticArm<N> {
+    type State = ElasticState<N>;
+    type Input = SVector<f64, N>;
+
+    #[inline]
+    fn derivative(&self, x: &ElasticState<N>, u: &SVector<f64, N>) -> ElasticState<N> {
+        let (m, f) = self.chain.mass_and_bias(&x.theta, &x.theta_dot);
+        let spring = self.joint_torque(x);
+        ElasticState {
+            theta: x.theta_dot,
+            theta_dot: solve_spd(m, -(f + spring)),
+            phi: x.phi_dot,
+            phi_dot: (u + spring).component_mul(&self.inv_motor_inertia),
+        }
+    }
+}
+
+/// Solve `m · y = b` for a symmetric positive-definite `m`; NaN if `m` is not (so that a
+/// broken state shows up as divergence, never as a panic).
+#[inline]
+pub(crate) fn solve_spd<const N: usize>(m: SMatrix<f64, N, N>, b: SVector<f64, N>) -> SVector<f64, N> {
+    if N == 2 {
+        // Closed form: the paper's arm, and the hot loop.
+        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        let mut y = SVector::<f64, N>::zeros();
+        y[0] = (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det;
+        y[1] = (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det;
+        return y;
+    }
+    match m.cholesky() {
+        Some(c) => c.solve(&b),
+        None => SVector::repeat(f64::NAN),
+    }
+}

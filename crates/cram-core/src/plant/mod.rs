@@ -1,0 +1,28 @@
+//! The plants: Spong's reduced model of an n-link planar elastic-joint arm (Section 3 of the
+//! paper, `SPEC.md` §1) and the rigid arm of Section 2.
+
+mod chain;
+mod elastic;
+mod rigid;
+mod state;
+
+pub use chain::{LinkParams, SerialChain};
+pub use elastic::{ElasticArm, ElasticArmParams, Mode};
+pub use rigid::{RigidArm, RigidArmParams};
+pub use state::{ElasticState, RigidState};
+
+use crate::validate::ValueError;
+
+/// Why a plant could not be built or evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A physical parameter is out of range; the message names it.
+    #[error("invalid arm parameter: {0}")]
+    Parameter(#[from] ValueError),
+    /// A state or input slice has the wrong length.
+    #[error("`{field}` must have length {expected}, got {actual}")]
+    Length { field: &'static str, expected: usize, actual: usize },
+    /// The linearisation's eigen-decomposition did not converge.
+    #[error("modal analysis failed: {0}")]
+    Modes(&'static str),
+}

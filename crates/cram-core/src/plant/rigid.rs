@@ -1,0 +1,122 @@
+//! The rigid arm of Section 2: the same links with stiff joints, `(M(θ) + J)θ̈ + f(θ, θ̇) = u` (1).
+
+use nalgebra::{SMatrix, SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use super::elastic::solve_spd;
+use super::{LinkParams, PlantError, RigidState, SerialChain};
+use crate::integrator::{rk4_hold, Dynamics};
+use crate::validate;
+
+/// Physical parameters of the rigid arm. `Default` is Table I with stiff joints.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigidArmParams<const N: usize> {
+    /// Mass of each uniform rod, kg.
+    pub link_masses: SVector<f64, N>,
+    /// Point mass at the end of each link, kg.
+    pub tip_masses: SVector<f64, N>,
+    /// Length of each link, m.
+    pub lengths: SVector<f64, N>,
+    /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
+    #[serde(default)]
+    pub gravity: f64,
+    /// Motor inertias after gear reduction, added to the diagonal of M, kg·m².
+    pub motor_inertias: SVector<f64, N>,
+}
+
+impl Default for RigidArmParams<2> {
+    fn default() -> Self {
+        let links = LinkParams::default();
+        Self {
+            link_masses: links.link_masses,
+            tip_masses: links.tip_masses,
+            lengths: links.lengths,
+            gravity: links.gravity,
+            motor_inertias: Vector2::new(0.4, 0.2),
+        }
+    }
+}
+
+impl<const N: usize> RigidArmParams<N> {
+    /// The link part of the parameters.
+    pub fn links(&self) -> LinkParams<N> {
+        LinkParams {
+            link_masses: self.link_masses,
+            tip_masses: self.tip_masses,
+            lengths: self.lengths,
+            gravity: self.gravity,
+        }
+    }
+
+    /// Reject non-physical values, naming the field.
+    pub fn validate(&self) -> Result<(), PlantError> {
+        self.links().validate()?;
+        validate::all_non_negative("motor_inertias", &self.motor_inertias)?;
+        Ok(())
+    }
+}
+
+/// The rigid arm, built from validated parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidArm<const N: usize> {
+    params: RigidArmParams<N>,
+    chain: SerialChain<N>,
+    motor_inertia: SMatrix<f64, N, N>,
+}
+
+impl RigidArm<2> {
+    /// The paper's two-link arm (Table I) with stiff joints.
+    pub fn paper() -> Self {
+        Self::new(RigidArmParams::default()).expect("Table I is valid")
+    }
+}
+
+impl<const N: usize> RigidArm<N> {
+    /// Build an arm; fails with the offending parameter named.
+    pub fn new(params: RigidArmParams<N>) -> Result<Self, PlantError> {
+        params.validate()?;
+        Ok(Self {
+            chain: SerialChain::new(&params.links())?,
+            motor_inertia: SMatrix::from_diagonal(&params.motor_inertias),
+            params,
+        })
+    }
+
+    /// The parameters it was built from.
+    pub fn params(&self) -> &RigidArmParams<N> {
+        &self.params
+    }
+
+    /// The rigid-body part of the model.
+    pub fn chain(&self) -> &SerialChain<N> {
+        &self.chain
+    }
+
+    /// Mass matrix including the motor inertias, `M(θ) + J`.
+    pub fn mass_matrix(&self, theta: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.chain.mass_matrix(theta) + self.motor_inertia
+    }
+
+    /// One RK4 step of length `h` with torque `u` held, in place.
+    #[inline]
+    pub fn step(&self, x: &mut RigidState<N>, u: &SVector<f64, N>, h: f64) {
+        rk4_hold(self, x, u, h, 1);
+    }
+
+    /// Total energy: kinetic (links and motors) and gravity.
+    pub fn energy(&self, x: &RigidState<N>) -> f64 {
+        0.5 * x.theta_dot.dot(&(self.mass_matrix(&x.theta) * x.theta_dot)) + self.chain.potential_energy(&x.theta)
+    }
+}
+
+impl<const N: usize> Dynamics for RigidArm<N> {
+    type State = RigidState<N>;
+    type Input = SVector<f64, N>;
+
+    #[inline]
+    fn derivative(&self, x: &RigidState<N>, u: &SVector<f64, N>) -> RigidState<N> {
+        let (m, f) = self.chain.mass_and_bias(&x.theta, &x.theta_dot);
+        RigidState { theta: x.theta_dot, theta_dot: solve_spd(m + self.motor_inertia, u - f) }
+    }
+}
