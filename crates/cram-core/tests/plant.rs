@@ -1,0 +1,221 @@
+//! The plant of SPEC §1: energy conservation, modes, RK4 order, mass matrix, determinism.
+
+use cram_core::integrator::{rk4_step, Dynamics};
+use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, PlantError, RigidArm, RigidState};
+use nalgebra::{Matrix2, Vector2};
+
+fn undamped() -> ElasticArm<2> {
+    ElasticArm::new(ElasticArmParams { damping: Vector2::zeros(), ..Default::default() }).unwrap()
+}
+
+fn excited() -> ElasticState<2> {
+    ElasticState {
+        theta: Vector2::new(-0.9, 1.8),
+        theta_dot: Vector2::new(0.3, -0.5),
+        phi: Vector2::new(-0.8, 1.7),
+        phi_dot: Vector2::new(-0.2, 0.4),
+    }
+}
+
+#[test]
+fn energy_is_conserved_without_damping_or_torque() {
+    let arm = undamped();
+    let mut x = excited();
+    let e0 = arm.energy(&x);
+    let mut worst: f64 = 0.0;
+    for _ in 0..100_000 {
+        arm.step(&mut x, &Vector2::zeros(), 1e-3);
+        worst = worst.max(((arm.energy(&x) - e0) / e0).abs());
+    }
+    // An exact model and RK4 give about 2e-11; a wrong Coriolis term gives far more.
+    assert!(worst < 1e-9, "relative energy drift {worst:e}");
+}
+
+#[test]
+fn energy_is_conserved_with_gravity() {
+    let arm = ElasticArm::new(ElasticArmParams { damping: Vector2::zeros(), gravity: 9.81, ..Default::default() }).unwrap();
+    let mut x = excited();
+    let e0 = arm.energy(&x);
+    for _ in 0..20_000 {
+        arm.step(&mut x, &Vector2::zeros(), 1e-3);
+    }
+    let drift = ((arm.energy(&x) - e0) / e0.abs()).abs();
+    assert!(drift < 1e-8, "relative energy drift with gravity {drift:e}");
+}
+
+#[test]
+fn damping_dissipates_energy() {
+    let arm = ElasticArm::paper();
+    let mut x = excited();
+    let e0 = arm.energy(&x);
+    for _ in 0..10_000 {
+        arm.step(&mut x, &Vector2::zeros(), 1e-3);
+    }
+    assert!(arm.energy(&x) < e0);
+}
+
+#[test]
+fn rigid_arm_conserves_energy() {
+    let arm = RigidArm::paper();
+    let mut x = RigidState { theta: Vector2::new(0.3, 1.0), theta_dot: Vector2::new(1.0, -2.0) };
+    let e0 = arm.energy(&x);
+    for _ in 0..20_000 {
+        arm.step(&mut x, &Vector2::zeros(), 1e-3);
+    }
+    assert!(((arm.energy(&x) - e0) / e0).abs() < 1e-9);
+}
+
+#[test]
+fn paper_modes_at_zero() {
+    let modes = ElasticArm::paper().modes(&Vector2::zeros()).unwrap();
+    assert_eq!(modes.len(), 2, "{modes:?}");
+    for (m, f) in modes.iter().zip([0.8106, 1.0082]) {
+        assert!((m.frequency_hz / f - 1.0).abs() < 0.005, "{modes:?}");
+        assert!((m.damping_ratio / 0.0015 - 1.0).abs() < 0.02, "{modes:?}");
+    }
+}
+
+#[test]
+fn mass_matrix_matches_spec_and_is_spd() {
+    let arm = ElasticArm::paper();
+    let m0 = arm.chain().mass_matrix(&Vector2::zeros());
+    let expect = Matrix2::new(8.0 + 2.0 / 3.0, 2.0 + 5.0 / 6.0, 2.0 + 5.0 / 6.0, 4.0 / 3.0);
+    assert!((m0 - expect).amax() < 1e-12, "{m0}");
+    let mut seed = 12345u64;
+    for _ in 0..1000 {
+        let mut r = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 20.0
+        };
+        let th = Vector2::new(r(), r());
+        let m = arm.chain().mass_matrix(&th);
+        assert!((m - m.transpose()).amax() < 1e-12);
+        assert!(m.cholesky().is_some(), "not positive definite at {th}");
+    }
+}
+
+#[test]
+fn mass_matrix_dot_is_the_time_derivative() {
+    let arm = ElasticArm::paper();
+    let th = Vector2::new(0.4, 1.1);
+    let thd = Vector2::new(-0.7, 0.9);
+    let dt = 1e-6;
+    let numeric = (arm.chain().mass_matrix(&(th + thd * dt)) - arm.chain().mass_matrix(&(th - thd * dt))) / (2.0 * dt);
+    assert!((numeric - arm.chain().mass_matrix_dot(&th, &thd)).amax() < 1e-8);
+}
+
+#[test]
+fn jacobian_is_derivative_of_tip() {
+    let arm = ElasticArm::paper();
+    let th = Vector2::new(-0.9273, 1.8546);
+    assert!((arm.chain().tip(&th) - Vector2::new(1.2, 0.0)).amax() < 1e-4);
+    let jac = arm.chain().jacobian(&th);
+    for j in 0..2 {
+        let mut dth = Vector2::zeros();
+        dth[j] = 1e-6;
+        let col = (arm.chain().tip(&(th + dth)) - arm.chain().tip(&(th - dth))) / 2e-6;
+        assert!((col - jac.column(j)).amax() < 1e-8);
+    }
+}
+
+#[test]
+fn rk4_is_fourth_order() {
+    let arm = ElasticArm::paper();
+    let u = Vector2::new(0.5, -0.2);
+    let run = |h: f64| {
+        let mut x = excited();
+        let steps = (2.0 / h).round() as usize;
+        for _ in 0..steps {
+            arm.step(&mut x, &u, h);
+        }
+        x
+    };
+    let reference = run(1e-4);
+    let err = |h| {
+        let x = run(h);
+        let mut d = [0.0; 8];
+        let mut r = [0.0; 8];
+        x.write_flat(&mut d).unwrap();
+        reference.write_flat(&mut r).unwrap();
+        d.iter().zip(r).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    };
+    let (e1, e2) = (err(0.04), err(0.02));
+    let ratio = e1 / e2;
+    assert!((13.0..19.0).contains(&ratio), "error ratio {ratio} ({e1:e} / {e2:e})");
+}
+
+#[test]
+fn step_is_the_generic_rk4() {
+    let arm = ElasticArm::paper();
+    let u = Vector2::new(0.1, 0.2);
+    let mut a = excited();
+    let mut b = excited();
+    for _ in 0..100 {
+        arm.step(&mut a, &u, 1e-3);
+        rk4_step(&arm, &mut b, &u, 1e-3);
+    }
+    assert_eq!(a, b);
+}
+
+#[test]
+fn derivative_satisfies_equations_of_motion() {
+    let arm = ElasticArm::paper();
+    let x = excited();
+    let u = Vector2::new(0.3, -0.1);
+    let dx = arm.derivative(&x, &u);
+    let (m, f) = arm.chain().mass_and_bias(&x.theta, &x.theta_dot);
+    let k = arm.params().stiffness;
+    let d = arm.params().damping;
+    let spring = (x.theta - x.phi).component_mul(&k) + (x.theta_dot - x.phi_dot).component_mul(&d);
+    assert!((m * dx.theta_dot + f + spring).amax() < 1e-12);
+    let j = arm.params().motor_inertias;
+    assert!((dx.phi_dot.component_mul(&j) - spring - u).amax() < 1e-12);
+}
+
+#[test]
+fn invalid_parameters_are_named() {
+    let bad = ElasticArmParams { stiffness: Vector2::new(10.0, -1.0), ..Default::default() };
+    let err = ElasticArm::new(bad).unwrap_err();
+    assert!(matches!(err, PlantError::Parameter(_)));
+    assert!(err.to_string().contains("stiffness"), "{err}");
+    let nan = ElasticArmParams { lengths: Vector2::new(f64::NAN, 1.0), ..Default::default() };
+    assert!(ElasticArm::new(nan).unwrap_err().to_string().contains("lengths"));
+}
+
+#[test]
+fn flat_state_round_trips() {
+    let x = excited();
+    let v = x.to_vec();
+    assert_eq!(v.len(), 8);
+    assert_eq!(v[2], x.theta_dot[0]);
+    assert_eq!(ElasticState::<2>::from_flat(&v).unwrap(), x);
+    assert!(ElasticState::<2>::from_flat(&v[..7]).is_err());
+}
+
+#[test]
+fn three_link_chain_conserves_energy() {
+    use cram_core::plant::ElasticArmParams;
+    use nalgebra::Vector3;
+    let p = ElasticArmParams::<3> {
+        link_masses: Vector3::new(1.0, 0.8, 0.5),
+        tip_masses: Vector3::new(0.5, 0.3, 0.2),
+        lengths: Vector3::new(0.7, 0.6, 0.4),
+        gravity: 0.0,
+        motor_inertias: Vector3::new(0.3, 0.2, 0.1),
+        stiffness: Vector3::new(20.0, 10.0, 5.0),
+        damping: Vector3::zeros(),
+    };
+    let arm = ElasticArm::new(p).unwrap();
+    let mut x = ElasticState {
+        theta: Vector3::new(0.1, 0.5, -0.4),
+        theta_dot: Vector3::new(0.5, -0.3, 0.8),
+        phi: Vector3::new(0.0, 0.6, -0.3),
+        phi_dot: Vector3::zeros(),
+    };
+    let e0 = arm.energy(&x);
+    for _ in 0..20_000 {
+        arm.step(&mut x, &Vector3::zeros(), 1e-3);
+    }
+    assert!(((arm.energy(&x) - e0) / e0).abs() < 1e-9);
+    assert_eq!(arm.modes(&Vector3::zeros()).unwrap().len(), 3);
+}
