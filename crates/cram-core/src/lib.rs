@@ -20,3 +20,6 @@ pub mod plant;
 pub mod validate;
 
 pub use plant::{ElasticArm, ElasticArmParams, ElasticState, PlantError, RigidArm, RigidArmParams, RigidState};
+pub mod container;
+pub mod controller;
+pub mod trial;

@@ -17,7 +17,7 @@ use crate::validate;
 
 /// Physical parameters of the links: the part shared by the rigid and the elastic arm.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct LinkParams<const N: usize> {
     /// Mass of each uniform rod, kg.
     pub link_masses: SVector<f64, N>,
@@ -30,15 +30,15 @@ pub struct LinkParams<const N: usize> {
     pub gravity: f64,
 }
 
-impl Default for LinkParams<2> {
-    /// Table I of the paper.
+/// `[link 1, link 2]` extended to `N` joints by repeating the last entry.
+pub(crate) fn per_joint<const N: usize>(values: [f64; 2]) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| values[i.min(1)])
+}
+
+impl<const N: usize> Default for LinkParams<N> {
+    /// Table I of the paper; for more than two links each extra link copies link 2.
     fn default() -> Self {
-        Self {
-            link_masses: Vector2::new(1.0, 1.0),
-            tip_masses: Vector2::new(2.0, 1.0),
-            lengths: Vector2::new(1.0, 1.0),
-            gravity: 0.0,
-        }
+        Self { link_masses: per_joint([1.0, 1.0]), tip_masses: per_joint([2.0, 1.0]), lengths: per_joint([1.0, 1.0]), gravity: 0.0 }
     }
 }
 

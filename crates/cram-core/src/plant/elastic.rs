@@ -2,17 +2,18 @@
 //!
 //! `M(θ)θ̈ + f(θ, θ̇) + K(θ − φ) + D(θ̇ − φ̇) = 0` (58) and `Jφ̈ − K(θ − φ) − D(θ̇ − φ̇) = u` (59).
 
-use nalgebra::{DMatrix, SMatrix, SVector, Vector2};
+use nalgebra::{DMatrix, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
+use super::chain::per_joint;
 use super::{ElasticState, LinkParams, PlantError, SerialChain};
 use crate::integrator::{rk4_hold, Dynamics};
 use crate::validate;
 
-/// Physical parameters of the elastic-joint arm. `Default` is Table I of the paper with the
-/// joint damping of `SPEC.md` §1 (damping ratio 0.0015 on both elastic modes at θ = 0).
+/// Physical parameters of the elastic-joint arm. `Default` is Table I of the paper (extra links copy link 2) with
+/// the joint damping of `SPEC.md` §1 (damping ratio 0.0015 on both elastic modes at θ = 0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ElasticArmParams<const N: usize> {
     /// Mass of each uniform rod, kg.
     pub link_masses: SVector<f64, N>,
@@ -31,7 +32,7 @@ pub struct ElasticArmParams<const N: usize> {
     pub damping: SVector<f64, N>,
 }
 
-impl Default for ElasticArmParams<2> {
+impl<const N: usize> Default for ElasticArmParams<N> {
     fn default() -> Self {
         let links = LinkParams::default();
         Self {
@@ -39,9 +40,9 @@ impl Default for ElasticArmParams<2> {
             tip_masses: links.tip_masses,
             lengths: links.lengths,
             gravity: links.gravity,
-            motor_inertias: Vector2::new(0.4, 0.2),
-            stiffness: Vector2::new(10.0, 5.0),
-            damping: Vector2::new(0.00627658, 0.002175),
+            motor_inertias: per_joint([0.4, 0.2]),
+            stiffness: per_joint([10.0, 5.0]),
+            damping: per_joint([0.00627658, 0.002175]),
         }
     }
 }
@@ -77,7 +78,8 @@ pub struct Mode {
 }
 
 /// The elastic-joint arm, built from validated parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ElasticArmParams<N>", into = "ElasticArmParams<N>")]
 pub struct ElasticArm<const N: usize> {
     params: ElasticArmParams<N>,
     chain: SerialChain<N>,
@@ -226,5 +228,18 @@ pub(crate) fn solve_spd<const N: usize>(m: SMatrix<f64, N, N>, b: SVector<f64, N
     match m.cholesky() {
         Some(c) => c.solve(&b),
         None => SVector::repeat(f64::NAN),
+    }
+}
+
+impl<const N: usize> TryFrom<ElasticArmParams<N>> for ElasticArm<N> {
+    type Error = PlantError;
+    fn try_from(params: ElasticArmParams<N>) -> Result<Self, PlantError> {
+        Self::new(params)
+    }
+}
+
+impl<const N: usize> From<ElasticArm<N>> for ElasticArmParams<N> {
+    fn from(arm: ElasticArm<N>) -> Self {
+        arm.params
     }
 }

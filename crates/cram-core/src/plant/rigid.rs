@@ -1,8 +1,9 @@
 //! The rigid arm of Section 2: the same links with stiff joints, `(M(θ) + J)θ̈ + f(θ, θ̇) = u` (1).
 
-use nalgebra::{SMatrix, SVector, Vector2};
+use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
+use super::chain::per_joint;
 use super::elastic::solve_spd;
 use super::{LinkParams, PlantError, RigidState, SerialChain};
 use crate::integrator::{rk4_hold, Dynamics};
@@ -10,7 +11,7 @@ use crate::validate;
 
 /// Physical parameters of the rigid arm. `Default` is Table I with stiff joints.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct RigidArmParams<const N: usize> {
     /// Mass of each uniform rod, kg.
     pub link_masses: SVector<f64, N>,
@@ -25,7 +26,7 @@ pub struct RigidArmParams<const N: usize> {
     pub motor_inertias: SVector<f64, N>,
 }
 
-impl Default for RigidArmParams<2> {
+impl<const N: usize> Default for RigidArmParams<N> {
     fn default() -> Self {
         let links = LinkParams::default();
         Self {
@@ -33,7 +34,7 @@ impl Default for RigidArmParams<2> {
             tip_masses: links.tip_masses,
             lengths: links.lengths,
             gravity: links.gravity,
-            motor_inertias: Vector2::new(0.4, 0.2),
+            motor_inertias: per_joint([0.4, 0.2]),
         }
     }
 }
@@ -58,7 +59,8 @@ impl<const N: usize> RigidArmParams<N> {
 }
 
 /// The rigid arm, built from validated parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RigidArmParams<N>", into = "RigidArmParams<N>")]
 pub struct RigidArm<const N: usize> {
     params: RigidArmParams<N>,
     chain: SerialChain<N>,
@@ -118,5 +120,18 @@ impl<const N: usize> Dynamics for RigidArm<N> {
     fn derivative(&self, x: &RigidState<N>, u: &SVector<f64, N>) -> RigidState<N> {
         let (m, f) = self.chain.mass_and_bias(&x.theta, &x.theta_dot);
         RigidState { theta: x.theta_dot, theta_dot: solve_spd(m + self.motor_inertia, u - f) }
+    }
+}
+
+impl<const N: usize> TryFrom<RigidArmParams<N>> for RigidArm<N> {
+    type Error = PlantError;
+    fn try_from(params: RigidArmParams<N>) -> Result<Self, PlantError> {
+        Self::new(params)
+    }
+}
+
+impl<const N: usize> From<RigidArm<N>> for RigidArmParams<N> {
+    fn from(arm: RigidArm<N>) -> Self {
+        arm.params
     }
 }

@@ -1,0 +1,370 @@
+//! Neuroadaptive backstepping for the elastic-joint arm, (85)–(88) of the paper read with the
+//! corrections of `SPEC.md` §3: three CRAM networks Γ1, Γ2, Γ3 indexed by the desired
+//! trajectory `v = (θ_d, θ̇_d, θ̈_d)`, with Γ'1, Γ'3 the same memories indexed by the actual
+//! `(x1, x2, ẋ2)` for on-line learning.
+
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+use super::{optimal_factor, robust_term, Controller, ControllerError, Modifications, Scheme, Signals};
+use crate::network::{BasisKind, Cram, CramConfig, LeakTarget, OffsetScheme, Site};
+use crate::plant::ElasticState;
+use crate::trajectory::{Desired, Trajectory};
+use crate::validate;
+
+/// CMAC layout of one network; the index and state dimensions follow from its place in the
+/// controller. Defaults: the cell sizes known to work with the paper's gains (`SPEC.md` §2),
+/// inside Table III's ranges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkParams {
+    /// Cell size along each θ_d input, rad (Table III: 0.4–3.0).
+    pub cell_theta: f64,
+    /// Cell size along each θ̇_d input, rad/s (Table III: 0.15–0.2).
+    pub cell_rate: f64,
+    /// Cell size along each θ̈_d input, rad/s² (Table III: 0.4–1.0).
+    pub cell_accel: f64,
+    /// Number of CMAC layers L (the paper: 25).
+    pub layers: usize,
+    /// How the layers are displaced.
+    pub offsets: OffsetScheme,
+    /// CRAM (spline × RBF) or the plain CMAC spline basis.
+    pub basis: BasisKind,
+    /// RBF width σ_s over the state input.
+    pub sigma: f64,
+    /// Most cells the memory may store before an evaluation fails.
+    pub max_cells: usize,
+    /// Cells preallocated so that learning allocates nothing until that many exist.
+    pub reserve_cells: usize,
+}
+
+impl Default for NetworkParams {
+    fn default() -> Self {
+        Self {
+            cell_theta: 3.0,
+            cell_rate: 0.2,
+            cell_accel: 1.0,
+            layers: 25,
+            offsets: OffsetScheme::Uniform,
+            basis: BasisKind::Cram,
+            sigma: 0.1,
+            max_cells: 1 << 20,
+            reserve_cells: 4096,
+        }
+    }
+}
+
+impl NetworkParams {
+    /// The network configuration for `joints` joints with `state_dim` state inputs and
+    /// `joints` outputs, indexed by `(θ_d, θ̇_d, θ̈_d)`.
+    pub fn cram_config(&self, joints: usize, state_dim: usize) -> CramConfig {
+        let mut cell_sizes = vec![self.cell_theta; joints];
+        cell_sizes.extend(std::iter::repeat_n(self.cell_rate, joints));
+        cell_sizes.extend(std::iter::repeat_n(self.cell_accel, joints));
+        CramConfig {
+            layers: self.layers,
+            offsets: self.offsets,
+            basis: self.basis,
+            sigma: self.sigma,
+            max_cells: self.max_cells,
+            reserve_cells: self.reserve_cells,
+            ..CramConfig::new(3 * joints, state_dim, joints, cell_sizes)
+        }
+    }
+}
+
+/// Gains and options of the elastic-joint neuroadaptive controller. Every symbol of (84)–(88).
+/// `Default` is scheme E with the paper's gains (`SPEC.md` §3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NeuroadaptiveElasticConfig<const N: usize> {
+    /// Which performance modifications are on (Table II).
+    pub modifications: Modifications,
+    /// Λ (diagonal) of `z1 = Λe1 + e2`.
+    pub lambda: SVector<f64, N>,
+    /// G1 (diagonal), feedback on z1 in the virtual control x3* (85).
+    pub g1: SVector<f64, N>,
+    /// G2 (diagonal), feedback on z2 in the virtual control x4* (86).
+    pub g2: SVector<f64, N>,
+    /// G3 (diagonal), feedback on z3 in the torque u (87).
+    pub g3: SVector<f64, N>,
+    /// β, the adaptation gain of (88).
+    pub beta: f64,
+    /// ν, the leakage (e-modification) gain of (88).
+    pub nu: f64,
+    /// η, the on-line learning gain of (88).
+    pub eta: f64,
+    /// γ_i of the optimal factor (84), one per network.
+    pub gamma: [f64; 3],
+    /// ε of the robust terms `‖r‖z/(‖z‖ + ε)`.
+    pub epsilon: f64,
+    /// Layout of the networks Γ1, Γ2, Γ3.
+    pub networks: [NetworkParams; 3],
+}
+
+impl<const N: usize> NeuroadaptiveElasticConfig<N> {
+    /// The paper's gains with the modifications of `scheme`: Λ = G1 = G2 = G3 = 2I,
+    /// β = ν = η = 1, γ_i = 1e-6, ε = 0.01, σ_s = 0.1, L = 25.
+    pub fn paper(scheme: Scheme) -> Self {
+        let two = SVector::repeat(2.0);
+        Self {
+            modifications: scheme.modifications(),
+            lambda: two,
+            g1: two,
+            g2: two,
+            g3: two,
+            beta: 1.0,
+            nu: 1.0,
+            eta: 1.0,
+            gamma: [1e-6; 3],
+            epsilon: 0.01,
+            networks: [NetworkParams::default(), NetworkParams::default(), NetworkParams::default()],
+        }
+    }
+
+    /// Reject out-of-range gains, naming the field.
+    pub fn validate(&self) -> Result<(), ControllerError> {
+        validate::all_positive("lambda", &self.lambda)?;
+        validate::all_positive("g1", &self.g1)?;
+        validate::all_positive("g2", &self.g2)?;
+        validate::all_positive("g3", &self.g3)?;
+        validate::positive("beta", self.beta)?;
+        validate::non_negative("nu", self.nu)?;
+        validate::non_negative("eta", self.eta)?;
+        for g in self.gamma {
+            validate::positive("gamma", g)?;
+        }
+        validate::positive("epsilon", self.epsilon)?;
+        Ok(())
+    }
+}
+
+impl<const N: usize> Default for NeuroadaptiveElasticConfig<N> {
+    fn default() -> Self {
+        Self::paper(Scheme::E)
+    }
+}
+
+/// Evaluation sites: where each of the five network evaluations was last, so RBF centres move
+/// only when a cell is entered at that site.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Sites {
+    gamma1: Site,
+    gamma1_actual: Site,
+    gamma2: Site,
+    gamma3: Site,
+    gamma3_actual: Site,
+}
+
+/// What the controller remembers from the previous control period (the one-step delay of
+/// the on-line learning errors and robust terms).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Previous<const N: usize> {
+    /// False at the first period of a trial: no backward differences yet.
+    valid: bool,
+    theta_dot: SVector<f64, N>,
+    x3_star: SVector<f64, N>,
+    torque: SVector<f64, N>,
+    r_norm: [f64; 3],
+}
+
+impl<const N: usize> Previous<N> {
+    fn cleared() -> Self {
+        Self { valid: false, theta_dot: SVector::zeros(), x3_star: SVector::zeros(), torque: SVector::zeros(), r_norm: [0.0; 3] }
+    }
+}
+
+/// The neuroadaptive backstepping controller (85)–(88) with its three networks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NeuroadaptiveElastic<const N: usize> {
+    config: NeuroadaptiveElasticConfig<N>,
+    networks: [Cram; 3],
+    sites: Sites,
+    previous: Previous<N>,
+    #[serde(skip)]
+    signals: Signals,
+}
+
+const NETWORK_NAMES: [&str; 3] = ["gamma1", "gamma2", "gamma3"];
+
+impl<const N: usize> NeuroadaptiveElastic<N> {
+    /// Build the controller and its (empty) networks.
+    pub fn new(config: NeuroadaptiveElasticConfig<N>) -> Result<Self, ControllerError> {
+        config.validate()?;
+        let mut networks = Vec::with_capacity(3);
+        for (i, p) in config.networks.iter().enumerate() {
+            let net = Cram::new(p.cram_config(N, (i + 2) * N))
+                .map_err(|source| ControllerError::Network { network: NETWORK_NAMES[i], source })?;
+            networks.push(net);
+        }
+        let networks: [Cram; 3] = networks.try_into().expect("three networks");
+        let sites = Sites {
+            gamma1: networks[0].new_site(),
+            gamma1_actual: networks[0].new_site(),
+            gamma2: networks[1].new_site(),
+            gamma3: networks[2].new_site(),
+            gamma3_actual: networks[2].new_site(),
+        };
+        Ok(Self { config, networks, sites, previous: Previous::cleared(), signals: Signals::default() })
+    }
+
+    /// The configuration it was built from.
+    pub fn config(&self) -> &NeuroadaptiveElasticConfig<N> {
+        &self.config
+    }
+
+    /// The networks Γ1, Γ2, Γ3.
+    pub fn networks(&self) -> &[Cram; 3] {
+        &self.networks
+    }
+
+    /// Largest |weight| over the three networks.
+    pub fn max_abs_weight(&self) -> f64 {
+        self.networks.iter().map(Cram::max_abs_weight).fold(0.0, f64::max)
+    }
+}
+
+/// Evaluate one network at a site and return its output Γŵ.
+#[inline]
+fn evaluate<const N: usize>(
+    net: &mut Cram,
+    site: &mut Site,
+    index: &[f64],
+    state: &[f64],
+    which: usize,
+) -> Result<SVector<f64, N>, ControllerError> {
+    net.evaluate(site, index, state).map_err(|source| ControllerError::Network { network: NETWORK_NAMES[which], source })?;
+    let mut out = SVector::<f64, N>::zeros();
+    net.output(site, out.as_mut_slice());
+    Ok(out)
+}
+
+impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
+    type State = ElasticState<N>;
+
+    fn begin_trial(&mut self) {
+        for site in [
+            &mut self.sites.gamma1,
+            &mut self.sites.gamma1_actual,
+            &mut self.sites.gamma2,
+            &mut self.sites.gamma3,
+            &mut self.sites.gamma3_actual,
+        ] {
+            site.reset();
+        }
+        self.previous = Previous::cleared();
+        self.signals = Signals::default();
+    }
+
+    fn control<T: Trajectory<N>>(
+        &mut self,
+        _t: f64,
+        x: &ElasticState<N>,
+        desired: &Desired<N>,
+        _trajectory: &T,
+        h: f64,
+    ) -> Result<SVector<f64, N>, ControllerError> {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(ControllerError::Period(h));
+        }
+        let c = &self.config;
+        let m = c.modifications;
+        let prev = self.previous;
+        let [net1, net2, net3] = &mut self.networks;
+        let sites = &mut self.sites;
+        // Column-major, so the slices are (θ_d, θ̇_d, θ̈_d) and (x1, x2, x3, x4) back to back.
+        let index = SMatrix::<f64, N, 3>::from_columns(&[desired.theta, desired.theta_dot, desired.theta_ddot]);
+        let state = SMatrix::<f64, N, 4>::from_columns(&[x.theta, x.theta_dot, x.phi, x.phi_dot]);
+        let (index, state) = (index.as_slice(), state.as_slice());
+        let factor = |z: &SVector<f64, N>, y: &SVector<f64, N>, gamma: f64| {
+            if m.optimal_factor {
+                optimal_factor(z.dot(y), gamma)
+            } else {
+                1.0
+            }
+        };
+        let robust = |r_norm: f64, z: &SVector<f64, N>| {
+            if m.robust_term {
+                robust_term(r_norm, z, c.epsilon)
+            } else {
+                SVector::zeros()
+            }
+        };
+
+        // z1 = Λe1 + e2; virtual control x3* (85).
+        let z1 = c.lambda.component_mul(&(x.theta - desired.theta)) + (x.theta_dot - desired.theta_dot);
+        let y1 = evaluate::<N>(net1, &mut sites.gamma1, index, &state[..2 * N], 0)?;
+        let x3_star = -y1 * factor(&z1, &y1, c.gamma[0]) - robust(prev.r_norm[0], &z1) + x.theta - c.g1.component_mul(&z1);
+        // z2 = x3 − x3*; virtual control x4* (86).
+        let z2 = x.phi - x3_star;
+        let y2 = evaluate::<N>(net2, &mut sites.gamma2, index, &state[..3 * N], 1)?;
+        let x4_star = -y2 * factor(&z2, &y2, c.gamma[1]) - robust(prev.r_norm[1], &z2) + x.theta_dot
+            - z1
+            - c.g2.component_mul(&z2);
+        // z3 = x4 − x4*; torque u (87).
+        let z3 = x.phi_dot - x4_star;
+        let y3 = evaluate::<N>(net3, &mut sites.gamma3, index, state, 2)?;
+        let u = -y3 * factor(&z3, &y3, c.gamma[2]) - robust(prev.r_norm[2], &z3) - z2 - c.g3.component_mul(&z3);
+
+        // On-line learning errors (78), (83), (81): backward differences over one period, and
+        // the torque of the previous period, which produced the measured acceleration.
+        let needs_r = (m.online_learning || m.robust_term) && prev.valid;
+        let mut r = [SVector::<f64, N>::zeros(); 3];
+        if needs_r {
+            let acceleration = (x.theta_dot - prev.theta_dot) / h;
+            let actual = SMatrix::<f64, N, 3>::from_columns(&[x.theta, x.theta_dot, acceleration]);
+            let y1_actual = evaluate::<N>(net1, &mut sites.gamma1_actual, actual.as_slice(), &state[..2 * N], 0)?;
+            r[0] = (x.theta - x.phi) - y1_actual;
+            let x3_star_dot = (x3_star - prev.x3_star) / h;
+            r[1] = (x.theta_dot - x3_star_dot) - y2;
+            let y3_actual = evaluate::<N>(net3, &mut sites.gamma3_actual, actual.as_slice(), state, 2)?;
+            r[2] = -prev.torque - y3_actual;
+        }
+
+        // Weight update (88), forward Euler over the period, on the active cells only.
+        let target = if m.alpha_leakage { LeakTarget::ActiveMean } else { LeakTarget::Zero };
+        let learn_online = m.online_learning && prev.valid;
+        let z = [z1, z2, z3];
+        for i in 0..3 {
+            let z_norm = z[i].norm();
+            let leak = c.beta * c.nu * z_norm;
+            let online = c.beta * c.eta * z_norm;
+            let (net, site, site_actual) = match i {
+                0 => (&mut *net1, &sites.gamma1, Some(&sites.gamma1_actual)),
+                1 => (&mut *net2, &sites.gamma2, None),
+                _ => (&mut *net3, &sites.gamma3, Some(&sites.gamma3_actual)),
+            };
+            let mut gradient = z[i] * c.beta;
+            if learn_online && site_actual.is_none() {
+                // Γ2 learns its error at the desired index: Γ'2 is Γ2 (82)–(83).
+                gradient += r[i] * online;
+            }
+            net.update(site, gradient.as_slice(), leak, target, h);
+            if let (true, Some(site_actual)) = (learn_online, site_actual) {
+                net.update(site_actual, (r[i] * online).as_slice(), leak, target, h);
+            }
+        }
+
+        self.previous = Previous {
+            valid: true,
+            theta_dot: x.theta_dot,
+            x3_star,
+            torque: u,
+            r_norm: if needs_r { [r[0].norm(), r[1].norm(), r[2].norm()] } else { [0.0; 3] },
+        };
+        self.signals = Signals { z_norm: [z1.norm(), z2.norm(), z3.norm()], r_norm: self.previous.r_norm };
+        Ok(u)
+    }
+
+    fn signals(&self) -> Signals {
+        self.signals
+    }
+
+    fn stored_cells(&self) -> usize {
+        self.networks.iter().map(Cram::stored_cells).sum()
+    }
+
+    fn weight_norm(&self) -> f64 {
+        self.networks.iter().map(|n| n.weight_norm().powi(2)).sum::<f64>().sqrt()
+    }
+}

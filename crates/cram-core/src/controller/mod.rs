@@ -1,0 +1,105 @@
+//! Controllers: the neuroadaptive backstepping schemes A–E of Table II for the elastic-joint
+//! arm (Section 3), the rigid-robot variants of Section 2, and the baselines that give them
+//! meaning (PD on the motor angles, model-based backstepping).
+//!
+//! Every controller implements [`Controller`]: it is called once per control period with the
+//! measured state and the desired trajectory, and writes nothing but its own scratch space.
+
+mod elastic;
+mod model_based;
+mod pd;
+mod rigid;
+mod scheme;
+
+pub use elastic::{NetworkParams, NeuroadaptiveElastic, NeuroadaptiveElasticConfig};
+pub use model_based::{ModelBasedElastic, ModelBasedElasticConfig};
+pub use pd::{JointPd, JointPdConfig, MotorPd, MotorPdConfig};
+pub use rigid::{NeuroadaptiveRigid, NeuroadaptiveRigidConfig, RobustTerm};
+pub use scheme::{Modifications, Scheme};
+
+use nalgebra::SVector;
+
+use crate::network::NetworkError;
+use crate::trajectory::{Desired, Trajectory};
+use crate::validate::ValueError;
+
+/// Why a controller could not be built or could not compute a torque.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    /// A gain or option is out of range; the message names it.
+    #[error("invalid controller parameter: {0}")]
+    Parameter(#[from] ValueError),
+    /// A network could not be built or evaluated.
+    #[error("network `{network}`: {source}")]
+    Network { network: &'static str, source: NetworkError },
+    /// The control period is not positive and finite.
+    #[error("control period must be finite and > 0, got {0}")]
+    Period(f64),
+}
+
+/// Signals a controller exposes for logs and metrics: the norms of the backstepping errors
+/// `z1, z2, z3` and of the on-line modelling errors `r1, r2, r3` (zeros where unused).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Signals {
+    /// `‖z_i‖`, i = 1..3.
+    pub z_norm: [f64; 3],
+    /// `‖r_i‖`, i = 1..3.
+    pub r_norm: [f64; 3],
+}
+
+/// A feedback law called once per control period.
+pub trait Controller<const N: usize> {
+    /// The plant state it measures.
+    type State;
+
+    /// Forget what belongs to one trial (previous samples, evaluation sites); keep what is
+    /// learned (weights, cells). Called before every trial.
+    fn begin_trial(&mut self);
+
+    /// The torque for the period starting at `t`, given the measured state `x`, the desired
+    /// sample at `t` and the trajectory (model-based control differentiates it), with control
+    /// period `h`. Allocates nothing.
+    fn control<T: Trajectory<N>>(
+        &mut self,
+        t: f64,
+        x: &Self::State,
+        desired: &Desired<N>,
+        trajectory: &T,
+        h: f64,
+    ) -> Result<SVector<f64, N>, ControllerError>;
+
+    /// Norms of the internal errors at the last call.
+    fn signals(&self) -> Signals {
+        Signals::default()
+    }
+
+    /// Cells stored over all networks (0 for a controller without networks).
+    fn stored_cells(&self) -> usize {
+        0
+    }
+
+    /// Euclidean norm of all stored weights (0 for a controller without networks).
+    fn weight_norm(&self) -> f64 {
+        0.0
+    }
+}
+
+/// The optimal control factor `s` of (33)/(84): 1 when `zᵀΓŵ > 0` (the network term opposes
+/// the Lyapunov decrease, so it must be cancelled), `zᵀΓŵ/γ + 1` on the smooth ramp
+/// `−γ < zᵀΓŵ ≤ 0`, and 0 below it (the term already helps).
+#[inline]
+pub fn optimal_factor(z_dot_output: f64, gamma: f64) -> f64 {
+    if z_dot_output > 0.0 {
+        1.0
+    } else if z_dot_output > -gamma {
+        z_dot_output / gamma + 1.0
+    } else {
+        0.0
+    }
+}
+
+/// The robust term `‖r‖ z/(‖z‖ + ε)` of (46) and (85)–(87).
+#[inline]
+pub fn robust_term<const N: usize>(r_norm: f64, z: &SVector<f64, N>, epsilon: f64) -> SVector<f64, N> {
+    z * (r_norm / (z.norm() + epsilon))
+}

@@ -1,0 +1,145 @@
+//! The trial log: every signal of a trial, preallocated for its whole length and written in
+//! place, row-major `(steps, width)`, so it is handed to NumPy once without a copy per step.
+
+use nalgebra::{SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use crate::controller::Signals;
+
+/// One trial's time series. Each field is a flat row-major array with `len` rows.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrialLog {
+    /// Number of joints (width of the per-joint arrays).
+    pub joints: usize,
+    /// Rows recorded.
+    pub len: usize,
+    /// Time, s (len).
+    pub t: Vec<f64>,
+    /// Link angles θ (len × joints).
+    pub theta: Vec<f64>,
+    /// Link rates θ̇ (len × joints).
+    pub theta_dot: Vec<f64>,
+    /// Motor angles φ (len × joints); NaN-free zeros on a rigid arm.
+    pub phi: Vec<f64>,
+    /// Motor rates φ̇ (len × joints).
+    pub phi_dot: Vec<f64>,
+    /// Desired angles θ_d (len × joints).
+    pub theta_d: Vec<f64>,
+    /// Desired rates θ̇_d (len × joints).
+    pub theta_dot_d: Vec<f64>,
+    /// Desired accelerations θ̈_d (len × joints).
+    pub theta_ddot_d: Vec<f64>,
+    /// Tip position (len × 2), m.
+    pub tip: Vec<f64>,
+    /// Desired tip position (len × 2), m.
+    pub tip_d: Vec<f64>,
+    /// Tip velocity (len × 2), m/s.
+    pub tip_velocity: Vec<f64>,
+    /// Desired tip velocity (len × 2), m/s.
+    pub tip_velocity_d: Vec<f64>,
+    /// Torque u (len × joints), N·m.
+    pub torque: Vec<f64>,
+    /// ‖z1‖, ‖z2‖, ‖z3‖ (len × 3).
+    pub z_norm: Vec<f64>,
+    /// ‖r1‖, ‖r2‖, ‖r3‖ (len × 3).
+    pub r_norm: Vec<f64>,
+}
+
+/// One row of the log, as the loop produces it.
+pub(crate) struct Row<'a, const N: usize> {
+    pub t: f64,
+    pub theta: &'a SVector<f64, N>,
+    pub theta_dot: &'a SVector<f64, N>,
+    pub motors: Option<(SVector<f64, N>, SVector<f64, N>)>,
+    pub theta_d: &'a SVector<f64, N>,
+    pub theta_dot_d: &'a SVector<f64, N>,
+    pub theta_ddot_d: &'a SVector<f64, N>,
+    pub tip: &'a Vector2<f64>,
+    pub tip_d: &'a Vector2<f64>,
+    pub tip_velocity: &'a Vector2<f64>,
+    pub tip_velocity_d: &'a Vector2<f64>,
+    pub torque: &'a SVector<f64, N>,
+    pub signals: &'a Signals,
+}
+
+impl TrialLog {
+    /// A log with room for `rows` rows of a `joints`-joint arm, all allocated now.
+    pub fn with_capacity(joints: usize, rows: usize) -> Self {
+        let per_joint = || vec![0.0; rows * joints];
+        let pair = || vec![0.0; rows * 2];
+        Self {
+            joints,
+            len: 0,
+            t: vec![0.0; rows],
+            theta: per_joint(),
+            theta_dot: per_joint(),
+            phi: per_joint(),
+            phi_dot: per_joint(),
+            theta_d: per_joint(),
+            theta_dot_d: per_joint(),
+            theta_ddot_d: per_joint(),
+            tip: pair(),
+            tip_d: pair(),
+            tip_velocity: pair(),
+            tip_velocity_d: pair(),
+            torque: per_joint(),
+            z_norm: vec![0.0; rows * 3],
+            r_norm: vec![0.0; rows * 3],
+        }
+    }
+
+    /// Rows it can hold.
+    pub fn capacity(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Write one row in place; rows beyond the capacity are dropped (never reallocates).
+    pub(crate) fn record<const N: usize>(&mut self, row: &Row<'_, N>) {
+        let k = self.len;
+        if k >= self.capacity() || N != self.joints {
+            return;
+        }
+        let put = |dst: &mut Vec<f64>, src: &[f64]| dst[k * src.len()..(k + 1) * src.len()].copy_from_slice(src);
+        self.t[k] = row.t;
+        put(&mut self.theta, row.theta.as_slice());
+        put(&mut self.theta_dot, row.theta_dot.as_slice());
+        if let Some((phi, phi_dot)) = &row.motors {
+            put(&mut self.phi, phi.as_slice());
+            put(&mut self.phi_dot, phi_dot.as_slice());
+        }
+        put(&mut self.theta_d, row.theta_d.as_slice());
+        put(&mut self.theta_dot_d, row.theta_dot_d.as_slice());
+        put(&mut self.theta_ddot_d, row.theta_ddot_d.as_slice());
+        put(&mut self.tip, row.tip.as_slice());
+        put(&mut self.tip_d, row.tip_d.as_slice());
+        put(&mut self.tip_velocity, row.tip_velocity.as_slice());
+        put(&mut self.tip_velocity_d, row.tip_velocity_d.as_slice());
+        put(&mut self.torque, row.torque.as_slice());
+        put(&mut self.z_norm, &row.signals.z_norm);
+        put(&mut self.r_norm, &row.signals.r_norm);
+        self.len += 1;
+    }
+
+    /// Drop the unused tail so every array has exactly `len` rows (no reallocation).
+    pub fn truncate_to_len(&mut self) {
+        let (k, n) = (self.len, self.joints);
+        self.t.truncate(k);
+        for v in [
+            &mut self.theta,
+            &mut self.theta_dot,
+            &mut self.phi,
+            &mut self.phi_dot,
+            &mut self.theta_d,
+            &mut self.theta_dot_d,
+            &mut self.theta_ddot_d,
+            &mut self.torque,
+        ] {
+            v.truncate(k * n);
+        }
+        for v in [&mut self.tip, &mut self.tip_d, &mut self.tip_velocity, &mut self.tip_velocity_d] {
+            v.truncate(k * 2);
+        }
+        self.z_norm.truncate(k * 3);
+        self.r_norm.truncate(k * 3);
+    }
+}

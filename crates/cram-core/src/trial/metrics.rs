@@ -1,0 +1,139 @@
+//! Per-trial metrics, accumulated in the loop without storing the time series.
+
+use nalgebra::{SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+/// How a trial ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum TrialStatus {
+    /// Ran to the end of the trajectory.
+    Completed,
+    /// A signal left its bound (or turned non-finite); the data up to then is kept.
+    Diverged {
+        /// Time of the first violation, s.
+        time: f64,
+        /// Which signal, bound and value.
+        message: String,
+    },
+    /// The controller failed (e.g. a network's memory is full).
+    Failed {
+        /// Time of the failure, s.
+        time: f64,
+        /// The controller's error.
+        message: String,
+    },
+}
+
+impl TrialStatus {
+    /// "completed", "diverged" or "failed".
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::Completed => "completed",
+            Self::Diverged { .. } => "diverged",
+            Self::Failed { .. } => "failed",
+        }
+    }
+
+    /// The message of a diverged or failed trial.
+    pub fn message(&self) -> Option<&str> {
+        match self {
+            Self::Completed => None,
+            Self::Diverged { message, .. } | Self::Failed { message, .. } => Some(message),
+        }
+    }
+}
+
+/// What one trial measured. Errors are Cartesian, at the tip.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialMetrics {
+    /// How it ended.
+    pub status: TrialStatus,
+    /// Control periods run.
+    pub steps: usize,
+    /// RMS tip position error over the trial, m (the learning curve).
+    pub rms_tip_error: f64,
+    /// Largest tip position error, m.
+    pub peak_tip_error: f64,
+    /// RMS tip velocity error, m/s.
+    pub rms_tip_velocity_error: f64,
+    /// Residual vibration: RMS tip velocity error over the final hold phase, m/s.
+    pub residual_vibration: f64,
+    /// RMS tip position error over the final hold phase, m.
+    pub hold_rms_tip_error: f64,
+    /// RMS torque `sqrt(mean ‖u‖²)`, N·m.
+    pub rms_torque: f64,
+    /// RMS torque increment between periods `sqrt(mean ‖u_k − u_{k−1}‖²)`, N·m: a chatter measure.
+    pub rms_torque_increment: f64,
+    /// Largest |u| of any joint, N·m.
+    pub peak_torque: f64,
+    /// Cells stored over all networks at the end of the trial.
+    pub stored_cells: usize,
+    /// Norm of all weights at the end of the trial.
+    pub weight_norm: f64,
+}
+
+/// Running sums for [`TrialMetrics`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Accumulator {
+    steps: usize,
+    tip_error_sq: f64,
+    peak_tip_error: f64,
+    tip_velocity_error_sq: f64,
+    hold_steps: usize,
+    hold_velocity_error_sq: f64,
+    hold_error_sq: f64,
+    torque_sq: f64,
+    increment_sq: f64,
+    peak_torque: f64,
+}
+
+impl Accumulator {
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add<const N: usize>(
+        &mut self,
+        in_hold: bool,
+        tip: &Vector2<f64>,
+        tip_d: &Vector2<f64>,
+        velocity: &Vector2<f64>,
+        velocity_d: &Vector2<f64>,
+        u: &SVector<f64, N>,
+        u_prev: &SVector<f64, N>,
+    ) {
+        let e2 = (tip - tip_d).norm_squared();
+        let ev2 = (velocity - velocity_d).norm_squared();
+        self.tip_error_sq += e2;
+        self.peak_tip_error = self.peak_tip_error.max(e2.sqrt());
+        self.tip_velocity_error_sq += ev2;
+        if in_hold {
+            self.hold_steps += 1;
+            self.hold_velocity_error_sq += ev2;
+            self.hold_error_sq += e2;
+        }
+        self.torque_sq += u.norm_squared();
+        if self.steps > 0 {
+            self.increment_sq += (u - u_prev).norm_squared();
+        }
+        self.peak_torque = self.peak_torque.max(u.amax());
+        self.steps += 1;
+    }
+
+    pub fn finish(&self, status: TrialStatus, stored_cells: usize, weight_norm: f64) -> TrialMetrics {
+        let mean = |sum: f64, n: usize| if n == 0 { 0.0 } else { (sum / n as f64).sqrt() };
+        TrialMetrics {
+            status,
+            steps: self.steps,
+            rms_tip_error: mean(self.tip_error_sq, self.steps),
+            peak_tip_error: self.peak_tip_error,
+            rms_tip_velocity_error: mean(self.tip_velocity_error_sq, self.steps),
+            residual_vibration: mean(self.hold_velocity_error_sq, self.hold_steps),
+            hold_rms_tip_error: mean(self.hold_error_sq, self.hold_steps),
+            rms_torque: mean(self.torque_sq, self.steps),
+            rms_torque_increment: mean(self.increment_sq, self.steps.saturating_sub(1)),
+            peak_torque: self.peak_torque,
+            stored_cells,
+            weight_norm,
+        }
+    }
+}

@@ -1,0 +1,70 @@
+//! The closed loop: a controller at period h with zero-order hold, the plant by RK4, metrics
+//! accumulated as the trial runs, an optional preallocated log, and the learner that runs
+//! trials one after another with what the controller learned carried over.
+
+mod arm;
+mod experiment;
+mod learner;
+mod log;
+mod metrics;
+
+pub use arm::Arm;
+pub use experiment::{
+    AnyLearner, ArmConfig, ElasticController, ElasticControllerConfig, ExperimentConfig, ExperimentError,
+    RigidController, RigidControllerConfig,
+};
+pub use learner::{run_trial, Learner};
+pub use log::TrialLog;
+pub use metrics::{TrialMetrics, TrialStatus};
+
+use serde::{Deserialize, Serialize};
+
+use crate::validate::{self, ValueError};
+
+/// When a trial counts as diverged. Any non-finite state or torque always does.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Bounds {
+    /// Largest |θ − θ_d| of any joint, rad.
+    pub max_joint_error: f64,
+    /// Largest |θ̇| or |φ̇| of any joint, rad/s.
+    pub max_rate: f64,
+    /// Largest |u| of any joint, N·m.
+    pub max_torque: f64,
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Self { max_joint_error: 1.0, max_rate: 50.0, max_torque: 1.0e4 }
+    }
+}
+
+/// How a trial is run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrialConfig {
+    /// Control period h, s: the controller runs once per period and its torque is held.
+    pub period: f64,
+    /// RK4 steps of the plant per control period.
+    pub substeps: usize,
+    /// Divergence bounds.
+    pub bounds: Bounds,
+}
+
+impl Default for TrialConfig {
+    fn default() -> Self {
+        Self { period: 1e-3, substeps: 1, bounds: Bounds::default() }
+    }
+}
+
+impl TrialConfig {
+    /// Reject out-of-range values, naming the field.
+    pub fn validate(&self) -> Result<(), ValueError> {
+        validate::positive("period", self.period)?;
+        validate::positive("substeps", self.substeps as f64)?;
+        validate::positive("bounds.max_joint_error", self.bounds.max_joint_error)?;
+        validate::positive("bounds.max_rate", self.bounds.max_rate)?;
+        validate::positive("bounds.max_torque", self.bounds.max_torque)?;
+        Ok(())
+    }
+}
