@@ -17,6 +17,7 @@
 
 pub mod integrator;
 pub mod plant;
+pub mod trajectory;
 pub mod validate;
 
 pub use plant::{ElasticArm, ElasticArmParams, ElasticState, PlantError, RigidArm, RigidArmParams, RigidState};

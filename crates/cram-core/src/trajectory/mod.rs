@@ -1,0 +1,289 @@
+//! Desired joint trajectories `(θ_d, θ̇_d, θ̈_d)(t)`: what the controllers track and what
+//! indexes the CRAM networks (`v` of `SPEC.md` §2).
+//!
+//! - [`CatchingTask`]: the paper's catching task (Section 5, Fig. 5), reconstructed in
+//!   `SPEC.md` §4; two joints.
+//! - [`PointToPoint`]: a joint-space rest-to-rest move and hold, any number of joints.
+//! - [`Sampled`]: a user-supplied trajectory sampled at a fixed period, any number of joints.
+//! - [`TrajectoryConfig`]: the serialisable choice among them for two-joint config files, and
+//!   [`AnyTrajectory`], its built form, which dispatches by `match` (no `dyn` in the loop).
+//!
+//! Every [`Trajectory::sample`] is allocation-free and defined for every real `t`.
+
+mod catching;
+mod point_to_point;
+mod poly;
+mod sampled;
+
+pub use catching::{CatchingTask, CatchingTaskParams};
+pub use point_to_point::{Blend, PointToPoint, PointToPointParams};
+pub use sampled::{Sampled, SampledParams};
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+use crate::validate::ValueError;
+
+/// Desired joint trajectory sample at time t.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Desired<const N: usize> {
+    /// Desired joint angles θ_d, rad (θ_i relative to link i−1, as in the plant).
+    pub theta: SVector<f64, N>,
+    /// Desired joint rates θ̇_d, rad/s.
+    pub theta_dot: SVector<f64, N>,
+    /// Desired joint accelerations θ̈_d, rad/s².
+    pub theta_ddot: SVector<f64, N>,
+}
+
+impl<const N: usize> Desired<N> {
+    /// At rest at `theta`: zero rate and acceleration.
+    pub fn at_rest(theta: SVector<f64, N>) -> Self {
+        Self { theta, theta_dot: SVector::zeros(), theta_ddot: SVector::zeros() }
+    }
+
+    /// Every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.theta.iter().chain(self.theta_dot.iter()).chain(self.theta_ddot.iter()).all(|x| x.is_finite())
+    }
+}
+
+/// A desired joint trajectory over `N` joints.
+pub trait Trajectory<const N: usize> {
+    /// Length of the trajectory, s.
+    fn duration(&self) -> f64;
+
+    /// (θ_d, θ̇_d, θ̈_d) at time t (any real t; outside [0, duration] it holds the end values
+    /// with zero rates). Must not allocate. Must be smooth in t (used by central differences
+    /// in t). [`Sampled`] is the exception: it holds its first and last samples as given.
+    fn sample(&self, t: f64) -> Desired<N>;
+
+    /// Start of the final hold phase where the desired motion is at rest (for the
+    /// residual-vibration metric), if any.
+    fn hold_start(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl<const N: usize, T: Trajectory<N> + ?Sized> Trajectory<N> for &T {
+    fn duration(&self) -> f64 {
+        (**self).duration()
+    }
+    fn sample(&self, t: f64) -> Desired<N> {
+        (**self).sample(t)
+    }
+    fn hold_start(&self) -> Option<f64> {
+        (**self).hold_start()
+    }
+}
+
+impl<const N: usize, T: Trajectory<N> + ?Sized> Trajectory<N> for Box<T> {
+    fn duration(&self) -> f64 {
+        (**self).duration()
+    }
+    fn sample(&self, t: f64) -> Desired<N> {
+        (**self).sample(t)
+    }
+    fn hold_start(&self) -> Option<f64> {
+        (**self).hold_start()
+    }
+}
+
+/// Why a trajectory could not be built; every variant names the offending field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrajectoryError {
+    /// A scalar parameter is out of range (not finite, not positive, negative).
+    #[error("invalid trajectory parameter: {0}")]
+    Value(#[from] ValueError),
+    /// The catching task's straight tip path leaves the open annulus `(|l1 − l2|, l1 + l2)` the
+    /// two-link arm reaches without a singular Jacobian.
+    #[error(
+        "`{field}`: the tip path reaches radius {radius} m at y = {y} m, outside the arm's \
+         non-singular workspace ({min}, {max}) m"
+    )]
+    Unreachable {
+        /// The parameter to change.
+        field: &'static str,
+        /// Height on the path where the radius is worst, m.
+        y: f64,
+        /// Distance of that point from the base, m.
+        radius: f64,
+        /// Inner workspace radius `|l1 − l2|`, m.
+        min: f64,
+        /// Outer workspace radius `l1 + l2`, m.
+        max: f64,
+    },
+    /// The catching task's stop would be commanded before the speed ramp ends.
+    #[error("`stop_y` = {stop_y} m must lie beyond the end of the speed ramp at y = {ramp_end_y} m")]
+    StopInRamp {
+        /// The requested stop height, m.
+        stop_y: f64,
+        /// Tip height at the end of the ramp, `start.y + speed·ramp_time/2`, m.
+        ramp_end_y: f64,
+    },
+    /// An array has the wrong length.
+    #[error("`{field}` must have length {expected}, got {actual}")]
+    Length {
+        /// The array.
+        field: &'static str,
+        /// Length required (that of `theta`).
+        expected: usize,
+        /// Length given.
+        actual: usize,
+    },
+    /// A flat row-major array's length is not a whole number of rows of `N` joints.
+    #[error("`{field}` has {len} values, not a multiple of the {joints} joints")]
+    NotRows {
+        /// The array.
+        field: &'static str,
+        /// Number of values given.
+        len: usize,
+        /// Number of joints `N`.
+        joints: usize,
+    },
+    /// A sampled trajectory has too few samples to interpolate.
+    #[error("`{field}` needs at least {min} samples, got {actual}")]
+    TooFewSamples {
+        /// The array.
+        field: &'static str,
+        /// Minimum number of samples.
+        min: usize,
+        /// Number given.
+        actual: usize,
+    },
+    /// A sample value is NaN or infinite.
+    #[error("`{field}`[{sample}][{joint}] must be finite, got {value}")]
+    NotFiniteSample {
+        /// The array.
+        field: &'static str,
+        /// Sample (row) index.
+        sample: usize,
+        /// Joint (column) index.
+        joint: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A value lies outside its allowed interval.
+    #[error("`{field}` must lie in [{min}, {max}], got {value}")]
+    OutOfRange {
+        /// The parameter.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+}
+
+/// A two-joint desired trajectory as written in a config file, tagged by `kind`:
+///
+/// ```toml
+/// [trajectory]
+/// kind = "catching"      # every other field optional: the paper's values
+/// stop_y = 0.75
+/// ```
+///
+/// `kind = "point_to_point"` takes a [`PointToPointParams`]; `kind = "sampled"` a
+/// [`SampledParams`] with its arrays written out (`theta = [[θ1, θ2], …]`, likewise
+/// `theta_dot`, `theta_ddot`), so a run's log can record exactly what was tracked. Sampled
+/// trajectories normally come from the Python boundary ([`Sampled::from_flat`]) rather than a
+/// hand-written file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum TrajectoryConfig {
+    /// The paper's catching task (`SPEC.md` §4).
+    Catching(CatchingTaskParams),
+    /// A joint-space rest-to-rest move and hold.
+    PointToPoint(PointToPointParams<2>),
+    /// A user-supplied sampled trajectory, arrays inline.
+    Sampled(SampledParams<2>),
+}
+
+impl Default for TrajectoryConfig {
+    /// The paper's catching task.
+    fn default() -> Self {
+        Self::Catching(CatchingTaskParams::default())
+    }
+}
+
+impl TrajectoryConfig {
+    /// Validate and build the trajectory.
+    pub fn build(&self) -> Result<AnyTrajectory, TrajectoryError> {
+        Ok(match self {
+            Self::Catching(p) => AnyTrajectory::Catching(CatchingTask::new(*p)?),
+            Self::PointToPoint(p) => AnyTrajectory::PointToPoint(PointToPoint::new(*p)?),
+            Self::Sampled(p) => AnyTrajectory::Sampled(Sampled::from_params(p.clone())?),
+        })
+    }
+}
+
+/// A built two-joint trajectory of any kind; implements [`Trajectory<2>`] by `match`, so the
+/// control loop needs no dynamic dispatch.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyTrajectory {
+    /// The paper's catching task.
+    Catching(CatchingTask),
+    /// A joint-space rest-to-rest move and hold.
+    PointToPoint(PointToPoint<2>),
+    /// A user-supplied sampled trajectory.
+    Sampled(Sampled<2>),
+}
+
+impl AnyTrajectory {
+    /// The config that rebuilds this trajectory.
+    pub fn config(&self) -> TrajectoryConfig {
+        match self {
+            Self::Catching(t) => TrajectoryConfig::Catching(*t.params()),
+            Self::PointToPoint(t) => TrajectoryConfig::PointToPoint(*t.params()),
+            Self::Sampled(t) => TrajectoryConfig::Sampled(t.params().clone()),
+        }
+    }
+}
+
+impl Trajectory<2> for AnyTrajectory {
+    #[inline]
+    fn duration(&self) -> f64 {
+        match self {
+            Self::Catching(t) => t.duration(),
+            Self::PointToPoint(t) => t.duration(),
+            Self::Sampled(t) => t.duration(),
+        }
+    }
+
+    #[inline]
+    fn sample(&self, time: f64) -> Desired<2> {
+        match self {
+            Self::Catching(t) => t.sample(time),
+            Self::PointToPoint(t) => t.sample(time),
+            Self::Sampled(t) => t.sample(time),
+        }
+    }
+
+    #[inline]
+    fn hold_start(&self) -> Option<f64> {
+        match self {
+            Self::Catching(t) => t.hold_start(),
+            Self::PointToPoint(t) => t.hold_start(),
+            Self::Sampled(t) => t.hold_start(),
+        }
+    }
+}
+
+impl From<CatchingTask> for AnyTrajectory {
+    fn from(t: CatchingTask) -> Self {
+        Self::Catching(t)
+    }
+}
+
+impl From<PointToPoint<2>> for AnyTrajectory {
+    fn from(t: PointToPoint<2>) -> Self {
+        Self::PointToPoint(t)
+    }
+}
+
+impl From<Sampled<2>> for AnyTrajectory {
+    fn from(t: Sampled<2>) -> Self {
+        Self::Sampled(t)
+    }
+}

@@ -1,0 +1,139 @@
+//! A joint-space rest-to-rest move: `θ_d(t) = start + (goal − start)·s(t/T)` over the move time
+//! `T`, then a hold at `goal`. Before `t = 0` it holds `start`.
+
+use nalgebra::{SVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use super::poly::{eval3, QUINTIC, SEPTIC};
+use super::{Desired, Trajectory, TrajectoryError};
+use crate::validate;
+
+/// Shape `s(τ)` of a rest-to-rest move, `s(0) = 0`, `s(1) = 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Blend {
+    /// `10τ³ − 15τ⁴ + 6τ⁵`: zero rate and acceleration at the ends; the jerk jumps there (C²).
+    Quintic,
+    /// `35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷`: zero rate, acceleration and jerk at the ends (C³), which
+    /// model-based backstepping needs.
+    #[default]
+    Septic,
+}
+
+impl Blend {
+    fn coefficients(self) -> &'static [f64] {
+        match self {
+            Self::Quintic => &QUINTIC,
+            Self::Septic => &SEPTIC,
+        }
+    }
+
+    /// `[s, s', s'', s''']` at `tau` (derivatives in τ).
+    pub fn eval(self, tau: f64) -> [f64; 4] {
+        eval3(self.coefficients(), tau)
+    }
+}
+
+fn default_hold_time() -> f64 {
+    2.0
+}
+
+/// Parameters of a [`PointToPoint`] move. `Default` (two joints) moves from the straight arm
+/// θ = (0, 0), where `SPEC.md` §1 quotes the modal frequencies, to (0.5, 0.5) rad in 3 s and
+/// holds 2 s: peak rate ≈ 0.36 rad/s and acceleration ≈ 0.42 rad/s² per joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointToPointParams<const N: usize> {
+    /// Joint angles at the start, rad.
+    pub start: SVector<f64, N>,
+    /// Joint angles at the end of the move, rad.
+    pub goal: SVector<f64, N>,
+    /// Duration of the move, s (the trajectory's [`Trajectory::duration`] adds `hold_time`).
+    pub move_time: f64,
+    /// Duration of the hold at `goal` after the move, s.
+    #[serde(default = "default_hold_time")]
+    pub hold_time: f64,
+    /// Shape of the move.
+    #[serde(default)]
+    pub blend: Blend,
+}
+
+impl Default for PointToPointParams<2> {
+    fn default() -> Self {
+        Self {
+            start: Vector2::zeros(),
+            goal: Vector2::new(0.5, 0.5),
+            move_time: 3.0,
+            hold_time: default_hold_time(),
+            blend: Blend::Septic,
+        }
+    }
+}
+
+impl<const N: usize> PointToPointParams<N> {
+    /// Reject non-finite angles, a non-positive move time or a negative hold, naming the field.
+    pub fn validate(&self) -> Result<(), TrajectoryError> {
+        validate::all_finite("start", self.start.as_slice())?;
+        validate::all_finite("goal", self.goal.as_slice())?;
+        validate::positive("move_time", self.move_time)?;
+        validate::non_negative("hold_time", self.hold_time)?;
+        Ok(())
+    }
+}
+
+/// A joint-space rest-to-rest move and hold, built from validated parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointToPoint<const N: usize> {
+    params: PointToPointParams<N>,
+}
+
+impl<const N: usize> PointToPoint<N> {
+    /// Validate the parameters.
+    pub fn new(params: PointToPointParams<N>) -> Result<Self, TrajectoryError> {
+        params.validate()?;
+        Ok(Self { params })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &PointToPointParams<N> {
+        &self.params
+    }
+
+    /// Desired joint jerk `θ⃛_d` at `t`, rad/s³.
+    pub fn jerk(&self, t: f64) -> SVector<f64, N> {
+        self.jet(t)[3]
+    }
+
+    fn jet(&self, t: f64) -> [SVector<f64, N>; 4] {
+        let p = &self.params;
+        let z = SVector::zeros();
+        if !(t > 0.0) {
+            return [p.start, z, z, z];
+        }
+        if !(t < p.move_time) {
+            return [p.goal, z, z, z];
+        }
+        let big_t = p.move_time;
+        let [s0, s1, s2, s3] = p.blend.eval(t / big_t);
+        let delta = p.goal - p.start;
+        [p.start + delta * s0, delta * (s1 / big_t), delta * (s2 / (big_t * big_t)), delta * (s3 / (big_t * big_t * big_t))]
+    }
+}
+
+impl<const N: usize> Trajectory<N> for PointToPoint<N> {
+    /// `move_time + hold_time`.
+    fn duration(&self) -> f64 {
+        self.params.move_time + self.params.hold_time
+    }
+
+    #[inline]
+    fn sample(&self, t: f64) -> Desired<N> {
+        let [theta, theta_dot, theta_ddot, _] = self.jet(t);
+        Desired { theta, theta_dot, theta_ddot }
+    }
+
+    /// `move_time`.
+    fn hold_start(&self) -> Option<f64> {
+        Some(self.params.move_time)
+    }
+}
