@@ -90,25 +90,22 @@ impl CatchingTaskParams {
         }
 
         // r² = x² + y² is convex in y along the path y ∈ [y0, stop_y]: the largest radius is at
-        // an end, the smallest at y = 0 if the path crosses it, else at the end nearest to it.
+        // an end, the smallest at y = 0 if the path crosses it, else at an end.
         let [x, y0] = self.start;
-        let y1 = self.stop_y;
         let [l1, l2] = self.lengths;
         let (min, max) = ((l1 - l2).abs(), l1 + l2);
-        let radius = |y: f64| x.hypot(y);
-        let (y_far, far_field) = if y0.abs() >= y1.abs() { (y0, "start") } else { (y1, "stop_y") };
-        if !(radius(y_far) < max) {
-            return Err(TrajectoryError::Unreachable { field: far_field, y: y_far, radius: radius(y_far), min, max });
-        }
-        let (y_near, near_field) = if y0 <= 0.0 && 0.0 <= y1 {
-            (0.0, "start")
-        } else if y0 > 0.0 {
-            (y0, "start")
-        } else {
-            (y1, "stop_y")
+        let check = |field: &'static str, y: f64| {
+            let radius = x.hypot(y);
+            if radius > min && radius < max {
+                Ok(())
+            } else {
+                Err(TrajectoryError::Unreachable { field, y, radius, min, max })
+            }
         };
-        if !(radius(y_near) > min) {
-            return Err(TrajectoryError::Unreachable { field: near_field, y: y_near, radius: radius(y_near), min, max });
+        check("start", y0)?;
+        check("stop_y", self.stop_y)?;
+        if y0 < 0.0 && 0.0 < self.stop_y {
+            check("start", 0.0)?;
         }
         Ok(())
     }
@@ -267,9 +264,8 @@ impl CatchingTask {
         let (w1, w2) = (theta_dot[0], theta_dot[0] + theta_dot[1]);
         let theta_ddot = solve(pdd + l1 * w1 * w1 * e1 + l2 * w2 * w2 * e2);
         let (a1, a2) = (theta_ddot[0], theta_ddot[0] + theta_ddot[1]);
-        let jerk = solve(
-            pddd + l1 * (3.0 * w1 * a1 * e1 + w1 * w1 * w1 * n1) + l2 * (3.0 * w2 * a2 * e2 + w2 * w2 * w2 * n2),
-        );
+        let jerk =
+            solve(pddd + l1 * (3.0 * w1 * a1 * e1 + w1 * w1 * w1 * n1) + l2 * (3.0 * w2 * a2 * e2 + w2 * w2 * w2 * n2));
         [theta, theta_dot, theta_ddot, jerk]
     }
 

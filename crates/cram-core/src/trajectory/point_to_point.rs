@@ -116,7 +116,12 @@ impl<const N: usize> PointToPoint<N> {
         let big_t = p.move_time;
         let [s0, s1, s2, s3] = p.blend.eval(t / big_t);
         let delta = p.goal - p.start;
-        [p.start + delta * s0, delta * (s1 / big_t), delta * (s2 / (big_t * big_t)), delta * (s3 / (big_t * big_t * big_t))]
+        [
+            p.start + delta * s0,
+            delta * (s1 / big_t),
+            delta * (s2 / (big_t * big_t)),
+            delta * (s3 / (big_t * big_t * big_t)),
+        ]
     }
 }
 

@@ -41,7 +41,8 @@ impl<const N: usize> SampledParams<N> {
         if len < 2 {
             return Err(TrajectoryError::TooFewSamples { field: "theta", min: 2, actual: len });
         }
-        for (field, data) in [("theta", &self.theta), ("theta_dot", &self.theta_dot), ("theta_ddot", &self.theta_ddot)] {
+        for (field, data) in [("theta", &self.theta), ("theta_dot", &self.theta_dot), ("theta_ddot", &self.theta_ddot)]
+        {
             if data.len() != len {
                 return Err(TrajectoryError::Length { field, expected: len, actual: data.len() });
             }
