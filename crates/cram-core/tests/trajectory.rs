@@ -359,7 +359,10 @@ fn point_to_point_validation_names_the_field() {
 // ---------------------------------------------------------------------------------------------
 // Sampled.
 
-fn sine_samples(dt: f64, n: usize) -> (Vec<Vector2<f64>>, Vec<Vector2<f64>>, Vec<Vector2<f64>>) {
+/// θ_d, θ̇_d, θ̈_d arrays.
+type Samples = (Vec<Vector2<f64>>, Vec<Vector2<f64>>, Vec<Vector2<f64>>);
+
+fn sine_samples(dt: f64, n: usize) -> Samples {
     let t = |k: usize| k as f64 * dt;
     (
         (0..n).map(|k| Vector2::new(t(k).sin(), 0.5 * t(k).cos())).collect(),

@@ -85,7 +85,7 @@ impl CatchingTaskParams {
         validate::positive("lengths", self.lengths[1])?;
 
         let ramp_end_y = self.start[1] + 0.5 * self.speed * self.ramp_time;
-        if !(self.stop_y > ramp_end_y) {
+        if self.stop_y <= ramp_end_y {
             return Err(TrajectoryError::StopInRamp { stop_y: self.stop_y, ramp_end_y });
         }
 

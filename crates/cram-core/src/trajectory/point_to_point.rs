@@ -107,10 +107,10 @@ impl<const N: usize> PointToPoint<N> {
     fn jet(&self, t: f64) -> [SVector<f64, N>; 4] {
         let p = &self.params;
         let z = SVector::zeros();
-        if !(t > 0.0) {
+        if t.is_nan() || t <= 0.0 {
             return [p.start, z, z, z];
         }
-        if !(t < p.move_time) {
+        if t >= p.move_time {
             return [p.goal, z, z, z];
         }
         let big_t = p.move_time;

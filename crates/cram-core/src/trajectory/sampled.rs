@@ -142,10 +142,10 @@ impl<const N: usize> Trajectory<N> for Sampled<N> {
     fn sample(&self, t: f64) -> Desired<N> {
         let last = self.len() - 1;
         let x = t / self.params.dt;
-        if !(x > 0.0) {
+        if x.is_nan() || x <= 0.0 {
             return self.at(0);
         }
-        if !(x < last as f64) {
+        if x >= last as f64 {
             return self.at(last);
         }
         // 0 < x < last, so 0 <= k <= last − 1.
