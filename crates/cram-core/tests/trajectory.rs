@@ -485,6 +485,17 @@ fn config_toml_defaults_and_overrides() {
     );
 }
 
+/// As a section of a larger config file, like the module doc's example.
+#[test]
+fn config_as_a_toml_section() {
+    #[derive(serde::Deserialize)]
+    struct File {
+        trajectory: TrajectoryConfig,
+    }
+    let f: File = toml::from_str("[trajectory]\nkind = \"catching\"\nstop_y = 0.75\n").unwrap();
+    assert_eq!(f.trajectory.build().unwrap(), AnyTrajectory::Catching(CatchingTask::paper()));
+}
+
 #[test]
 fn config_round_trips_every_kind() {
     let (th, thd, thdd) = sine_samples(0.1, 4);
@@ -549,6 +560,8 @@ fn sampling_does_not_allocate() {
         assert!(acc.is_finite());
         assert_eq!(n, 0, "{traj:?} allocated");
     }
+    fn send_sync<T: Send + Sync + 'static>() {}
+    send_sync::<AnyTrajectory>();
     // The counter works.
     assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 16]))) > 0);
 }
