@@ -1,0 +1,290 @@
+//! `ElasticArm` and `RigidArm`: the plants, with whole simulations run with the GIL released.
+
+use cram_core::integrator::{rk4_hold, Dynamics};
+use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, RigidArm, RigidArmParams, RigidState};
+use nalgebra::{Vector2, SVector};
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{array1, array2, matrix, positive, svector, to_python, vector_len};
+use crate::errors::OrPyErr;
+
+fn param(name: &str, obj: Option<&Bound<'_, PyAny>>, default: Vector2<f64>) -> PyResult<Vector2<f64>> {
+    obj.map_or(Ok(default), |o| svector::<2>(name, o))
+}
+
+fn substeps_checked(substeps: usize) -> PyResult<usize> {
+    if substeps == 0 {
+        return Err(PyValueError::new_err("`substeps` must be >= 1"));
+    }
+    Ok(substeps)
+}
+
+/// Shared by both arms: run `torques` (T, 2) from `x0`, writing T+1 flat states.
+fn simulate_flat<A, const W: usize>(arm: &A, mut x: A::State, torques: &[f64], h: f64, substeps: usize) -> Vec<f64>
+where
+    A: Dynamics<Input = SVector<f64, 2>>,
+    A::State: Flat<W>,
+{
+    let steps = torques.len() / 2;
+    let mut out = vec![0.0; (steps + 1) * W];
+    x.write(&mut out[..W]);
+    for (k, u) in torques.chunks_exact(2).enumerate() {
+        rk4_hold(arm, &mut x, &Vector2::new(u[0], u[1]), h, substeps);
+        x.write(&mut out[(k + 1) * W..(k + 2) * W]);
+    }
+    out
+}
+
+/// A state with a flat form of `W` numbers.
+trait Flat<const W: usize>: Sized {
+    fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self>;
+    fn write(&self, out: &mut [f64]);
+}
+
+impl Flat<8> for ElasticState<2> {
+    fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        ElasticState::from_flat(&vector_len(name, obj, 8)?).or_py()
+    }
+    fn write(&self, out: &mut [f64]) {
+        self.write_flat(out).expect("length 8");
+    }
+}
+
+impl Flat<4> for RigidState<2> {
+    fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        RigidState::from_flat(&vector_len(name, obj, 4)?).or_py()
+    }
+    fn write(&self, out: &mut [f64]) {
+        self.write_flat(out).expect("length 4");
+    }
+}
+
+fn flat<'py, S: Flat<W>, const W: usize>(py: Python<'py>, x: &S) -> Bound<'py, PyArray1<f64>> {
+    let mut v = [0.0; W];
+    x.write(&mut v);
+    array1(py, &v)
+}
+
+macro_rules! arm_methods {
+    ($ty:ident, $state:ident, $width:literal, { $($extra:tt)* }) => {
+        #[pymethods]
+        impl $ty {
+            $($extra)*
+
+            /// State derivative `ẋ = f(x, u)`.
+            fn derivative<'py>(
+                &self,
+                py: Python<'py>,
+                state: &Bound<'py, PyAny>,
+                torque: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                let x = <$state<2> as Flat<$width>>::read("state", state)?;
+                let u = svector::<2>("torque", torque)?;
+                Ok(flat(py, &self.inner.derivative(&x, &u)))
+            }
+
+            /// One RK4 step of length `h` with `torque` held.
+            #[pyo3(signature = (state, torque, h, substeps = 1))]
+            fn step<'py>(
+                &self,
+                py: Python<'py>,
+                state: &Bound<'py, PyAny>,
+                torque: &Bound<'py, PyAny>,
+                h: f64,
+                substeps: usize,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                let mut x = <$state<2> as Flat<$width>>::read("state", state)?;
+                let u = svector::<2>("torque", torque)?;
+                rk4_hold(&self.inner, &mut x, &u, positive("h", h)?, substeps_checked(substeps)?);
+                Ok(flat(py, &x))
+            }
+
+            /// Simulate from `state0` under `torques` (T, 2), each held for `h`: states (T+1, W).
+            /// The whole run is in Rust with the GIL released.
+            #[pyo3(signature = (state0, torques, h, substeps = 1))]
+            fn simulate<'py>(
+                &self,
+                py: Python<'py>,
+                state0: &Bound<'py, PyAny>,
+                torques: &Bound<'py, PyAny>,
+                h: f64,
+                substeps: usize,
+            ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+                let x0 = <$state<2> as Flat<$width>>::read("state0", state0)?;
+                let (u, _) = matrix("torques", torques, 2)?;
+                let (h, substeps) = (positive("h", h)?, substeps_checked(substeps)?);
+                let arm = self.inner;
+                let out = py.detach(move || simulate_flat::<_, $width>(&arm, x0, &u, h, substeps));
+                array2(py, out, $width)
+            }
+
+            /// Mass matrix `M(θ)` (2, 2) of the links.
+            fn mass_matrix<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+                let m = self.mass(&svector::<2>("theta", theta)?);
+                array2(py, m.transpose().as_slice().to_vec(), 2)
+            }
+
+            /// Tip position `(x, y)`, m.
+            fn tip<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                Ok(array1(py, self.inner.chain().tip(&svector::<2>("theta", theta)?).as_slice()))
+            }
+
+            /// Tip Jacobian `∂(x, y)/∂θ` (2, 2).
+            fn jacobian<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+                let j = self.inner.chain().jacobian(&svector::<2>("theta", theta)?);
+                array2(py, j.transpose().as_slice().to_vec(), 2)
+            }
+
+            /// Total energy of `state`, J.
+            fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
+                Ok(self.inner.energy(&<$state<2> as Flat<$width>>::read("state", state)?))
+            }
+
+            /// The parameters as a dict (the `[arm]` section of an experiment config).
+            fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                let dict = to_python(py, self.inner.params())?;
+                dict.cast::<PyDict>()?.set_item("kind", self.kind())?;
+                Ok(dict)
+            }
+
+            fn __repr__(&self) -> String {
+                let p = self.inner.params();
+                format!(
+                    "{}(link_masses={:?}, tip_masses={:?}, lengths={:?}, motor_inertias={:?}, gravity={})",
+                    stringify!($ty).trim_start_matches("Py"),
+                    p.link_masses.as_slice(),
+                    p.tip_masses.as_slice(),
+                    p.lengths.as_slice(),
+                    p.motor_inertias.as_slice(),
+                    p.gravity
+                )
+            }
+        }
+    };
+}
+
+/// The planar two-link elastic-joint arm (Spong's model). State
+/// `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`.
+#[pyclass(name = "ElasticArm", module = "cram._cram", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyElasticArm {
+    pub inner: ElasticArm<2>,
+}
+
+impl PyElasticArm {
+    fn mass(&self, theta: &Vector2<f64>) -> nalgebra::Matrix2<f64> {
+        self.inner.chain().mass_matrix(theta)
+    }
+    fn kind(&self) -> &'static str {
+        "elastic"
+    }
+}
+
+arm_methods!(PyElasticArm, ElasticState, 8, {
+    #[new]
+    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, stiffness=None, damping=None, gravity=0.0))]
+    fn new(
+        link_masses: Option<&Bound<'_, PyAny>>,
+        tip_masses: Option<&Bound<'_, PyAny>>,
+        lengths: Option<&Bound<'_, PyAny>>,
+        motor_inertias: Option<&Bound<'_, PyAny>>,
+        stiffness: Option<&Bound<'_, PyAny>>,
+        damping: Option<&Bound<'_, PyAny>>,
+        gravity: f64,
+    ) -> PyResult<Self> {
+        let d = ElasticArmParams::<2>::default();
+        let params = ElasticArmParams {
+            link_masses: param("link_masses", link_masses, d.link_masses)?,
+            tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
+            lengths: param("lengths", lengths, d.lengths)?,
+            gravity,
+            motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
+            stiffness: param("stiffness", stiffness, d.stiffness)?,
+            damping: param("damping", damping, d.damping)?,
+        };
+        Ok(Self { inner: ElasticArm::new(params).or_py()? })
+    }
+
+    /// The paper's arm (Table I) with the joint damping of SPEC §1.
+    #[staticmethod]
+    fn paper() -> Self {
+        Self { inner: ElasticArm::paper() }
+    }
+
+    /// Build from a parameter dict (as returned by `params()`).
+    #[staticmethod]
+    fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let dict = params.cast::<PyDict>()?.copy()?;
+        let _ = dict.del_item("kind");
+        let p: ElasticArmParams<2> = crate::convert::from_python("arm", dict.as_any())?;
+        Ok(Self { inner: ElasticArm::new(p).or_py()? })
+    }
+
+    /// Elastic modes linearised about rest at `theta`: (frequencies in Hz, damping ratios).
+    fn modes<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let modes = self.inner.modes(&svector::<2>("theta", theta)?).or_py()?;
+        let f: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
+        let z: Vec<f64> = modes.iter().map(|m| m.damping_ratio).collect();
+        Ok((array1(py, &f), array1(py, &z)))
+    }
+});
+
+/// The rigid two-link arm of Section 2. State `(θ1, θ2, θ̇1, θ̇2)`.
+#[pyclass(name = "RigidArm", module = "cram._cram", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyRigidArm {
+    pub inner: RigidArm<2>,
+}
+
+impl PyRigidArm {
+    fn mass(&self, theta: &Vector2<f64>) -> nalgebra::Matrix2<f64> {
+        self.inner.mass_matrix(theta)
+    }
+    fn kind(&self) -> &'static str {
+        "rigid"
+    }
+}
+
+arm_methods!(PyRigidArm, RigidState, 4, {
+    #[new]
+    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, gravity=0.0))]
+    fn new(
+        link_masses: Option<&Bound<'_, PyAny>>,
+        tip_masses: Option<&Bound<'_, PyAny>>,
+        lengths: Option<&Bound<'_, PyAny>>,
+        motor_inertias: Option<&Bound<'_, PyAny>>,
+        gravity: f64,
+    ) -> PyResult<Self> {
+        let d = RigidArmParams::<2>::default();
+        let params = RigidArmParams {
+            link_masses: param("link_masses", link_masses, d.link_masses)?,
+            tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
+            lengths: param("lengths", lengths, d.lengths)?,
+            gravity,
+            motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
+        };
+        Ok(Self { inner: RigidArm::new(params).or_py()? })
+    }
+
+    /// The paper's arm (Table I) with stiff joints; the motor inertias add to M.
+    #[staticmethod]
+    fn paper() -> Self {
+        Self { inner: RigidArm::paper() }
+    }
+
+    /// Build from a parameter dict (as returned by `params()`).
+    #[staticmethod]
+    fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let dict = params.cast::<PyDict>()?.copy()?;
+        let _ = dict.del_item("kind");
+        let p: RigidArmParams<2> = crate::convert::from_python("arm", dict.as_any())?;
+        Ok(Self { inner: RigidArm::new(p).or_py()? })
+    }
+});

@@ -1,0 +1,215 @@
+//! `NativeLearner` and the experiment-config helpers. A learner owns its controller, runs one
+//! whole trial per call with the GIL released, and saves or restores checkpoints.
+
+use std::path::PathBuf;
+
+use cram_core::controller::{MotorPdConfig, NeuroadaptiveRigidConfig, Scheme};
+use cram_core::trial::{
+    AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig, TrialLog, TrialMetrics, TrialStatus,
+};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::convert::{array1, array2, from_python, to_python};
+use crate::errors::OrPyErr;
+
+/// The experiment config for a named preset: "A" … "E", "model_based", "pd", "rigid", "rigid_pd".
+#[pyfunction]
+pub fn default_config<'py>(py: Python<'py>, preset: &str) -> PyResult<Bound<'py, PyAny>> {
+    to_python(py, &preset_config(preset)?)
+}
+
+fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
+    if let Some(scheme) = Scheme::from_label(preset) {
+        return Ok(ExperimentConfig::scheme(scheme));
+    }
+    let c = match preset {
+        "model_based" => ExperimentConfig::with_controller("model-based", ControllerConfig::ModelBased(Default::default())),
+        "pd" => ExperimentConfig::with_controller("PD", ControllerConfig::MotorPd(MotorPdConfig::default())),
+        "rigid" => ExperimentConfig {
+            name: "rigid".into(),
+            arm: ArmConfig::Rigid(Default::default()),
+            controller: ControllerConfig::RigidNeuroadaptive(NeuroadaptiveRigidConfig::default()),
+            ..Default::default()
+        },
+        "rigid_pd" => ExperimentConfig {
+            name: "rigid PD".into(),
+            arm: ArmConfig::Rigid(Default::default()),
+            controller: ControllerConfig::JointPd(Default::default()),
+            ..Default::default()
+        },
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "unknown preset `{other}`: expected A, B, C, D, E, model_based, pd, rigid or rigid_pd"
+            )))
+        }
+    };
+    Ok(c)
+}
+
+/// Parse experiment TOML into a config dict (every default filled in). Errors name the line
+/// and the field.
+#[pyfunction]
+pub fn config_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    let c = ExperimentConfig::from_toml(text).or_py()?;
+    to_python(py, &c)
+}
+
+/// Write a config dict as TOML.
+#[pyfunction]
+pub fn config_to_toml(config: &Bound<'_, PyAny>) -> PyResult<String> {
+    let c: ExperimentConfig = from_python("experiment config", config)?;
+    Ok(c.to_toml())
+}
+
+/// Fill in defaults and check a config dict; returns the complete dict.
+#[pyfunction]
+pub fn normalize_config<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let c: ExperimentConfig = from_python("experiment config", config)?;
+    c.validate().or_py()?;
+    to_python(py, &c)
+}
+
+fn metrics_dict<'py>(py: Python<'py>, m: &TrialMetrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("status", m.status.label())?;
+    d.set_item("message", m.status.message())?;
+    d.set_item(
+        "status_time",
+        match m.status {
+            TrialStatus::Completed => None,
+            TrialStatus::Diverged { time, .. } | TrialStatus::Failed { time, .. } => Some(time),
+        },
+    )?;
+    d.set_item("steps", m.steps)?;
+    d.set_item("rms_tip_error", m.rms_tip_error)?;
+    d.set_item("peak_tip_error", m.peak_tip_error)?;
+    d.set_item("rms_tip_velocity_error", m.rms_tip_velocity_error)?;
+    d.set_item("residual_vibration", m.residual_vibration)?;
+    d.set_item("hold_rms_tip_error", m.hold_rms_tip_error)?;
+    d.set_item("rms_torque", m.rms_torque)?;
+    d.set_item("rms_torque_increment", m.rms_torque_increment)?;
+    d.set_item("peak_torque", m.peak_torque)?;
+    d.set_item("stored_cells", m.stored_cells)?;
+    d.set_item("weight_norm", m.weight_norm)?;
+    Ok(d)
+}
+
+fn log_dict(py: Python<'_>, log: TrialLog) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    let n = log.joints;
+    d.set_item("t", array1(py, &log.t))?;
+    for (name, v, w) in [
+        ("theta", log.theta, n),
+        ("theta_dot", log.theta_dot, n),
+        ("phi", log.phi, n),
+        ("phi_dot", log.phi_dot, n),
+        ("theta_d", log.theta_d, n),
+        ("theta_dot_d", log.theta_dot_d, n),
+        ("theta_ddot_d", log.theta_ddot_d, n),
+        ("tip", log.tip, 2),
+        ("tip_d", log.tip_d, 2),
+        ("tip_velocity", log.tip_velocity, 2),
+        ("tip_velocity_d", log.tip_velocity_d, 2),
+        ("torque", log.torque, n),
+        ("z_norm", log.z_norm, 3),
+        ("r_norm", log.r_norm, 3),
+    ] {
+        d.set_item(name, array2(py, v, w)?)?;
+    }
+    Ok(d)
+}
+
+/// A learner: arm, trajectory and controller of one experiment, with what it has learned.
+#[pyclass(name = "NativeLearner", module = "cram._cram")]
+pub struct PyLearner {
+    config: ExperimentConfig,
+    inner: AnyLearner,
+}
+
+#[pymethods]
+impl PyLearner {
+    /// Build from an experiment config dict (missing fields take the paper's defaults).
+    #[new]
+    fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let config: ExperimentConfig = from_python("experiment config", config)?;
+        let inner = config.build().or_py()?;
+        Ok(Self { config, inner })
+    }
+
+    /// Run one whole trial in Rust with the GIL released. Returns the trial's metrics and,
+    /// with `log=True`, its time series as NumPy arrays (allocated once, before the trial).
+    #[pyo3(signature = (log = false))]
+    fn run_trial<'py>(&mut self, py: Python<'py>, log: bool) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
+        let mut buffer = log.then(|| self.inner.new_log());
+        let inner = &mut self.inner;
+        let metrics = py.detach(|| inner.run_trial(buffer.as_mut()));
+        let metrics = metrics_dict(py, &metrics)?;
+        let log = match buffer {
+            Some(mut b) => {
+                b.truncate_to_len();
+                Some(log_dict(py, b)?)
+            }
+            None => None,
+        };
+        Ok((metrics, log))
+    }
+
+    /// The complete experiment config.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.config)
+    }
+
+    /// The experiment config as TOML.
+    fn config_toml(&self) -> String {
+        self.config.to_toml()
+    }
+
+    /// Trials run so far.
+    #[getter]
+    fn trials_run(&self) -> usize {
+        self.inner.trials_run()
+    }
+
+    /// Cells stored over all networks.
+    #[getter]
+    fn stored_cells(&self) -> usize {
+        self.inner.stored_cells()
+    }
+
+    /// Norm of all weights.
+    #[getter]
+    fn weight_norm(&self) -> f64 {
+        self.inner.weight_norm()
+    }
+
+    /// Metrics of every trial so far, oldest first.
+    fn history<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let items = self.inner.history().iter().map(|m| metrics_dict(py, m)).collect::<PyResult<Vec<_>>>()?;
+        PyList::new(py, items)
+    }
+
+    /// Save a checkpoint (config, networks, controller memory, history) atomically.
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let bytes = self.inner.checkpoint_bytes(&self.config);
+        py.detach(|| cram_core::container::write_atomic(&path, &bytes)).or_py()
+    }
+
+    /// Restore a learner from a checkpoint.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let (config, inner) = py.detach(|| AnyLearner::load(&path)).or_py()?;
+        Ok(Self { config, inner })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "NativeLearner(name={:?}, controller={}, trials_run={})",
+            self.config.name,
+            self.config.controller.kind(),
+            self.inner.trials_run()
+        )
+    }
+}
+

@@ -1,0 +1,167 @@
+"""The learner: an arm, a task and a controller, run for trials with learning carried over.
+
+Each trial runs whole in Rust with the GIL released, so learners in several Python threads
+run in parallel; Python only loops over trials (for progress, interrupts and logs).
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from . import _cram
+from .controllers import Controller, ElasticController
+from .progress import Progress
+from .results import Results, TrialLog, keep_set
+from .tasks import CatchingTask, Task
+
+ArmType = Any  # _cram.ElasticArm | _cram.RigidArm
+
+
+class Learner:
+    """Runs learning trials of one experiment.
+
+    >>> learner = Learner(ElasticArm.paper(), CatchingTask.paper(), ElasticController.paper("E"))
+    >>> result = learner.run(trials=100, progress=True, keep=[1, 100])
+    >>> result.rms_tip_error[-1]
+    """
+
+    def __init__(
+        self,
+        arm: ArmType | None = None,
+        task: Task | None = None,
+        controller: Controller | None = None,
+        *,
+        trial: dict[str, Any] | None = None,
+        name: str | None = None,
+    ):
+        controller = controller or ElasticController.paper("E")
+        arm = arm if arm is not None else (_cram.RigidArm.paper() if controller.arm_kind == "rigid" else _cram.ElasticArm.paper())
+        task = task or CatchingTask.paper()
+        config = {
+            "name": name or controller.name,
+            "arm": arm.params(),
+            "trajectory": task.config(),
+            "controller": copy.deepcopy(controller.config),
+            "trial": dict(trial or {}),
+        }
+        self._native = _cram.NativeLearner(config)
+
+    @classmethod
+    def from_config(cls, config: dict[str, Any]) -> Learner:
+        """A learner for an experiment config dict (see :class:`cram.ExperimentConfig`)."""
+        self = cls.__new__(cls)
+        self._native = _cram.NativeLearner(dict(config))
+        return self
+
+    @classmethod
+    def _wrap(cls, native: _cram.NativeLearner) -> Learner:
+        self = cls.__new__(cls)
+        self._native = native
+        return self
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return str(self.config()["name"])
+
+    def config(self) -> dict[str, Any]:
+        """The complete experiment config (every default filled in)."""
+        return self._native.config()
+
+    @property
+    def trials_run(self) -> int:
+        return self._native.trials_run
+
+    @property
+    def stored_cells(self) -> int:
+        return self._native.stored_cells
+
+    @property
+    def weight_norm(self) -> float:
+        return self._native.weight_norm
+
+    def history(self) -> list[dict[str, Any]]:
+        """Metrics of every trial run so far."""
+        return self._native.history()
+
+    def results(self, logs: dict[int, TrialLog] | None = None, interrupted: bool = False) -> Results:
+        """Results over every trial run so far."""
+        return Results.from_history(self.name, self.config(), self.history(), logs, interrupted)
+
+    # -- running ---------------------------------------------------------------------------
+    def run_trial(self, log: bool = False) -> tuple[dict[str, Any], TrialLog | None]:
+        """Run one trial; with ``log=True`` also return its time series."""
+        metrics, arrays = self._native.run_trial(log)
+        return metrics, (TrialLog(self.trials_run, arrays) if arrays is not None else None)
+
+    def run(
+        self,
+        trials: int = 100,
+        *,
+        progress: bool | Progress = False,
+        keep: Iterable[int] | None = (1, -1),
+        stop: threading.Event | None = None,
+        stop_on_divergence: bool = True,
+    ) -> Results:
+        """Run ``trials`` more trials and return the results of every trial run so far.
+
+        ``keep`` lists trial numbers whose time series to keep (1-based over this learner's
+        whole life; negative counts back from the last trial of this call). Ctrl-C, or
+        setting ``stop``, ends the run after the trial in progress; the finished trials are
+        kept and the result says ``interrupted=True``. A diverged trial ends the run too
+        unless ``stop_on_divergence=False``.
+        """
+        if isinstance(trials, bool) or not isinstance(trials, int) or trials < 0:
+            raise ValueError(f"`trials` must be a non-negative integer, got {trials!r}")
+        first = self.trials_run + 1
+        last = self.trials_run + trials
+        wanted = keep_set(keep, first, last)
+        board: Progress | None
+        if isinstance(progress, Progress):
+            board = progress
+        elif progress:
+            board = Progress({self.name: last})
+        else:
+            board = None
+        logs: dict[int, TrialLog] = {}
+        interrupted = False
+        try:
+            for k in range(first, last + 1):
+                if stop is not None and stop.is_set():
+                    interrupted = True
+                    break
+                metrics, log = self.run_trial(log=k in wanted)
+                if log is not None:
+                    logs[k] = log
+                if board is not None:
+                    board.update(self.name, k, metrics["rms_tip_error"])
+                if metrics["status"] != "completed" and stop_on_divergence:
+                    break
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            if board is not None and not isinstance(progress, Progress):
+                board.close()
+        return self.results(logs, interrupted)
+
+    # -- checkpoints -----------------------------------------------------------------------
+    def save(self, path: str | Path) -> None:
+        """Write a checkpoint atomically: config, networks (cells, weights, centres),
+        controller memory and the metrics of every trial. Resuming from it gives results
+        bitwise identical to never having stopped."""
+        self._native.save(str(path))
+
+    @classmethod
+    def load(cls, path: str | Path) -> Learner:
+        """Restore a learner saved with :meth:`save`."""
+        return cls._wrap(_cram.NativeLearner.load(str(path)))
+
+    def __repr__(self) -> str:
+        return f"Learner(name={self.name!r}, trials_run={self.trials_run}, stored_cells={self.stored_cells})"
+
+
+__all__ = ["Learner"]

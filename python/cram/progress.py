@@ -1,0 +1,61 @@
+"""A dependency-free progress display for trial runs: one line on a terminal, updated in
+place; plain lines every few seconds when stderr is not a terminal."""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import TextIO
+
+
+class Progress:
+    """Progress of several named jobs, each with a total, shown on one line."""
+
+    def __init__(self, totals: dict[str, int], stream: TextIO | None = None, enabled: bool = True):
+        self.totals = dict(totals)
+        self.done = {name: 0 for name in totals}
+        self.last_value: dict[str, float] = {}
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.started = time.perf_counter()
+        self._last_print = 0.0
+        self._lock = threading.Lock()
+
+    def update(self, name: str, done: int, value: float | None = None) -> None:
+        with self._lock:
+            self.done[name] = done
+            if value is not None:
+                self.last_value[name] = value
+            self._render(force=False)
+
+    def _line(self) -> str:
+        parts = []
+        for name, total in self.totals.items():
+            d = self.done[name]
+            v = self.last_value.get(name)
+            err = f" {v * 1e3:.3g}mm" if v is not None else ""
+            parts.append(f"{name} {d}/{total}{err}")
+        return f"[{time.perf_counter() - self.started:6.1f}s] " + " | ".join(parts)
+
+    def _render(self, force: bool) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if self.tty:
+            if force or now - self._last_print > 0.1:
+                self.stream.write("\r" + self._line()[:200] + "\x1b[K")
+                self.stream.flush()
+                self._last_print = now
+        elif force or now - self._last_print > 5.0:
+            self.stream.write(self._line() + "\n")
+            self.stream.flush()
+            self._last_print = now
+
+    def close(self) -> None:
+        with self._lock:
+            self._render(force=True)
+            if self.enabled and self.tty:
+                self.stream.write("\n")
+                self.stream.flush()

@@ -1,0 +1,203 @@
+"""Results of learning trials: per-trial metrics as arrays, and the logs of kept trials."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Per-trial metrics, in the order the native learner reports them.
+METRICS = (
+    "rms_tip_error",
+    "peak_tip_error",
+    "rms_tip_velocity_error",
+    "residual_vibration",
+    "hold_rms_tip_error",
+    "rms_torque",
+    "rms_torque_increment",
+    "peak_torque",
+    "stored_cells",
+    "weight_norm",
+    "steps",
+)
+
+#: Units of each metric, for tables and axis labels.
+UNITS = {
+    "rms_tip_error": "m",
+    "peak_tip_error": "m",
+    "rms_tip_velocity_error": "m/s",
+    "residual_vibration": "m/s",
+    "hold_rms_tip_error": "m",
+    "rms_torque": "N·m",
+    "rms_torque_increment": "N·m",
+    "peak_torque": "N·m",
+    "stored_cells": "cells",
+    "weight_norm": "",
+    "steps": "periods",
+}
+
+LOG_FIELDS = (
+    "t",
+    "theta",
+    "theta_dot",
+    "phi",
+    "phi_dot",
+    "theta_d",
+    "theta_dot_d",
+    "theta_ddot_d",
+    "tip",
+    "tip_d",
+    "tip_velocity",
+    "tip_velocity_d",
+    "torque",
+    "z_norm",
+    "r_norm",
+)
+
+
+@dataclass(frozen=True)
+class TrialLog:
+    """Time series of one trial: ``t`` (T,), per-joint arrays (T, 2), tip arrays (T, 2),
+    ``z_norm`` and ``r_norm`` (T, 3)."""
+
+    trial: int
+    arrays: dict[str, np.ndarray]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        arrays = self.__dict__.get("arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(name)
+
+    @property
+    def tip_error(self) -> np.ndarray:
+        """Cartesian tip position error (T, 2), m."""
+        return self.arrays["tip"] - self.arrays["tip_d"]
+
+    def __len__(self) -> int:
+        return len(self.arrays["t"])
+
+
+@dataclass
+class Results:
+    """Metrics of trials ``1 … n`` of one learner, and logs of the kept trials.
+
+    Every metric is an attribute holding an array of shape ``(n,)``:
+    ``results.rms_tip_error[k - 1]`` is trial k's RMS tip error in metres.
+    """
+
+    name: str
+    config: dict[str, Any]
+    metrics: dict[str, np.ndarray]
+    status: list[str]
+    messages: list[str | None]
+    logs: dict[int, TrialLog] = field(default_factory=dict)
+    interrupted: bool = False
+
+    @classmethod
+    def from_history(
+        cls,
+        name: str,
+        config: dict[str, Any],
+        history: list[dict[str, Any]],
+        logs: dict[int, TrialLog] | None = None,
+        interrupted: bool = False,
+    ) -> Results:
+        metrics = {
+            m: np.array([h[m] for h in history], dtype=np.int64 if m in ("stored_cells", "steps") else float)
+            for m in METRICS
+        }
+        return cls(
+            name=name,
+            config=config,
+            metrics=metrics,
+            status=[h["status"] for h in history],
+            messages=[h["message"] for h in history],
+            logs=dict(logs or {}),
+            interrupted=interrupted,
+        )
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        metrics = self.__dict__.get("metrics", {})
+        if name in metrics:
+            return metrics[name]
+        raise AttributeError(name)
+
+    @property
+    def trials(self) -> int:
+        """Number of trials."""
+        return len(self.status)
+
+    @property
+    def diverged(self) -> bool:
+        """Whether any trial diverged or failed."""
+        return any(s != "completed" for s in self.status)
+
+    def trial(self, k: int) -> TrialLog:
+        """The log of trial ``k`` (1-based; negative counts from the end). Only kept trials
+        have logs: pass ``keep=[…]`` to :meth:`cram.Learner.run`."""
+        if k < 0:
+            k = self.trials + 1 + k
+        if k not in self.logs:
+            kept = sorted(self.logs) or "none"
+            raise KeyError(f"trial {k} was not kept (kept: {kept}); pass keep=[{k}] to Learner.run")
+        return self.logs[k]
+
+    def at(self, k: int) -> dict[str, float]:
+        """Every metric of trial ``k`` (1-based; negative counts from the end)."""
+        i = k - 1 if k > 0 else self.trials + k
+        if not 0 <= i < self.trials:
+            raise IndexError(f"trial {k} out of range 1..{self.trials}")
+        row: dict[str, Any] = {m: self.metrics[m][i].item() for m in METRICS}
+        row["status"] = self.status[i]
+        return row
+
+    # -- persistence -----------------------------------------------------------------------
+    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
+        """Flat arrays for ``np.savez``: metrics, status and every kept log."""
+        out = {f"{prefix}{m}": v for m, v in self.metrics.items()}
+        out[f"{prefix}status"] = np.array(self.status)
+        for k, log in self.logs.items():
+            for f, v in log.arrays.items():
+                out[f"{prefix}trial{k}/{f}"] = v
+        return out
+
+    def save(self, path: str | Path) -> None:
+        """Write ``results.npz``-style file of this one result."""
+        np.savez_compressed(path, **self.to_arrays())
+
+
+def from_arrays(name: str, arrays: dict[str, np.ndarray], config: dict[str, Any] | None = None) -> Results:
+    """Rebuild :class:`Results` from :meth:`Results.to_arrays` output (without prefix)."""
+    metrics = {m: np.asarray(arrays[m]) for m in METRICS}
+    status = [str(s) for s in arrays["status"]]
+    logs: dict[int, dict[str, np.ndarray]] = {}
+    for key, v in arrays.items():
+        if key.startswith("trial") and "/" in key:
+            head, f = key.split("/", 1)
+            logs.setdefault(int(head[5:]), {})[f] = np.asarray(v)
+    return Results(
+        name=name,
+        config=config or {},
+        metrics=metrics,
+        status=status,
+        messages=[None] * len(status),
+        logs={k: TrialLog(k, a) for k, a in logs.items()},
+    )
+
+
+def keep_set(keep: Iterable[int] | None, first: int, last: int) -> set[int]:
+    """Absolute trial numbers to log, from ``keep`` (1-based; negative counts back from ``last``)."""
+    out = set()
+    for k in keep or ():
+        k = int(k)
+        k = last + 1 + k if k < 0 else k
+        if first <= k <= last:
+            out.add(k)
+    return out
+
+
+__all__ = ["Results", "TrialLog", "METRICS", "UNITS", "LOG_FIELDS", "from_arrays"]
