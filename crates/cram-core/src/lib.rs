@@ -16,6 +16,7 @@
 //! hot loop works on static-size `nalgebra` types; the paper's two-link arm is the default.
 
 pub mod integrator;
+pub mod network;
 pub mod plant;
 pub mod validate;
 

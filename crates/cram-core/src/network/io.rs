@@ -1,0 +1,246 @@
+//! Serialization of a [`Cram`] network: `serde` for embedding in checkpoints, and a
+//! versioned, checksummed binary file format for [`Cram::save`] / [`Cram::load`].
+//!
+//! # What is stored
+//! The configuration and, for every cell in creation order, its layer, integer coordinates,
+//! weights and RBF centre (the fields `config`, `layers`, `coords`, `weights`, `centres`, the
+//! last three flattened cell-major). The hash table is not stored: it is rebuilt on load, and
+//! the lengths, layers, finiteness and uniqueness of the keys are validated. Cell ids, and so
+//! the outputs, are reproduced exactly (bitwise, with a bit-exact format such as postcard).
+//!
+//! # File format, version 1
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `b"CRAMNET\0"` |
+//! | 4 | format version, `u32` little-endian (`1`) |
+//! | 8 | payload length `P`, `u64` little-endian |
+//! | P | payload: the postcard encoding of the stored fields above |
+//! | 8 | checksum: FNV-1a 64 of the payload, `u64` little-endian |
+//!
+//! FNV-1a 64: `h = 0xcbf29ce484222325`; for each byte `h = (h ^ byte) · 0x100000001b3`
+//! (wrapping). Decoding checks, in order, the magic, the version, the length (truncation or
+//! trailing bytes), the checksum, then the payload's contents, and names the first problem in
+//! a [`NetworkError::Format`].
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use super::memory::Memory;
+use super::{Cram, CramConfig, NetworkError};
+
+/// The file magic.
+pub const MAGIC: [u8; 8] = *b"CRAMNET\0";
+/// The file format version written by this build (and the only one it reads).
+pub const FORMAT_VERSION: u32 = 1;
+/// Bytes before the payload: magic, version, payload length.
+pub const HEADER_LEN: usize = 8 + 4 + 8;
+/// Bytes after the payload: the checksum.
+pub const TRAILER_LEN: usize = 8;
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
+
+/// FNV-1a 64-bit hash of `bytes` (the file checksum).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(FNV_OFFSET, |h, &b| (h ^ u64::from(b)).wrapping_mul(FNV_PRIME))
+}
+
+/// The stored fields, borrowed for serializing.
+#[derive(Serialize)]
+#[serde(rename = "Cram")]
+struct RawRef<'a> {
+    config: &'a CramConfig,
+    layers: &'a [u32],
+    coords: &'a [i64],
+    weights: &'a [f64],
+    centres: &'a [f64],
+}
+
+/// The stored fields, owned, as deserialized (then validated by [`Cram::from_raw`]).
+#[derive(Deserialize)]
+#[serde(rename = "Cram", deny_unknown_fields)]
+struct Raw {
+    config: CramConfig,
+    layers: Vec<u32>,
+    coords: Vec<i64>,
+    weights: Vec<f64>,
+    centres: Vec<f64>,
+}
+
+impl Cram {
+    fn raw(&self) -> RawRef<'_> {
+        RawRef {
+            config: &self.config,
+            layers: self.mem.layers(),
+            coords: self.mem.all_coords(),
+            weights: &self.mem.weights,
+            centres: &self.mem.centres,
+        }
+    }
+
+    /// Rebuild a network from stored fields, validating everything.
+    fn from_raw(raw: Raw) -> Result<Self, NetworkError> {
+        let Raw { config, layers, coords, weights, centres } = raw;
+        config.validate()?;
+        let n = layers.len();
+        if n > config.max_cells {
+            return Err(NetworkError::Format(format!("{n} cells stored but max_cells = {}", config.max_cells)));
+        }
+        let (d, o, s) = (config.index_dim, config.outputs, config.state_dim);
+        for (field, len, stride) in
+            [("coords", coords.len(), d), ("weights", weights.len(), o), ("centres", centres.len(), s)]
+        {
+            if len != n * stride {
+                return Err(NetworkError::Dimension { field, expected: n * stride, actual: len });
+            }
+        }
+        if let Some(j) = layers.iter().find(|&&j| j as usize >= config.layers) {
+            return Err(NetworkError::Format(format!("cell layer {j} >= layers = {}", config.layers)));
+        }
+        if !weights.iter().all(|w| w.is_finite()) {
+            return Err(NetworkError::Format("non-finite weight".into()));
+        }
+        if !centres.iter().all(|c| c.is_finite()) {
+            return Err(NetworkError::Format("non-finite centre".into()));
+        }
+        let reserve = config.reserve_cells.max(n);
+        let mut net = Cram::with_reserve(config, reserve)?;
+        let mem: &mut Memory = &mut net.mem;
+        for (id, &layer) in layers.iter().enumerate() {
+            mem.push_cell(
+                layer as usize,
+                &coords[id * d..(id + 1) * d],
+                &weights[id * o..(id + 1) * o],
+                &centres[id * s..(id + 1) * s],
+            )
+            .map_err(NetworkError::Format)?;
+        }
+        Ok(net)
+    }
+
+    /// The network as a version-1 file image (see the [module docs](self)).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let payload = postcard::to_stdvec(&self.raw()).expect("postcard encoding into a Vec cannot fail");
+        let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len() + TRAILER_LEN);
+        bytes.extend_from_slice(&MAGIC);
+        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        bytes.extend_from_slice(&fnv1a64(&payload).to_le_bytes());
+        bytes
+    }
+
+    /// Decode a file image written by [`to_bytes`](Self::to_bytes). Any problem (bad magic,
+    /// unsupported version, truncated or over-long data, checksum mismatch, invalid contents)
+    /// is a [`NetworkError::Format`] naming it.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, NetworkError> {
+        let format = |msg: String| Err(NetworkError::Format(msg));
+        if bytes.len() < MAGIC.len() {
+            return format(format!("truncated: {} bytes, shorter than the {}-byte magic", bytes.len(), MAGIC.len()));
+        }
+        if bytes[..8] != MAGIC {
+            return format(format!("bad magic {:?}: not a CRAM network file", &bytes[..8]));
+        }
+        if bytes.len() < HEADER_LEN {
+            return format(format!("truncated: {} bytes, shorter than the {HEADER_LEN}-byte header", bytes.len()));
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != FORMAT_VERSION {
+            return format(format!("unsupported format version {version} (this build reads version {FORMAT_VERSION})"));
+        }
+        let declared = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+        let available = (bytes.len() - HEADER_LEN) as u64;
+        let needed = declared.checked_add(TRAILER_LEN as u64);
+        match needed {
+            Some(needed) if needed == available => {}
+            Some(needed) if needed > available => {
+                return format(format!(
+                    "truncated: header declares a {declared}-byte payload plus {TRAILER_LEN}-byte checksum, \
+                     only {available} bytes follow"
+                ))
+            }
+            Some(needed) => {
+                return format(format!(
+                    "{} trailing bytes after the {declared}-byte payload and checksum",
+                    available - needed
+                ))
+            }
+            None => return format(format!("truncated: header declares an impossible payload of {declared} bytes")),
+        }
+        let payload = &bytes[HEADER_LEN..HEADER_LEN + declared as usize];
+        let stored = u64::from_le_bytes(bytes[HEADER_LEN + payload.len()..].try_into().expect("8 bytes"));
+        let computed = fnv1a64(payload);
+        if stored != computed {
+            return format(format!(
+                "checksum mismatch: stored {stored:#018x}, computed {computed:#018x} (corrupted file)"
+            ));
+        }
+        let raw: Raw = match postcard::from_bytes(payload) {
+            Ok(raw) => raw,
+            Err(e) => return format(format!("payload does not decode: {e}")),
+        };
+        Cram::from_raw(raw).map_err(|e| match e {
+            NetworkError::Format(m) => NetworkError::Format(format!("invalid network data: {m}")),
+            e => NetworkError::Format(format!("invalid network data: {e}")),
+        })
+    }
+
+    /// Write the network to `path` atomically: the image is written to a temporary file in
+    /// the same directory, flushed to disk (`fsync`), then renamed over `path` (and the
+    /// directory synced, best effort). A crash leaves either the old file or the new one.
+    pub fn save(&self, path: &Path) -> Result<(), NetworkError> {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let io = |what: &str, p: &Path, e: std::io::Error| NetworkError::Io(format!("{what} {}: {e}", p.display()));
+        let name = path
+            .file_name()
+            .ok_or_else(|| NetworkError::Io(format!("{} has no file name", path.display())))?
+            .to_string_lossy()
+            .into_owned();
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let tmp = dir.join(format!(".{name}.tmp-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
+        let bytes = self.to_bytes();
+        let write = || -> Result<(), NetworkError> {
+            let mut file = fs::File::create(&tmp).map_err(|e| io("cannot create", &tmp, e))?;
+            file.write_all(&bytes).map_err(|e| io("cannot write", &tmp, e))?;
+            file.sync_all().map_err(|e| io("cannot sync", &tmp, e))?;
+            drop(file);
+            fs::rename(&tmp, path).map_err(|e| io("cannot rename temporary file to", path, e))
+        };
+        if let Err(e) = write() {
+            let _ = fs::remove_file(&tmp);
+            return Err(e);
+        }
+        // Make the rename durable; not all platforms can open a directory, so best effort.
+        if let Ok(d) = fs::File::open(&dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+
+    /// Read a network written by [`save`](Self::save) (or any [`to_bytes`](Self::to_bytes)
+    /// image). I/O failures are [`NetworkError::Io`], bad contents [`NetworkError::Format`].
+    pub fn load(path: &Path) -> Result<Self, NetworkError> {
+        let bytes = fs::read(path).map_err(|e| NetworkError::Io(format!("cannot read {}: {e}", path.display())))?;
+        Self::from_bytes(&bytes)
+    }
+}
+
+impl Serialize for Cram {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.raw().serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for Cram {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let raw = Raw::deserialize(deserializer)?;
+        Cram::from_raw(raw).map_err(serde::de::Error::custom)
+    }
+}

@@ -1,0 +1,521 @@
+//! The CRAM network (CMAC-RBF Associative Memory, Section 4 of the paper, `SPEC.md` §2).
+//!
+//! # Structure
+//! One CMAC of `L` layers (default 25) indexed by the *index* input `v` (`index_dim`
+//! components; in the controllers `(θ_d, θ̇_d, θ̈_d)`). Layer `j` is displaced by an offset
+//! vector ([`OffsetScheme`]); with
+//!
+//! ```text
+//! s_i = v_i / cell_size_i + offset_{j,i},   k_i = floor(s_i),   h_i = s_i − k_i ∈ [0, 1)
+//! ```
+//!
+//! the active cell of layer `j` is the one with integer coordinates `k = (k_1, …, k_d)`, and
+//! `h` is the normalised position of `v` inside it. Each cell has
+//! - the spline factor `f_j = Π_i h_i²(1 − h_i)²` (eq. 95, [`spline_factor`]);
+//! - an RBF centre `c_j` over the *state* input `x` (`state_dim` components), giving the CRAM
+//!   basis `F_j = f_j · exp(−‖x − c_j‖² / (2σ_s²))` (eq. 96), or `F_j = f_j` with
+//!   [`BasisKind::Cmac`];
+//! - one weight per output (eq. 97).
+//!
+//! The output is `y_k = Σ_j F̄_j w_{j,k}` with the normalised basis `F̄_j = F_j / Σ_l F_l`.
+//!
+//! # Normalisation guard
+//! `F̄` is finite, in `[0, 1]` and sums to 1 for every finite input. The RBF factor is computed
+//! as `exp(−(d_j² − d_min²) / (2σ²))`, `d_min²` being the smallest squared distance among the
+//! active cells with a nonzero spline factor (identical after normalisation; the nearest such
+//! cell gets exactly 1, so a state far from every centre cannot underflow the sum). If the sum
+//! is still zero or not a normal number, the spline-only normalisation `f_j / Σ f_l` is used;
+//! if that is zero too (e.g. `h` exactly 0 in some input of every layer), the basis is uniform
+//! `1 / L`.
+//!
+//! # Centres and evaluation sites
+//! A cell's centre is set to the current state each time the cell is *entered* at an
+//! evaluation [`Site`]: the site remembers the previous active cell of every layer, and a layer
+//! whose active cell differs from it (or a fresh or [reset](Site::reset) site, or a new cell)
+//! moves that cell's centre to `x`. Two sites over one memory — the controller's `Γ` indexed by
+//! the desired trajectory and `Γ'` indexed by the actual state — keep separate histories.
+//!
+//! # Memory
+//! Sparse: a cell exists once touched, keyed by `(layer, k)` in an open-addressing hash table
+//! with a fixed, documented hash ([`Cram::key_hash`]); the per-evaluation cost is that of the
+//! `L` active cells whatever the number of stored cells. See [`CramConfig::max_cells`] and
+//! [`CramConfig::reserve_cells`] for the capacity limit and preallocation.
+//!
+//! # Files
+//! [`Cram::save`] / [`Cram::load`] use a versioned, checksummed format (see [`io`]); `Cram` is
+//! also `serde` (config, cell keys, weights and centres; the table is rebuilt on load).
+
+mod basis;
+mod config;
+pub mod io;
+mod memory;
+
+use serde::{Deserialize, Serialize};
+
+pub use basis::spline_factor;
+pub use config::{
+    BasisKind, CramConfig, LeakTarget, OffsetScheme, DEFAULT_LAYERS, DEFAULT_MAX_CELLS, DEFAULT_RESERVE_CELLS,
+    DEFAULT_SIGMA, MAX_CELLS_LIMIT, MAX_LAYERS,
+};
+pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
+
+use basis::{floor_i64, normalise_cram, normalise_spline};
+use memory::Memory;
+
+/// The "no cell" marker in a [`Site`]'s per-layer cell lists.
+pub const NO_CELL: u32 = u32::MAX;
+
+/// Largest accepted `|v_i / cell_size_i|` (2^40 cells from the origin): beyond it the position
+/// inside a cell has fewer than 12 significant bits, so [`Cram::evaluate`] refuses the input
+/// with [`NetworkError::OutOfRange`] rather than compute a meaningless basis.
+pub const INDEX_LIMIT: f64 = (1u64 << 40) as f64;
+
+/// Why a network could not be built, evaluated, saved or loaded.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NetworkError {
+    /// A configuration field is out of range.
+    #[error("invalid network config `{field}`: {reason}")]
+    Config {
+        /// The offending field.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An input slice (or a config vector, or a site) has the wrong length.
+    #[error("`{field}` must have length {expected}, got {actual}")]
+    Dimension {
+        /// The offending input.
+        field: &'static str,
+        /// The length the network was built for.
+        expected: usize,
+        /// The length given.
+        actual: usize,
+    },
+    /// An input contains NaN or an infinity.
+    #[error("`{field}` contains a non-finite value")]
+    NonFinite {
+        /// The offending input (`"index"` or `"state"`).
+        field: &'static str,
+    },
+    /// An index input is finite but so far out that it is `> INDEX_LIMIT` cells from the origin.
+    #[error("`{field}` component {component} = {value} is out of range (|value| must be <= {limit})")]
+    OutOfRange {
+        /// The offending input.
+        field: &'static str,
+        /// Which component.
+        component: usize,
+        /// Its value.
+        value: f64,
+        /// The largest accepted magnitude for this component (`INDEX_LIMIT · cell_size`).
+        limit: f64,
+    },
+    /// Creating one more cell would exceed `max_cells`.
+    #[error("CRAM memory full: max_cells = {max_cells} cells are stored")]
+    MemoryFull {
+        /// The configured capacity limit.
+        max_cells: usize,
+    },
+    /// A saved network could not be decoded: bad magic, unsupported version, truncated,
+    /// checksum mismatch, or inconsistent contents. The message says which.
+    #[error("CRAM network format error: {0}")]
+    Format(String),
+    /// Reading or writing a network file failed.
+    #[error("CRAM network I/O error: {0}")]
+    Io(String),
+}
+
+/// One evaluation site over a [`Cram`] memory: the previous active cell of every layer (which
+/// decides when a cell is *entered* and its centre moves), and the active cells and normalised
+/// basis of the last evaluation (which [`Cram::output`] and [`Cram::update`] use). All buffers
+/// are allocated at creation ([`Cram::new_site`]); a site belongs to the network that made it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Site {
+    /// Active cell per layer at the previous successful evaluation (`NO_CELL` = none).
+    previous: Vec<u32>,
+    /// Active cell per layer at the last evaluation.
+    cells: Vec<u32>,
+    /// Normalised basis `F̄_j` per layer at the last evaluation.
+    basis: Vec<f64>,
+    /// Whether the last evaluation succeeded (otherwise output is zero and update a no-op).
+    valid: bool,
+}
+
+impl Site {
+    fn new(layers: usize) -> Self {
+        Self { previous: vec![NO_CELL; layers], cells: vec![NO_CELL; layers], basis: vec![0.0; layers], valid: false }
+    }
+
+    /// The active cell of each layer at the last evaluation (`NO_CELL` before the first
+    /// successful one). `cells()[j]` is a cell of layer `j`.
+    pub fn cells(&self) -> &[u32] {
+        &self.cells
+    }
+
+    /// The normalised basis `F̄_j` of each layer at the last evaluation (zeros before the first
+    /// successful one).
+    pub fn basis(&self) -> &[f64] {
+        &self.basis
+    }
+
+    /// Whether the last evaluation succeeded, so that `cells` and `basis` are meaningful.
+    pub fn is_valid(&self) -> bool {
+        self.valid
+    }
+
+    /// Forget the previous cells (e.g. at the start of a trial): at the next evaluation every
+    /// active cell counts as entered and its centre moves to the state. The last evaluation's
+    /// cells and basis stay usable for output and update.
+    pub fn reset(&mut self) {
+        self.previous.fill(NO_CELL);
+    }
+}
+
+/// Per-call scratch buffers, allocated once. Not part of the network's value.
+#[derive(Clone, Debug)]
+struct Scratch {
+    /// `v_i / cell_size_i`.
+    scaled: Vec<f64>,
+    /// Integer coordinates of the current layer's cell.
+    coords: Vec<i64>,
+    /// Spline factor per layer.
+    spline: Vec<f64>,
+    /// Squared state distance per layer.
+    d2: Vec<f64>,
+    /// Leak target per output.
+    alpha: Vec<f64>,
+    /// Output, then gradient, for `learn`.
+    out: Vec<f64>,
+}
+
+impl PartialEq for Scratch {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// The CRAM network: configuration, precomputed layer offsets and the sparse cell memory.
+///
+/// `PartialEq` compares the configuration and the stored cells (keys, weights, centres, in
+/// creation order). `Serialize`/`Deserialize` write the configuration and the cells and
+/// rebuild the hash table (see [`io`]).
+#[derive(Clone, PartialEq)]
+pub struct Cram {
+    config: CramConfig,
+    /// `offsets[j·d + i] = offset_{j,i}`.
+    offsets: Vec<f64>,
+    /// `1 / (2σ²)`.
+    inv_two_sigma2: f64,
+    /// Whether the RBF factor is on (CRAM basis and `state_dim > 0`).
+    rbf: bool,
+    mem: Memory,
+    scratch: Scratch,
+}
+
+impl std::fmt::Debug for Cram {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Cram")
+            .field("config", &self.config)
+            .field("stored_cells", &self.mem.len())
+            .field("weight_norm", &self.weight_norm())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Cram {
+    /// An empty network (no stored cells) with `reserve_cells` cells preallocated.
+    pub fn new(config: CramConfig) -> Result<Self, NetworkError> {
+        let reserve = config.reserve_cells;
+        Self::with_reserve(config, reserve)
+    }
+
+    fn with_reserve(config: CramConfig, reserve: usize) -> Result<Self, NetworkError> {
+        config.validate()?;
+        let (l, d) = (config.layers, config.index_dim);
+        let offsets = (0..l).flat_map(|j| (0..d).map(move |i| config.offsets.offset(j, i, l))).collect();
+        let mem = Memory::new(d, config.state_dim, config.outputs, config.max_cells, reserve);
+        let scratch = Scratch {
+            scaled: vec![0.0; d],
+            coords: vec![0; d],
+            spline: vec![0.0; l],
+            d2: vec![0.0; l],
+            alpha: vec![0.0; config.outputs],
+            out: vec![0.0; config.outputs],
+        };
+        Ok(Self {
+            inv_two_sigma2: 1.0 / (2.0 * config.sigma * config.sigma),
+            rbf: config.basis == BasisKind::Cram && config.state_dim > 0,
+            offsets,
+            mem,
+            scratch,
+            config,
+        })
+    }
+
+    /// The configuration the network was built with.
+    pub fn config(&self) -> &CramConfig {
+        &self.config
+    }
+
+    /// A fresh evaluation site (no previous cells) for this network.
+    pub fn new_site(&self) -> Site {
+        Site::new(self.config.layers)
+    }
+
+    /// The offset of input `input` in layer `layer`, in units of a cell (precomputed from
+    /// [`OffsetScheme::offset`]).
+    pub fn offset(&self, layer: usize, input: usize) -> f64 {
+        self.offsets[layer * self.config.index_dim + input]
+    }
+
+    /// Find (or create) the active cell of every layer for `index`, move the centres of the
+    /// cells entered at this site to `state`, and write the cells and the normalised basis into
+    /// `site`.
+    ///
+    /// Errors, with nothing changed: wrong `index`/`state`/`site` length
+    /// ([`NetworkError::Dimension`]), NaN or infinite input ([`NetworkError::NonFinite`]), an
+    /// index component more than [`INDEX_LIMIT`] cells from the origin
+    /// ([`NetworkError::OutOfRange`]). [`NetworkError::MemoryFull`] is raised when a new cell
+    /// is needed and `max_cells` are stored; cells created and centres moved in the layers
+    /// before stay so, and the site is left invalid (output zero, update a no-op) with its
+    /// history unchanged.
+    ///
+    /// No allocation once the active cells exist (creating a cell beyond `reserve_cells` may).
+    pub fn evaluate(&mut self, site: &mut Site, index: &[f64], state: &[f64]) -> Result<(), NetworkError> {
+        let (l, d, n) = (self.config.layers, self.config.index_dim, self.config.state_dim);
+        if index.len() != d {
+            return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
+        }
+        if state.len() != n {
+            return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
+        }
+        for len in [site.previous.len(), site.cells.len(), site.basis.len()] {
+            if len != l {
+                return Err(NetworkError::Dimension { field: "site", expected: l, actual: len });
+            }
+        }
+        if !index.iter().all(|x| x.is_finite()) {
+            return Err(NetworkError::NonFinite { field: "index" });
+        }
+        if !state.iter().all(|x| x.is_finite()) {
+            return Err(NetworkError::NonFinite { field: "state" });
+        }
+        let Self { config, offsets, inv_two_sigma2, rbf, mem, scratch } = self;
+        for (i, ((s, &v), &c)) in scratch.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
+            *s = v / c;
+            if !(s.abs() <= INDEX_LIMIT) {
+                return Err(NetworkError::OutOfRange {
+                    field: "index",
+                    component: i,
+                    value: v,
+                    limit: INDEX_LIMIT * c,
+                });
+            }
+        }
+
+        site.valid = false;
+        let rbf = *rbf;
+        let layers = offsets
+            .chunks_exact(d)
+            .zip(site.cells.iter_mut().zip(&site.previous))
+            .zip(scratch.spline.iter_mut().zip(scratch.d2.iter_mut()));
+        for (j, ((offset, (cell, &previous)), (spline, d2))) in layers.enumerate() {
+            let mut f = 1.0;
+            for ((k, &s), &o) in scratch.coords.iter_mut().zip(&scratch.scaled).zip(offset) {
+                let s = s + o;
+                let ki = floor_i64(s);
+                let h = s - ki as f64;
+                let g = h * (1.0 - h);
+                f *= g * g;
+                *k = ki;
+            }
+            *spline = f;
+            let coords = &scratch.coords[..];
+            if mem.is_key(previous, j, coords) {
+                // Same cell as at this site's previous evaluation: not entered.
+                *cell = previous;
+                if rbf {
+                    *d2 = state.iter().zip(mem.centre(previous)).map(|(x, c)| (x - c) * (x - c)).sum();
+                }
+            } else {
+                let (id, created) = mem.find_or_insert(j, coords, state)?;
+                if !created {
+                    mem.centre_mut(id).copy_from_slice(state);
+                }
+                *cell = id;
+                *d2 = 0.0;
+            }
+        }
+        if rbf {
+            normalise_cram(&scratch.spline, &scratch.d2, *inv_two_sigma2, &mut site.basis);
+        } else {
+            normalise_spline(&scratch.spline, &mut site.basis);
+        }
+        site.previous.copy_from_slice(&site.cells);
+        site.valid = true;
+        Ok(())
+    }
+
+    /// The network output `Γŵ` at the site's last evaluation, `y_k = Σ_j F̄_j w_{j,k}`, written
+    /// into `out` (zeros if the site has no valid evaluation). No allocation.
+    ///
+    /// # Panics
+    /// If `out.len() != outputs`, or the site comes from a different network.
+    pub fn output(&self, site: &Site, out: &mut [f64]) {
+        assert_eq!(out.len(), self.config.outputs, "`out` must have length `outputs`");
+        output_into(&self.mem, site, out);
+    }
+
+    /// The weight update over the site's active cells (eq. 88 of the paper, forward Euler):
+    /// for every active cell `j` and output `k`,
+    ///
+    /// ```text
+    /// w_{j,k} += dt · (F̄_j · gradient_k − leak · (w_{j,k} − α_k))
+    /// ```
+    ///
+    /// with `α_k = 0` ([`LeakTarget::Zero`], plain e-modification) or the mean over the site's
+    /// `L` active cells of `w_{·,k}` before the update ([`LeakTarget::ActiveMean`]). In the
+    /// controller `gradient = β Γᵀz`-style terms are passed per output, `leak = βν‖z‖`.
+    ///
+    /// Does nothing if the site has no valid evaluation, or if `leak`, `dt` or a gradient
+    /// component is not finite (so the weights are never poisoned by NaN). No allocation.
+    ///
+    /// # Panics
+    /// If `gradient.len() != outputs`, or the site comes from a different network.
+    pub fn update(&mut self, site: &Site, gradient: &[f64], leak: f64, target: LeakTarget, dt: f64) {
+        assert_eq!(gradient.len(), self.config.outputs, "`gradient` must have length `outputs`");
+        update_cells(&mut self.mem, &mut self.scratch.alpha, site, gradient, leak, target, dt);
+    }
+
+    /// One LMS step toward `target` at the site's last evaluation, for using the network
+    /// standalone: [`update`](Self::update) with `gradient = rate · (target − output)`, no
+    /// leak and `dt = 1`. Does nothing on a non-finite `target` or `rate`. No allocation.
+    ///
+    /// # Panics
+    /// If `target.len() != outputs`, or the site comes from a different network.
+    pub fn learn(&mut self, site: &Site, target: &[f64], rate: f64) {
+        assert_eq!(target.len(), self.config.outputs, "`target` must have length `outputs`");
+        let Self { mem, scratch, .. } = self;
+        output_into(mem, site, &mut scratch.out);
+        for (g, &t) in scratch.out.iter_mut().zip(target) {
+            *g = rate * (t - *g);
+        }
+        update_cells(mem, &mut scratch.alpha, site, &scratch.out, 0.0, LeakTarget::Zero, 1.0);
+    }
+
+    /// Number of stored cells (over all layers).
+    pub fn stored_cells(&self) -> usize {
+        self.mem.len()
+    }
+
+    /// Capacity, in cells, of the allocated cell storage: at least `reserve_cells`; grows only
+    /// when more cells are created.
+    pub fn cell_capacity(&self) -> usize {
+        self.mem.capacity()
+    }
+
+    /// Number of slots of the hash table (a power of two, at least twice the stored cells).
+    pub fn table_slots(&self) -> usize {
+        self.mem.table_slots()
+    }
+
+    /// Euclidean norm of all stored weights.
+    pub fn weight_norm(&self) -> f64 {
+        self.mem.weights.iter().map(|w| w * w).sum::<f64>().sqrt()
+    }
+
+    /// Largest absolute stored weight (0 with no cells).
+    pub fn max_abs_weight(&self) -> f64 {
+        self.mem.weights.iter().fold(0.0, |m, w| m.max(w.abs()))
+    }
+
+    /// The key of stored cell `cell`: its layer and integer coordinates.
+    ///
+    /// # Panics
+    /// If `cell >= stored_cells()`.
+    pub fn cell_key(&self, cell: u32) -> (usize, &[i64]) {
+        (self.mem.layer(cell), self.mem.coords(cell))
+    }
+
+    /// The weights (one per output) of stored cell `cell`.
+    ///
+    /// # Panics
+    /// If `cell >= stored_cells()`.
+    pub fn cell_weights(&self, cell: u32) -> &[f64] {
+        self.mem.weights(cell)
+    }
+
+    /// The RBF centre (`state_dim` components) of stored cell `cell`.
+    ///
+    /// # Panics
+    /// If `cell >= stored_cells()`.
+    pub fn cell_centre(&self, cell: u32) -> &[f64] {
+        self.mem.centre(cell)
+    }
+
+    /// The id of the stored cell with key `(layer, coords)`, if any. Does not create it.
+    pub fn find_cell(&self, layer: usize, coords: &[i64]) -> Option<u32> {
+        if coords.len() != self.config.index_dim {
+            return None;
+        }
+        self.mem.find(layer, coords)
+    }
+
+    /// The fixed, documented 64-bit hash of the cell key `(layer, coords)` used by the memory's
+    /// hash table. All arithmetic wrapping on `u64`:
+    ///
+    /// ```text
+    /// h = (HASH_SEED ^ layer) * HASH_MUL
+    /// for each coordinate c (its two's complement as u64):  h = (rotl(h, 26) ^ c) * HASH_MUL
+    /// h ^= h >> 30;  h *= MIX_MUL_1;  h ^= h >> 27;  h *= MIX_MUL_2;  h ^= h >> 31
+    /// ```
+    ///
+    /// `HASH_SEED = 0x243F6A8885A308D3` (π), `HASH_MUL = 0x9E3779B97F4A7C15` (2^64/φ), and
+    /// the splitmix64 finaliser constants `MIX_MUL_1 = 0xBF58476D1CE4E5B9`,
+    /// `MIX_MUL_2 = 0x94D049BB133111EB`. Never process-dependent.
+    pub fn key_hash(layer: usize, coords: &[i64]) -> u64 {
+        memory::key_hash(layer, coords)
+    }
+}
+
+fn output_into(mem: &Memory, site: &Site, out: &mut [f64]) {
+    out.fill(0.0);
+    if !site.valid {
+        return;
+    }
+    for (&id, &b) in site.cells.iter().zip(&site.basis) {
+        for (o, &w) in out.iter_mut().zip(mem.weights(id)) {
+            *o += b * w;
+        }
+    }
+}
+
+fn update_cells(
+    mem: &mut Memory,
+    alpha: &mut [f64],
+    site: &Site,
+    gradient: &[f64],
+    leak: f64,
+    target: LeakTarget,
+    dt: f64,
+) {
+    if !site.valid || !leak.is_finite() || !dt.is_finite() || !gradient.iter().all(|g| g.is_finite()) {
+        return;
+    }
+    alpha.fill(0.0);
+    if leak != 0.0 && target == LeakTarget::ActiveMean {
+        for &id in &site.cells {
+            for (a, &w) in alpha.iter_mut().zip(mem.weights(id)) {
+                *a += w;
+            }
+        }
+        let inv = 1.0 / site.cells.len() as f64;
+        for a in alpha.iter_mut() {
+            *a *= inv;
+        }
+    }
+    for (&id, &b) in site.cells.iter().zip(&site.basis) {
+        for ((w, &g), &a) in mem.weights_mut(id).iter_mut().zip(gradient).zip(alpha.iter()) {
+            *w += dt * (b * g - leak * (*w - a));
+        }
+    }
+}
