@@ -76,31 +76,44 @@ impl NetworkParams {
 /// Gains and options of the elastic-joint neuroadaptive controller. Every symbol of (84)–(88).
 /// `Default` is scheme E with the paper's gains (`SPEC.md` §3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct NeuroadaptiveElasticConfig<const N: usize> {
     /// Which performance modifications are on (Table II).
+    #[serde(default = "neuroadaptive_elastic_config_defaults::modifications")]
     pub modifications: Modifications,
     /// Λ (diagonal) of `z1 = Λe1 + e2`.
+    #[serde(default = "neuroadaptive_elastic_config_defaults::lambda")]
     pub lambda: SVector<f64, N>,
     /// G1 (diagonal), feedback on z1 in the virtual control x3* (85).
+    #[serde(default = "neuroadaptive_elastic_config_defaults::g1")]
     pub g1: SVector<f64, N>,
     /// G2 (diagonal), feedback on z2 in the virtual control x4* (86).
+    #[serde(default = "neuroadaptive_elastic_config_defaults::g2")]
     pub g2: SVector<f64, N>,
     /// G3 (diagonal), feedback on z3 in the torque u (87).
+    #[serde(default = "neuroadaptive_elastic_config_defaults::g3")]
     pub g3: SVector<f64, N>,
     /// β, the adaptation gain of (88).
+    #[serde(default = "neuroadaptive_elastic_config_defaults::beta")]
     pub beta: f64,
     /// ν, the leakage (e-modification) gain of (88).
+    #[serde(default = "neuroadaptive_elastic_config_defaults::nu")]
     pub nu: f64,
     /// η, the on-line learning gain of (88).
+    #[serde(default = "neuroadaptive_elastic_config_defaults::eta")]
     pub eta: f64,
     /// γ_i of the optimal factor (84), one per network.
+    #[serde(default = "neuroadaptive_elastic_config_defaults::gamma")]
     pub gamma: [f64; 3],
     /// ε of the robust terms `‖r‖z/(‖z‖ + ε)`.
+    #[serde(default = "neuroadaptive_elastic_config_defaults::epsilon")]
     pub epsilon: f64,
     /// Layout of the networks Γ1, Γ2, Γ3.
+    #[serde(default = "neuroadaptive_elastic_config_defaults::networks")]
     pub networks: [NetworkParams; 3],
 }
+
+crate::field_defaults!(neuroadaptive_elastic_config_defaults, NeuroadaptiveElasticConfig { lambda: SVector<f64, N>, g1: SVector<f64, N>, g2: SVector<f64, N>, g3: SVector<f64, N> } { modifications: Modifications, beta: f64, nu: f64, eta: f64, gamma: [f64; 3], epsilon: f64, networks: [NetworkParams; 3] });
 
 impl<const N: usize> NeuroadaptiveElasticConfig<N> {
     /// The paper's gains with the modifications of `scheme`: Λ = G1 = G2 = G3 = 2I,

@@ -19,19 +19,26 @@ use crate::validate;
 
 /// Gains of model-based backstepping. `Default`: the paper's Λ = G1 = G2 = G3 = 2I.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct ModelBasedElasticConfig<const N: usize> {
     /// Λ (diagonal) of `z1 = Λe1 + e2`.
+    #[serde(default = "model_based_elastic_config_defaults::lambda")]
     pub lambda: SVector<f64, N>,
     /// G1 (diagonal), feedback on z1 in x3*.
+    #[serde(default = "model_based_elastic_config_defaults::g1")]
     pub g1: SVector<f64, N>,
     /// G2 (diagonal), feedback on z2 in x4*.
+    #[serde(default = "model_based_elastic_config_defaults::g2")]
     pub g2: SVector<f64, N>,
     /// G3 (diagonal), feedback on z3 in u.
+    #[serde(default = "model_based_elastic_config_defaults::g3")]
     pub g3: SVector<f64, N>,
     /// Time step δ of the central differences along the flow, s.
+    #[serde(default = "model_based_elastic_config_defaults::derivative_step")]
     pub derivative_step: f64,
 }
+
+crate::field_defaults!(model_based_elastic_config_defaults, ModelBasedElasticConfig { lambda: SVector<f64, N>, g1: SVector<f64, N>, g2: SVector<f64, N>, g3: SVector<f64, N> } { derivative_step: f64 });
 
 impl<const N: usize> Default for ModelBasedElasticConfig<N> {
     fn default() -> Self {

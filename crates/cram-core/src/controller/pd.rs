@@ -13,13 +13,17 @@ use crate::validate;
 /// damping ratio 0.7 on the motor inertia alone — stiff enough to track, soft enough not to
 /// fight the 0.8–1 Hz joint modes hard (see `docs/controllers.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct MotorPdConfig<const N: usize> {
     /// Proportional gain per joint, N·m/rad.
+    #[serde(default = "motor_pd_config_defaults::kp")]
     pub kp: SVector<f64, N>,
     /// Derivative gain per joint, N·m·s/rad.
+    #[serde(default = "motor_pd_config_defaults::kd")]
     pub kd: SVector<f64, N>,
 }
+
+crate::field_defaults!(motor_pd_config_defaults, MotorPdConfig { kp: SVector<f64, N>, kd: SVector<f64, N> } {  });
 
 impl<const N: usize> Default for MotorPdConfig<N> {
     fn default() -> Self {
@@ -74,13 +78,17 @@ impl<const N: usize> Controller<N> for MotorPd<N> {
 
 /// Gains of PD on the joint angles of the rigid arm, `u = Kp(θ_d − θ) + Kd(θ̇_d − θ̇)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct JointPdConfig<const N: usize> {
     /// Proportional gain per joint, N·m/rad.
+    #[serde(default = "joint_pd_config_defaults::kp")]
     pub kp: SVector<f64, N>,
     /// Derivative gain per joint, N·m·s/rad.
+    #[serde(default = "joint_pd_config_defaults::kd")]
     pub kd: SVector<f64, N>,
 }
+
+crate::field_defaults!(joint_pd_config_defaults, JointPdConfig { kp: SVector<f64, N>, kd: SVector<f64, N> } {  });
 
 impl<const N: usize> Default for JointPdConfig<N> {
     fn default() -> Self {

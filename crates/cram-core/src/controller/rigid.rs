@@ -41,35 +41,50 @@ pub enum RobustTerm {
 /// with every performance modification on (optimal factor, on-line learning, modelling-error
 /// robust term, leakage toward α) — the rigid counterpart of scheme E.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct NeuroadaptiveRigidConfig<const N: usize> {
     /// Λ (diagonal) of `z = Λe1 + e2`.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::lambda")]
     pub lambda: SVector<f64, N>,
     /// G (diagonal), the feedback on z.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::g")]
     pub g: SVector<f64, N>,
     /// β, the adaptation gain.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::beta")]
     pub beta: f64,
     /// ν, the e-modification leakage gain of (25); 0 turns leakage off.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::nu")]
     pub nu: f64,
     /// η, the on-line learning gain of (40).
+    #[serde(default = "neuroadaptive_rigid_config_defaults::eta")]
     pub eta: f64,
     /// γ of the optimal factor (33).
+    #[serde(default = "neuroadaptive_rigid_config_defaults::gamma")]
     pub gamma: f64,
     /// ε of the saturation-type and modelling-error robust terms.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::epsilon")]
     pub epsilon: f64,
     /// Smooth optimal factor `s` of (33)–(34) on the network term.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::optimal_factor")]
     pub optimal_factor: bool,
     /// On-line, direct learning (40).
+    #[serde(default = "neuroadaptive_rigid_config_defaults::online_learning")]
     pub online_learning: bool,
     /// Leak toward the mean of the active weights instead of toward zero.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::alpha_leakage")]
     pub alpha_leakage: bool,
     /// The robust term in the control.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::robust")]
     pub robust: RobustTerm,
     /// Dead band (13): with `Some(d_max)`, no weight update while `‖z‖ ≤ d_max/λ_min(G)`.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::dead_band")]
     pub dead_band: Option<f64>,
     /// Layout of the network Γ.
+    #[serde(default = "neuroadaptive_rigid_config_defaults::network")]
     pub network: NetworkParams,
 }
+
+crate::field_defaults!(neuroadaptive_rigid_config_defaults, NeuroadaptiveRigidConfig { lambda: SVector<f64, N>, g: SVector<f64, N> } { beta: f64, nu: f64, eta: f64, gamma: f64, epsilon: f64, optimal_factor: bool, online_learning: bool, alpha_leakage: bool, robust: RobustTerm, dead_band: Option<f64>, network: NetworkParams });
 
 impl<const N: usize> Default for NeuroadaptiveRigidConfig<N> {
     fn default() -> Self {

@@ -17,18 +17,23 @@ use crate::validate;
 
 /// Physical parameters of the links: the part shared by the rigid and the elastic arm.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct LinkParams<const N: usize> {
     /// Mass of each uniform rod, kg.
+    #[serde(default = "link_params_defaults::link_masses")]
     pub link_masses: SVector<f64, N>,
     /// Point mass at the end of each link, kg.
+    #[serde(default = "link_params_defaults::tip_masses")]
     pub tip_masses: SVector<f64, N>,
     /// Length of each link, m.
+    #[serde(default = "link_params_defaults::lengths")]
     pub lengths: SVector<f64, N>,
     /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
-    #[serde(default)]
+    #[serde(default = "link_params_defaults::gravity")]
     pub gravity: f64,
 }
+
+crate::field_defaults!(link_params_defaults, LinkParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N> } { gravity: f64 });
 
 /// `[link 1, link 2]` extended to `N` joints by repeating the last entry.
 pub(crate) fn per_joint<const N: usize>(values: [f64; 2]) -> SVector<f64, N> {

@@ -13,24 +13,32 @@ use crate::validate;
 /// Physical parameters of the elastic-joint arm. `Default` is Table I of the paper (extra links copy link 2) with
 /// the joint damping of `SPEC.md` §1 (damping ratio 0.0015 on both elastic modes at θ = 0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct ElasticArmParams<const N: usize> {
     /// Mass of each uniform rod, kg.
+    #[serde(default = "elastic_arm_params_defaults::link_masses")]
     pub link_masses: SVector<f64, N>,
     /// Point mass at the end of each link, kg.
+    #[serde(default = "elastic_arm_params_defaults::tip_masses")]
     pub tip_masses: SVector<f64, N>,
     /// Length of each link, m.
+    #[serde(default = "elastic_arm_params_defaults::lengths")]
     pub lengths: SVector<f64, N>,
     /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
-    #[serde(default)]
+    #[serde(default = "elastic_arm_params_defaults::gravity")]
     pub gravity: f64,
     /// Motor inertias after gear reduction, the diagonal of J, kg·m².
+    #[serde(default = "elastic_arm_params_defaults::motor_inertias")]
     pub motor_inertias: SVector<f64, N>,
     /// Joint stiffnesses, the diagonal of K, N·m/rad.
+    #[serde(default = "elastic_arm_params_defaults::stiffness")]
     pub stiffness: SVector<f64, N>,
     /// Joint damping, the diagonal of D, N·m·s/rad.
+    #[serde(default = "elastic_arm_params_defaults::damping")]
     pub damping: SVector<f64, N>,
 }
+
+crate::field_defaults!(elastic_arm_params_defaults, ElasticArmParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N>, stiffness: SVector<f64, N>, damping: SVector<f64, N> } { gravity: f64 });
 
 impl<const N: usize> Default for ElasticArmParams<N> {
     fn default() -> Self {

@@ -11,20 +11,26 @@ use crate::validate;
 
 /// Physical parameters of the rigid arm. `Default` is Table I with stiff joints.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct RigidArmParams<const N: usize> {
     /// Mass of each uniform rod, kg.
+    #[serde(default = "rigid_arm_params_defaults::link_masses")]
     pub link_masses: SVector<f64, N>,
     /// Point mass at the end of each link, kg.
+    #[serde(default = "rigid_arm_params_defaults::tip_masses")]
     pub tip_masses: SVector<f64, N>,
     /// Length of each link, m.
+    #[serde(default = "rigid_arm_params_defaults::lengths")]
     pub lengths: SVector<f64, N>,
     /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
-    #[serde(default)]
+    #[serde(default = "rigid_arm_params_defaults::gravity")]
     pub gravity: f64,
     /// Motor inertias after gear reduction, added to the diagonal of M, kg·m².
+    #[serde(default = "rigid_arm_params_defaults::motor_inertias")]
     pub motor_inertias: SVector<f64, N>,
 }
+
+crate::field_defaults!(rigid_arm_params_defaults, RigidArmParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N> } { gravity: f64 });
 
 impl<const N: usize> Default for RigidArmParams<N> {
     fn default() -> Self {

@@ -6,7 +6,7 @@ use crate::integrator::{rk4_hold, Dynamics};
 use crate::plant::{ElasticArm, ElasticState, RigidArm, RigidState, SerialChain};
 
 /// A plant the trial loop can drive.
-pub trait Arm<const N: usize>: Dynamics<Input = SVector<f64, N>> {
+pub trait Arm<const N: usize>: Dynamics<Input = SVector<f64, N>> + Sized {
     /// The rigid-body part (kinematics for the tip).
     fn chain(&self) -> &SerialChain<N>;
     /// At rest at `theta`, with no spring load.

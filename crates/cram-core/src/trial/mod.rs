@@ -10,8 +10,8 @@ mod metrics;
 
 pub use arm::Arm;
 pub use experiment::{
-    AnyLearner, ArmConfig, ElasticController, ElasticControllerConfig, ExperimentConfig, ExperimentError,
-    RigidController, RigidControllerConfig,
+    AnyLearner, ArmConfig, ControllerConfig, ElasticController, ExperimentConfig, ExperimentError,
+    RigidController,
 };
 pub use learner::{run_trial, Learner};
 pub use log::TrialLog;

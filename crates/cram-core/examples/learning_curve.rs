@@ -1,0 +1,37 @@
+//! Print the learning curve of the paper's experiment for one controller.
+//!
+//! `cargo run --release --example learning_curve -- E 100` (schemes A–E, `model_based`, `pd`).
+
+use cram_core::controller::{ModelBasedElasticConfig, MotorPdConfig, Scheme};
+use cram_core::trial::{ControllerConfig, ExperimentConfig};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let which = args.get(1).map_or("E", String::as_str);
+    let trials: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let config = match which {
+        "model_based" => ExperimentConfig::with_controller("model-based", ControllerConfig::ModelBased(ModelBasedElasticConfig::default())),
+        "pd" => ExperimentConfig::with_controller("PD", ControllerConfig::MotorPd(MotorPdConfig::default())),
+        s => ExperimentConfig::scheme(Scheme::from_label(s).expect("A-E, model_based or pd")),
+    };
+    let mut learner = config.build().expect("valid config");
+    let start = std::time::Instant::now();
+    for k in 1..=trials {
+        let m = learner.run_trial(None);
+        if k <= 10 || k % 10 == 0 || k == trials {
+            println!(
+                "{which} trial {k:4}: rms {:.3e} m  peak {:.3e} m  vel {:.3e} m/s  vib {:.3e}  torque {:.3} inc {:.3e}  cells {}  |w| {:.3}  {}",
+                m.rms_tip_error,
+                m.peak_tip_error,
+                m.rms_tip_velocity_error,
+                m.residual_vibration,
+                m.rms_torque,
+                m.rms_torque_increment,
+                m.stored_cells,
+                m.weight_norm,
+                m.status.message().unwrap_or("ok")
+            );
+        }
+    }
+    eprintln!("{trials} trials in {:.2} s", start.elapsed().as_secs_f64());
+}
