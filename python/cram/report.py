@@ -1,0 +1,286 @@
+"""Summary tables and result files of a study: CSV (exact numbers), Markdown (readable) and
+a compressed ``.npz`` holding every metric, kept log and config.
+
+``results`` is a ``dict[str, Results]`` (name → results, in table order) or one
+:class:`~cram.Results`. Trials are 1-based; negative numbers count back from each
+experiment's last trial, so ``trials=(1, 10, -1)`` is the first, the tenth and the last.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Union
+
+import numpy as np
+
+from .results import METRICS, Results, from_arrays
+
+ResultsLike = Union[Results, Mapping[str, Results]]
+
+#: Columns of :func:`summary_rows` and of ``summary.csv``, in order.
+COLUMNS = ("name", "trial", "status", *METRICS)
+
+#: Key of the experiment names, in order, in a results ``.npz``.
+NAMES_KEY = "__names__"
+_CONFIG_KEY = "config_toml"
+_INTERRUPTED_KEY = "interrupted"
+
+
+def _as_dict(results: ResultsLike) -> dict[str, Results]:
+    if isinstance(results, Results):
+        return {results.name: results}
+    if isinstance(results, Mapping):
+        return dict(results)
+    raise TypeError(f"`results` must be a cram.Results or a dict of them, got {type(results).__name__}")
+
+
+def _resolve(r: Results, k: int) -> int | None:
+    """Absolute trial number of ``k`` in ``r``, or None when out of range."""
+    k = int(k)
+    absolute = r.trials + 1 + k if k < 0 else k
+    return absolute if 1 <= absolute <= r.trials else None
+
+
+def _trial_numbers(r: Results, trials: Iterable[int]) -> list[int]:
+    out: list[int] = []
+    for k in trials:
+        a = _resolve(r, k)
+        if a is not None and a not in out:
+            out.append(a)
+    return out
+
+
+# -- rows and CSV ----------------------------------------------------------------------------
+def summary_rows(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) -> list[dict[str, Any]]:
+    """One row per experiment and trial: ``name``, ``trial`` (absolute), ``status`` and every
+    metric of :data:`cram.results.METRICS` (SI units, as Python numbers). Trials outside an
+    experiment's range are skipped, and a trial named twice (10 and −1 of a 10-trial run)
+    appears once."""
+    rows: list[dict[str, Any]] = []
+    for name, r in _as_dict(results).items():
+        for k in _trial_numbers(r, trials):
+            row: dict[str, Any] = {"name": name, "trial": k}
+            row.update(r.at(k))
+            rows.append({c: row[c] for c in COLUMNS})
+    return rows
+
+
+def _csv_value(v: Any) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v))
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))  # shortest string that reads back to the same double
+    return "" if v is None else str(v)
+
+
+def write_summary_csv(results: ResultsLike, path: str | Path, trials: Sequence[int] = (1, 10, -1)) -> Path:
+    """Write :func:`summary_rows` as CSV. Floats are written with ``repr``, so
+    ``float(cell)`` gives back exactly the results' numbers (``nan`` and ``inf`` included)."""
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        for row in summary_rows(results, trials):
+            writer.writerow([_csv_value(row[c]) for c in COLUMNS])
+    return path
+
+
+def read_summary_csv(path: str | Path) -> list[dict[str, Any]]:
+    """Read a CSV written by :func:`write_summary_csv` back into rows with the same
+    types (trial and integer metrics as ``int``, the other metrics as ``float``)."""
+    ints = {"trial", "stored_cells", "steps"}
+    rows = []
+    with Path(path).open(newline="", encoding="utf-8") as f:
+        for raw in csv.DictReader(f):
+            row: dict[str, Any] = {}
+            for key, text in raw.items():
+                if key in ("name", "status"):
+                    row[key] = text
+                elif key in ints:
+                    row[key] = int(text)
+                else:
+                    row[key] = float(text)
+            rows.append(row)
+    return rows
+
+
+# -- Markdown --------------------------------------------------------------------------------
+def _fmt(v: float, scale: float = 1.0) -> str:
+    if v is None:
+        return "—"
+    x = float(v) * scale
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "∞" if x > 0 else "−∞"
+    return f"{x:.4g}"
+
+
+def _status_text(r: Results, last: int | None) -> str:
+    bad = [(i + 1, s) for i, s in enumerate(r.status) if s != "completed"]
+    parts = []
+    if bad:
+        k, s = bad[0]
+        parts.append(f"{s} at trial {k}")
+    if r.interrupted:
+        parts.append(f"interrupted after trial {r.trials}")
+    if not parts:
+        parts.append("completed" if last is not None else "no trials")
+    return "; ".join(parts)
+
+
+def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) -> str:
+    """A Markdown table, one row per experiment: the RMS tip error at each trial of
+    ``trials``, then the other metrics at the last of them, with a header saying what each
+    column is."""
+    results = _as_dict(results)
+    trials = tuple(int(k) for k in trials) or (-1,)
+    final = trials[-1]
+
+    def trial_name(k: int) -> str:
+        if k == -1:
+            return "last trial"
+        return f"trial {k}" if k > 0 else f"trial last{k + 1:+d}"
+
+    final_name = "the last trial" if final == -1 else trial_name(final)
+    err_cols = [f"RMS error, {trial_name(k)} [mm]" for k in trials]
+    cols = [
+        "experiment",
+        "trials",
+        *err_cols,
+        "peak error [mm]",
+        "RMS velocity error [mm/s]",
+        "residual vibration [mm/s]",
+        "RMS torque [N·m]",
+        "RMS torque increment [N·m]",
+        "stored cells",
+        "weight norm",
+        "status",
+    ]
+    lines = [
+        "# Summary",
+        "",
+        f"Each row is one experiment; *trials* is the number of trials it ran. *RMS error, trial k* "
+        f"is the RMS Cartesian tip position error over trial k (1-based). The other columns are of "
+        f"{final_name}: *peak error* is the largest tip position error; *RMS velocity error* the "
+        f"RMS tip velocity error; *residual vibration* the RMS tip velocity error while the arm "
+        f"holds after the stop; *RMS torque* the RMS motor torque and *RMS torque increment* the RMS "
+        f"change of torque from one control period to the next (a chatter measure); *stored cells* "
+        f"the network cells stored and *weight norm* the norm of all weights at the end of that "
+        f"trial. *status* names the first trial that diverged or failed, if any. A dash marks a "
+        f"trial the experiment did not run.",
+        "",
+        "| " + " | ".join(cols) + " |",
+        "|" + "|".join(["---"] + ["---:"] * (len(cols) - 2) + ["---"]) + "|",
+    ]
+    for name, r in results.items():
+        cells = [name.replace("|", "\\|"), str(r.trials)]
+        for k in trials:
+            a = _resolve(r, k)
+            cells.append(_fmt(r.metrics["rms_tip_error"][a - 1], 1e3) if a is not None else "—")
+        a = _resolve(r, final)
+        if a is None:
+            cells += ["—"] * 7
+        else:
+            m = r.at(a)
+            cells += [
+                _fmt(m["peak_tip_error"], 1e3),
+                _fmt(m["rms_tip_velocity_error"], 1e3),
+                _fmt(m["residual_vibration"], 1e3),
+                _fmt(m["rms_torque"]),
+                _fmt(m["rms_torque_increment"]),
+                str(int(m["stored_cells"])),
+                _fmt(m["weight_norm"]),
+            ]
+        cells.append(_status_text(r, a))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_summary_md(results: ResultsLike, path: str | Path, trials: Sequence[int] = (1, 10, -1)) -> Path:
+    """Write :func:`summary_markdown` to ``path``."""
+    path = Path(path)
+    path.write_text(summary_markdown(results, trials), encoding="utf-8")
+    return path
+
+
+# -- npz -------------------------------------------------------------------------------------
+def _config_toml(config: Mapping[str, Any]) -> str:
+    if not config:
+        return ""
+    from . import _cram
+
+    return str(_cram.config_to_toml(dict(config)))
+
+
+def _config_from_toml(text: str) -> dict[str, Any]:
+    if not text.strip():
+        return {}
+    from . import _cram
+
+    configs = _cram.configs_from_toml(text)
+    return dict(configs[0])
+
+
+def write_results_npz(results: ResultsLike, path: str | Path) -> Path:
+    """Write every result (metrics, status, kept logs; keys ``"{name}/…"``), its config as
+    TOML (``"{name}/config_toml"``) and the names in order (``"__names__"``) into one
+    compressed ``.npz``. :func:`read_results_npz` reads it back."""
+    results = _as_dict(results)
+    arrays: dict[str, np.ndarray] = {NAMES_KEY: np.array(list(results), dtype=str)}
+    for name, r in results.items():
+        arrays.update(r.to_arrays(prefix=f"{name}/"))
+        arrays[f"{name}/status"] = np.array(r.status, dtype=str)
+        arrays[f"{name}/{_CONFIG_KEY}"] = np.array(_config_toml(r.config))
+        arrays[f"{name}/{_INTERRUPTED_KEY}"] = np.array(bool(r.interrupted))
+    path = Path(path)
+    with path.open("wb") as f:  # a file object: np.savez would append ".npz" to another suffix
+        np.savez_compressed(f, **arrays)
+    return path
+
+
+def _own_key(rest: str) -> bool:
+    if rest in METRICS or rest in ("status", _CONFIG_KEY, _INTERRUPTED_KEY):
+        return True
+    head, _, field = rest.partition("/")
+    return bool(field) and "/" not in field and head.startswith("trial") and head[5:].isdigit()
+
+
+def read_results_npz(path: str | Path) -> dict[str, Results]:
+    """Read a file written by :func:`write_results_npz`: name → :class:`Results`, in the
+    order written, with metrics, status, kept logs, config and the ``interrupted`` flag."""
+    with np.load(Path(path), allow_pickle=False) as data:
+        files = {k: data[k] for k in data.files}
+    if NAMES_KEY not in files:
+        raise ValueError(f"{path}: not a cram results file (no {NAMES_KEY!r} entry)")
+    out: dict[str, Results] = {}
+    for name in (str(n) for n in files[NAMES_KEY]):
+        prefix = f"{name}/"
+        own = {
+            k[len(prefix) :]: v
+            for k, v in files.items()
+            if k.startswith(prefix) and _own_key(k[len(prefix) :])
+        }
+        config_text = str(own.pop(_CONFIG_KEY, np.array("")))
+        interrupted = bool(own.pop(_INTERRUPTED_KEY, np.array(False)))
+        r = from_arrays(name, own, _config_from_toml(config_text))
+        r.interrupted = interrupted
+        out[name] = r
+    return out
+
+
+__all__ = [
+    "COLUMNS",
+    "summary_rows",
+    "summary_markdown",
+    "write_summary_csv",
+    "read_summary_csv",
+    "write_summary_md",
+    "write_results_npz",
+    "read_results_npz",
+]
