@@ -232,7 +232,7 @@ def write_results_npz(results: ResultsLike, path: str | Path) -> Path:
     TOML (``"{name}/config_toml"``) and the names in order (``"__names__"``) into one
     compressed ``.npz``. :func:`read_results_npz` reads it back."""
     results = _as_dict(results)
-    arrays: dict[str, np.ndarray] = {NAMES_KEY: np.array(list(results), dtype=str)}
+    arrays: dict[str, Any] = {NAMES_KEY: np.array(list(results), dtype=str)}
     for name, r in results.items():
         arrays.update(r.to_arrays(prefix=f"{name}/"))
         arrays[f"{name}/status"] = np.array(r.status, dtype=str)

@@ -47,7 +47,7 @@ impl IntoPyErr for NetworkError {
         match &self {
             NetworkError::MemoryFull { .. } => CapacityError::new_err(self.to_string()),
             NetworkError::Format(_) => CheckpointError::new_err(self.to_string()),
-            NetworkError::Io { .. } => PyOSError::new_err(self.to_string()),
+            NetworkError::Io(_) => PyOSError::new_err(self.to_string()),
             _ => ConfigError::new_err(self.to_string()),
         }
     }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use cram_core::controller::{MotorPdConfig, NeuroadaptiveRigidConfig, Scheme};
 use cram_core::trial::{
-    AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig, TrialLog, TrialMetrics, TrialStatus,
+    AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig, ExperimentSet, TrialLog, TrialMetrics, TrialStatus,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -54,6 +54,21 @@ fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
 pub fn config_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     let c = ExperimentConfig::from_toml(text).or_py()?;
     to_python(py, &c)
+}
+
+/// Parse a TOML file holding one experiment or `[[experiment]]` tables: a list of complete
+/// config dicts. Errors name the line and the field.
+#[pyfunction]
+pub fn configs_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    let cs = ExperimentSet::from_toml(text).or_py()?;
+    to_python(py, &cs)
+}
+
+/// Write several config dicts as `[[experiment]]` tables.
+#[pyfunction]
+pub fn configs_to_toml(configs: &Bound<'_, PyAny>) -> PyResult<String> {
+    let cs: Vec<ExperimentConfig> = from_python("experiment configs", configs)?;
+    Ok(ExperimentSet::to_toml(&cs))
 }
 
 /// Write a config dict as TOML.

@@ -22,6 +22,8 @@ fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experiment::default_config, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::config_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::config_to_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::configs_from_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::configs_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::normalize_config, m)?)?;
     Ok(())
 }

@@ -179,6 +179,33 @@ impl ExperimentConfig {
     }
 }
 
+/// Several experiments in one file: `[[experiment]]` tables, each an [`ExperimentConfig`].
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSet {
+    /// The experiments, run in order.
+    pub experiment: Vec<ExperimentConfig>,
+}
+
+impl ExperimentSet {
+    /// Parse either one experiment or a set of `[[experiment]]` tables; errors give the line
+    /// and the field.
+    pub fn from_toml(text: &str) -> Result<Vec<ExperimentConfig>, ExperimentError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| ExperimentError::Toml(e.to_string()))?;
+        if table.contains_key("experiment") {
+            let set: ExperimentSet = toml::from_str(text).map_err(|e| ExperimentError::Toml(e.to_string()))?;
+            Ok(set.experiment)
+        } else {
+            Ok(vec![ExperimentConfig::from_toml(text)?])
+        }
+    }
+
+    /// Write a set as `[[experiment]]` tables.
+    pub fn to_toml(experiments: &[ExperimentConfig]) -> String {
+        toml::to_string_pretty(&ExperimentSet { experiment: experiments.to_vec() }).expect("configs always serialise")
+    }
+}
+
 fn mismatch(c: &ControllerConfig, needs: &'static str, arm: &'static str) -> ExperimentError {
     ExperimentError::Mismatch { controller: c.kind(), needs, arm }
 }

@@ -10,7 +10,7 @@ mod metrics;
 
 pub use arm::Arm;
 pub use experiment::{
-    AnyLearner, ArmConfig, ControllerConfig, ElasticController, ExperimentConfig, ExperimentError,
+    AnyLearner, ArmConfig, ControllerConfig, ElasticController, ExperimentConfig, ExperimentError, ExperimentSet,
     RigidController,
 };
 pub use learner::{run_trial, Learner};

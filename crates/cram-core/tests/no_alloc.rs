@@ -1,0 +1,74 @@
+//! The per-step loop allocates nothing: a counting global allocator around whole trials of
+//! every controller, after a warm-up trial has created the cells the trajectory needs.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use cram_core::controller::Scheme;
+use cram_core::trial::{run_trial, AnyLearner, ControllerConfig, ExperimentConfig};
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ARMED.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if ARMED.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_in<F: FnOnce()>(f: F) -> usize {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    COUNT.with(Cell::get)
+}
+
+#[test]
+fn a_whole_trial_allocates_nothing() {
+    let configs = [
+        ExperimentConfig::scheme(Scheme::A),
+        ExperimentConfig::scheme(Scheme::E),
+        ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default())),
+        ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(Default::default())),
+    ];
+    for config in configs {
+        let mut learner = config.build().unwrap();
+        learner.run_trial(None);
+        let mut log = learner.new_log();
+        let AnyLearner::Elastic(l) = &mut learner else { panic!("elastic arm") };
+        let mut status = None;
+        let n = allocations_in(|| {
+            status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log)).status)
+        });
+        assert_eq!(status.unwrap().label(), "completed");
+        assert_eq!(n, 0, "{}: {n} allocations in a logged trial", config.name);
+        assert_eq!(log.len, log.capacity());
+    }
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    // Guards the guard: an allocation inside the armed region is counted.
+    let n = allocations_in(|| drop(std::hint::black_box(vec![1u8; 64])));
+    assert!(n >= 1);
+}

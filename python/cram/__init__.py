@@ -1,0 +1,68 @@
+"""cram — neuroadaptive control of elastic-joint robots with the CMAC-RBF Associative Memory.
+
+A Rust core (plant, RK4, CRAM network, controllers, whole trials) behind a thin Python layer
+for orchestration, results and plots::
+
+    import cram
+    learner = cram.Learner(cram.ElasticArm.paper(), cram.CatchingTask.paper(),
+                           cram.ElasticController.paper("E"))
+    result = learner.run(trials=100, progress=True, keep=[1, 100])
+    result.rms_tip_error          # (100,) metres
+
+``cram reproduce`` runs the paper's whole study from the command line.
+"""
+
+from __future__ import annotations
+
+from ._cram import Cram, ElasticArm, RigidArm, __version__
+from .controllers import (
+    SCHEMES,
+    Controller,
+    ElasticController,
+    JointPD,
+    ModelBased,
+    MotorPD,
+    RigidController,
+)
+from .errors import CapacityError, CheckpointError, ConfigError, CramError
+from .experiment import (
+    ExperimentConfig,
+    load_configs,
+    paper_configs,
+    run_experiments,
+    save_configs,
+)
+from .learner import Learner
+from .results import METRICS, Results, TrialLog
+from .tasks import CatchingTask, PointToPoint, SampledTrajectory, Task
+
+__all__ = [
+    "__version__",
+    "Cram",
+    "ElasticArm",
+    "RigidArm",
+    "Task",
+    "CatchingTask",
+    "PointToPoint",
+    "SampledTrajectory",
+    "Controller",
+    "ElasticController",
+    "ModelBased",
+    "MotorPD",
+    "RigidController",
+    "JointPD",
+    "SCHEMES",
+    "Learner",
+    "Results",
+    "TrialLog",
+    "METRICS",
+    "ExperimentConfig",
+    "load_configs",
+    "save_configs",
+    "paper_configs",
+    "run_experiments",
+    "CramError",
+    "ConfigError",
+    "CheckpointError",
+    "CapacityError",
+]

@@ -1,0 +1,349 @@
+"""The ``cram`` command: reproduce the paper's study, run experiments from config files, print
+preset configs and facts about the arm.
+
+    cram reproduce --trials 100 --out cram-results
+    cram run cram-results/config.toml      # the same run again, from the file it wrote
+    cram config C > my-experiment.toml     # a preset to start a config file from
+    cram info
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+#: Exit code of a run stopped by Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+#: Exit code of a usage or config error.
+EXIT_USAGE = 2
+
+#: Trials whose time series are kept (first, tenth and last): the figures and tables use them.
+KEEP = (1, 10, -1)
+PRESETS = ("A", "B", "C", "D", "E", "model_based", "pd", "rigid", "rigid_pd")
+OUTPUT_FILES = (
+    "config.toml",
+    "summary.csv",
+    "summary.md",
+    "results.npz",
+    "fig6_learning_curve.png",
+    "fig7_task_space_first.png",
+    "fig8_task_space_last.png",
+    "fig9_cartesian_last.png",
+    "fig10_errors_last.png",
+    "torques_last.png",
+    "weights.png",
+)
+
+
+class CliError(Exception):
+    """A usage or config error: printed as ``cram: error: …``, exit code 2."""
+
+
+def _default_jobs() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _schemes(text: str) -> list[str]:
+    labels = [s.strip().upper() for s in text.split(",") if s.strip()]
+    bad = [s for s in labels if s not in ("A", "B", "C", "D", "E")]
+    if bad or not labels:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of A, B, C, D, E, got {text!r}")
+    return list(dict.fromkeys(labels))
+
+
+def _preset(text: str) -> str:
+    upper = text.strip().upper()
+    if upper in ("A", "B", "C", "D", "E"):
+        return upper
+    lower = text.strip().lower().replace("-", "_")
+    if lower in PRESETS:
+        return lower
+    raise argparse.ArgumentTypeError(f"unknown preset {text!r}: expected one of {', '.join(PRESETS)}")
+
+
+# -- the parser ------------------------------------------------------------------------------
+def _add_output_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        default=Path("cram-results"),
+        help="directory to write the figures, summary.csv, summary.md, results.npz and config.toml "
+        "into; created if needed, files in it are overwritten (default: ./cram-results)",
+    )
+    p.add_argument(
+        "--jobs",
+        metavar="N",
+        type=_positive_int,
+        default=_default_jobs(),
+        help="experiments run at the same time, each in its own thread "
+        f"(default: the number of CPUs, here {_default_jobs()})",
+    )
+    p.add_argument("--no-plots", action="store_true", help="write the tables and data but no figures")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress line and no summary table on the terminal; the files written are still listed",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="cram",
+        description="Neuroadaptive control of elastic-joint robots with the CMAC-RBF Associative Memory "
+        "(CRAM): reproduce the paper's learning experiments, run your own from TOML config files.",
+        epilog="Run `cram COMMAND --help` for the options of a command. Ctrl-C stops a run after the "
+        "trial in progress of each experiment; what has finished is still written (exit code 130).",
+    )
+    parser.add_argument("--version", action="version", version=f"cram {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper's study (schemes A–E and the baselines) and write figures and tables",
+        description="Run the paper's catching-task study: the neuroadaptive schemes A–E of Table II and, "
+        "unless --no-baselines, model-based backstepping and PD on the motors, each for --trials "
+        "learning trials. Writes Figs. 6–10 (learning curve, task space at the first and last trial, "
+        "Cartesian coordinates and errors in time), torques and weight norms as PNG, summary.csv "
+        "(exact numbers), summary.md, results.npz (every metric and the logs of trials 1, 10 and the "
+        "last) and config.toml, with which `cram run DIR/config.toml` repeats the run.",
+    )
+    p.add_argument(
+        "--trials",
+        metavar="N",
+        type=_positive_int,
+        default=100,
+        help="learning trials per experiment (default: 100, as in the paper)",
+    )
+    p.add_argument(
+        "--schemes",
+        metavar="LIST",
+        type=_schemes,
+        default=["A", "B", "C", "D", "E"],
+        help="comma-separated schemes of Table II to run (default: A,B,C,D,E)",
+    )
+    p.add_argument(
+        "--baselines",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="also run the baselines: model-based backstepping (a perfect model) and PD on the motor "
+        "angles (default: on; --no-baselines to skip them)",
+    )
+    _add_output_options(p)
+
+    p = sub.add_parser(
+        "run",
+        help="run the experiments of a TOML config file and write figures and tables",
+        description="Run the experiments of CONFIG (one experiment, or several as [[experiment]] tables; "
+        "every field left out takes the paper's default: `cram config` prints a complete one) and "
+        "write the same files as `cram reproduce`. A config error names the file, the line and the "
+        "field, and exits with code 2.",
+    )
+    p.add_argument("config", metavar="CONFIG.toml", type=Path, help="the experiment config file")
+    p.add_argument(
+        "--trials",
+        metavar="N",
+        type=_positive_int,
+        default=None,
+        help="run N trials of every experiment instead of the `trials` of the file",
+    )
+    _add_output_options(p)
+
+    p = sub.add_parser(
+        "config",
+        help="print the TOML config of a preset experiment, to start a config file from",
+        description="Print the complete TOML config of a preset experiment (every field filled in): "
+        "`cram config C > mine.toml`, edit it, then `cram run mine.toml`.",
+    )
+    p.add_argument(
+        "preset",
+        metavar="PRESET",
+        nargs="?",
+        type=_preset,
+        default="E",
+        help="A, B, C, D or E (the paper's schemes on the elastic arm), model_based, pd (baselines), "
+        "rigid (the neuroadaptive controller of Section 2 on the rigid arm) or rigid_pd (default: E)",
+    )
+    p.add_argument(
+        "--trials",
+        metavar="N",
+        type=_positive_int,
+        default=None,
+        help="number of trials to put in the config (default: the preset's, 100)",
+    )
+
+    sub.add_parser(
+        "info",
+        help="print the version, the arm's elastic modes and where the documentation is",
+        description="Print cram's version, the elastic modes of the paper's arm (Table I) linearised at "
+        "θ = 0, and where the documentation is.",
+    )
+    return parser
+
+
+# -- running and writing ---------------------------------------------------------------------
+def _say(quiet: bool, text: str = "") -> None:
+    if not quiet:
+        print(text)
+
+
+def _write_outputs(
+    results: dict[str, Any], configs: Sequence[Any], out: Path, plots: bool, quiet: bool
+) -> list[Path]:
+    from . import report
+    from .experiment import save_configs
+
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    config_path = out / "config.toml"
+    save_configs(configs, config_path)
+    written.append(config_path)
+    if results:
+        written.append(report.write_summary_csv(results, out / "summary.csv", trials=KEEP))
+        written.append(report.write_summary_md(results, out / "summary.md", trials=KEEP))
+        written.append(report.write_results_npz(results, out / "results.npz"))
+        if plots:
+            from . import plot
+
+            written.extend(plot.save_all(results, out))
+        _say(quiet, report.summary_markdown(results, trials=KEEP))
+    print("wrote:")
+    for path in written:
+        print(f"  {path}")
+    return written
+
+
+def _run(configs: Sequence[Any], args: argparse.Namespace) -> int:
+    from .experiment import run_experiments
+
+    stop = threading.Event()
+    results = run_experiments(configs, jobs=args.jobs, progress=not args.quiet, keep=KEEP, stop=stop)
+    interrupted = stop.is_set() or any(r.interrupted for r in results.values())
+    if interrupted:
+        print(
+            "cram: interrupted: writing the trials that finished "
+            f"({', '.join(f'{n} {r.trials}' for n, r in results.items()) or 'none'})",
+            file=sys.stderr,
+        )
+    try:
+        _write_outputs(results, configs, args.out, plots=not args.no_plots, quiet=args.quiet)
+    except KeyboardInterrupt:
+        print("cram: interrupted while writing results; some files may be missing", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if interrupted:
+        print("cram: interrupted: the results above are partial", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .experiment import paper_configs
+
+    configs = paper_configs(args.schemes, baselines=args.baselines, trials=args.trials)
+    return _run(configs, args)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .errors import ConfigError
+    from .experiment import load_configs
+
+    path: Path = args.config
+    try:
+        configs = load_configs(path)
+    except OSError as e:
+        raise CliError(f"cannot read {path}: {e.strerror or e}") from None
+    except ConfigError as e:
+        message = str(e)
+        if str(path) not in message:
+            message = f"{path}: {message}"
+        raise CliError(message) from None
+    if not configs:
+        raise CliError(f"{path}: no experiment in the file")
+    if args.trials is not None:
+        try:
+            configs = [c.replace(trials=args.trials) for c in configs]
+        except ConfigError as e:
+            raise CliError(f"{path}: {e}") from None
+    return _run(configs, args)
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    from .experiment import ExperimentConfig
+
+    overrides = {} if args.trials is None else {"trials": args.trials}
+    sys.stdout.write(ExperimentConfig.paper(args.preset, **overrides).to_toml())
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    import cram
+
+    print(f"cram {cram.__version__}")
+    print(f"package: {Path(cram.__file__).resolve().parent}")
+    freqs, zetas = cram.ElasticArm.paper().modes([0.0, 0.0])
+    print("elastic modes of the paper's arm (Table I) linearised at θ = (0, 0):")
+    for i, (f, z) in enumerate(zip(freqs, zetas), start=1):
+        print(f"  mode {i}: {float(f):.4f} Hz, damping ratio {float(z):.4g}")
+    print("documentation:")
+    print("  python: help(cram), help(cram.Learner), help(cram.ExperimentConfig)")
+    print("  command line: cram --help, cram COMMAND --help")
+    root = Path(cram.__file__).resolve().parents[2]
+    for name in ("README.md", "docs"):
+        if (root / name).exists():
+            print(f"  {root / name}")
+    print("  in the source repository: README.md, docs/ and the paper reproduced (Macnab & D'Eleuterio)")
+    return 0
+
+
+COMMANDS = {"reproduce": _cmd_reproduce, "run": _cmd_run, "config": _cmd_config, "info": _cmd_info}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The ``cram`` command; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(None if argv is None else list(argv))
+    except SystemExit as e:  # --help, --version and usage errors
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_USAGE)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    from .errors import ConfigError
+
+    try:
+        return COMMANDS[args.command](args)
+    except CliError as e:
+        print(f"cram: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except ConfigError as e:
+        print(f"cram: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("cram: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # `cram config | head`
+        try:
+            sys.stdout.close()
+        except OSError:
+            pass
+        return 0
+
+
+__all__ = ["main", "build_parser"]

@@ -1,0 +1,183 @@
+"""Experiments as plain data, and running them: one config → one learner → results.
+
+An :class:`ExperimentConfig` is a complete, validated config dict (arm, trajectory,
+controller, trial settings, number of trials) that round-trips through TOML, so an
+experiment is a file that reproduces it. :func:`run_experiments` runs several in parallel
+threads (each trial releases the GIL) with one progress line.
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from pathlib import Path
+from typing import Any
+
+from . import _cram
+from .errors import ConfigError
+from .learner import Learner
+from .progress import Progress
+from .results import Results
+
+#: The controllers of the paper's experiment, in plotting order.
+PAPER_SCHEMES = ("A", "B", "C", "D", "E")
+#: The baselines: model-based backstepping (a perfect model) and PD on the motors.
+BASELINES = ("model_based", "pd")
+
+
+def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict) and "kind" not in value:
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+class ExperimentConfig:
+    """A complete experiment config: every default filled in and checked."""
+
+    def __init__(self, data: dict[str, Any] | None = None):
+        self._data: dict[str, Any] = _cram.normalize_config(dict(data or {}))
+
+    @classmethod
+    def paper(cls, preset: str = "E", **overrides: Any) -> ExperimentConfig:
+        """The paper's experiment with a preset controller: ``"A"`` … ``"E"``,
+        ``"model_based"``, ``"pd"``, ``"rigid"`` or ``"rigid_pd"``. Keyword arguments override
+        top-level sections or fields (nested dicts merge): ``trials=10``,
+        ``controller={"beta": 0.5}``."""
+        return cls(_merge(_cram.default_config(preset), overrides))
+
+    @classmethod
+    def from_toml(cls, source: str | Path) -> ExperimentConfig:
+        """Read one experiment from a TOML file path or TOML text."""
+        configs = load_configs(source)
+        if len(configs) != 1:
+            raise ConfigError(f"expected one experiment, found {len(configs)} [[experiment]] tables")
+        return configs[0]
+
+    def to_toml(self) -> str:
+        return _cram.config_to_toml(self._data)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_toml(), encoding="utf-8")
+
+    def replace(self, **overrides: Any) -> ExperimentConfig:
+        """A copy with sections or fields replaced (nested dicts merge)."""
+        return ExperimentConfig(_merge(self._data, overrides))
+
+    def to_dict(self) -> dict[str, Any]:
+        return copy.deepcopy(self._data)
+
+    @property
+    def name(self) -> str:
+        return str(self._data["name"])
+
+    @property
+    def trials(self) -> int:
+        return int(self._data["trials"])
+
+    def learner(self) -> Learner:
+        """A fresh learner for this experiment."""
+        return Learner.from_config(self._data)
+
+    def __getitem__(self, key: str) -> Any:
+        return copy.deepcopy(self._data[key])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ExperimentConfig) and other._data == self._data
+
+    def __repr__(self) -> str:
+        kind = self._data["controller"].get("kind")
+        return f"ExperimentConfig(name={self.name!r}, controller={kind!r}, trials={self.trials})"
+
+
+def load_configs(source: str | Path) -> list[ExperimentConfig]:
+    """Read a TOML file (or TOML text) holding one experiment or ``[[experiment]]`` tables.
+    Errors name the file, the line and the field."""
+    path: Path | None = None
+    if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and source.endswith(".toml")):
+        path = Path(source)
+        text = path.read_text(encoding="utf-8")
+    else:
+        text = str(source)
+    try:
+        dicts = _cram.configs_from_toml(text)
+    except ConfigError as e:
+        where = f"{path}: " if path is not None else ""
+        raise ConfigError(f"{where}{e}") from None
+    return [ExperimentConfig(d) for d in dicts]
+
+
+def save_configs(configs: Sequence[ExperimentConfig], path: str | Path) -> None:
+    """Write several experiments as ``[[experiment]]`` tables."""
+    Path(path).write_text(_cram.configs_to_toml([c.to_dict() for c in configs]), encoding="utf-8")
+
+
+def paper_configs(
+    schemes: Iterable[str] = PAPER_SCHEMES, baselines: bool = True, trials: int = 100
+) -> list[ExperimentConfig]:
+    """The paper's study: schemes A–E and, with ``baselines``, model-based and PD."""
+    presets = [s.strip().upper() for s in schemes] + (list(BASELINES) if baselines else [])
+    return [ExperimentConfig.paper(p, trials=trials) for p in presets]
+
+
+def run_experiments(
+    configs: Sequence[ExperimentConfig],
+    *,
+    jobs: int = 2,
+    progress: bool = True,
+    keep: Iterable[int] = (1, -1),
+    stop: threading.Event | None = None,
+) -> dict[str, Results]:
+    """Run every experiment for its number of trials, ``jobs`` at a time in threads (each
+    trial runs in Rust with the GIL released). Ctrl-C stops every run after its current
+    trial; the finished trials are returned, marked ``interrupted``."""
+    names = [c.name for c in configs]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"experiment names must be unique, got {names}")
+    if jobs < 1:
+        raise ValueError(f"`jobs` must be >= 1, got {jobs}")
+    stop = stop or threading.Event()
+    board = Progress({c.name: c.trials for c in configs}, enabled=progress)
+    keep = tuple(keep)
+
+    def one(config: ExperimentConfig) -> Results:
+        return config.learner().run(config.trials, progress=board, keep=keep, stop=stop)
+
+    results: dict[str, Results] = {}
+    pool = ThreadPoolExecutor(max_workers=jobs)
+    try:
+        futures = {c.name: pool.submit(one, c) for c in configs}
+        for name, future in futures.items():
+            while True:
+                try:
+                    results[name] = future.result(timeout=0.1)
+                    break
+                except FutureTimeout:
+                    continue
+    except KeyboardInterrupt:
+        stop.set()
+        for name, future in futures.items():
+            if name not in results:
+                results[name] = future.result()
+                results[name].interrupted = True
+    finally:
+        pool.shutdown(wait=True)
+        board.close()
+    return {n: results[n] for n in names if n in results}
+
+
+__all__ = [
+    "ExperimentConfig",
+    "load_configs",
+    "save_configs",
+    "paper_configs",
+    "run_experiments",
+    "PAPER_SCHEMES",
+    "BASELINES",
+]

@@ -1,0 +1,329 @@
+"""Plots (cram.plot) and tables / result files (cram.report) on a small real study and on
+hand-made results."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+matplotlib = pytest.importorskip("matplotlib")
+
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.image import imread  # noqa: E402
+
+import cram  # noqa: E402
+from cram import plot, report  # noqa: E402
+from cram.results import METRICS, Results, TrialLog  # noqa: E402
+
+TRIALS = 3
+FIGURES = (
+    "fig6_learning_curve.png",
+    "fig7_task_space_first.png",
+    "fig8_task_space_last.png",
+    "fig9_cartesian_last.png",
+    "fig10_errors_last.png",
+    "torques_last.png",
+    "weights.png",
+)
+
+
+@pytest.fixture(scope="module")
+def study() -> dict[str, Results]:
+    """Schemes A and E and both baselines, 3 trials each, logs of trials 1 and 3."""
+    configs = cram.paper_configs(("A", "E"), baselines=True, trials=TRIALS)
+    results = cram.run_experiments(configs, jobs=2, progress=False, keep=(1, 10, -1))
+    assert list(results) == ["A", "E", "model-based", "PD"]
+    for r in results.values():
+        assert r.trials == TRIALS and sorted(r.logs) == [1, TRIALS]
+    return results
+
+
+def _history(n: int, diverge_at: int | None = None) -> list[dict]:
+    rows = []
+    for k in range(1, n + 1):
+        row = {m: 0.01 / k for m in METRICS}
+        row.update(stored_cells=10 * k, steps=100, status="completed", message=None)
+        if k == diverge_at:
+            row.update(status="diverged", message="state left the bounds", rms_tip_error=math.inf)
+        rows.append(row)
+    return rows
+
+
+def _log(k: int, T: int = 200) -> TrialLog:
+    t = np.linspace(0.0, 2.0, T)
+    theta = np.stack([-0.9 + 0.1 * t, 1.8 + 0.05 * np.sin(t)], axis=1)
+    tip = plot.arm_points(theta)[:, 2]
+    arrays = {f: np.zeros((T, 2)) for f in cram.results.LOG_FIELDS}
+    arrays.update(
+        t=t,
+        theta=theta,
+        theta_d=theta,
+        tip=tip + 1e-3 * np.sin(5 * t)[:, None],
+        tip_d=tip,
+        torque=np.stack([np.sin(t), np.cos(t)], axis=1),
+        z_norm=np.zeros((T, 3)),
+        r_norm=np.zeros((T, 3)),
+    )
+    return TrialLog(k, arrays)
+
+
+def fake(name: str, n: int = 5, kind: str = "neuroadaptive", logs=(1,), diverge_at=None) -> Results:
+    config = {"name": name, "controller": {"kind": kind}, "arm": {"kind": "elastic", "lengths": [1.0, 1.0]}}
+    return Results.from_history(name, config, _history(n, diverge_at), {k: _log(k) for k in logs})
+
+
+def assert_png(path, min_pixels=200) -> None:
+    """The file is a readable PNG of reasonable size that is not one flat colour."""
+    assert path.is_file() and path.stat().st_size > 5_000, path
+    image = imread(path)
+    assert image.ndim == 3 and image.shape[0] >= min_pixels and image.shape[1] >= min_pixels, image.shape
+    rgb = image[..., :3]
+    assert float(rgb.var()) > 1e-3, f"{path.name} is blank"
+    colours = np.unique((rgb.reshape(-1, 3) * 255).astype(np.uint8), axis=0)
+    assert len(colours) > 20, f"{path.name} has only {len(colours)} colours"
+
+
+# -- plots -----------------------------------------------------------------------------------
+def test_save_all_writes_every_figure(study, tmp_path):
+    paths = plot.save_all(study, tmp_path / "figs")
+    assert [p.name for p in paths] == list(FIGURES)
+    for p in paths:
+        assert p.parent == tmp_path / "figs"
+        assert_png(p)
+    # dpi 120 on a 7 × 4.5 inch figure
+    assert imread(paths[0]).shape[:2] == (540, 840)
+
+
+def test_save_all_skips_figures_without_logs(tmp_path):
+    results = {"A": fake("A", logs=(1,)), "PD": fake("PD", kind="motor_pd", logs=())}
+    paths = plot.save_all(results, tmp_path)
+    assert [p.name for p in paths] == ["fig6_learning_curve.png", "fig7_task_space_first.png", "weights.png"]
+    assert not (tmp_path / "fig8_task_space_last.png").exists()
+    for p in paths:
+        assert_png(p)
+
+
+def test_learning_curve_lines_and_styles(study):
+    fig = plot.learning_curve(study)
+    assert isinstance(fig, Figure)
+    (ax,) = fig.axes
+    assert ax.get_yscale() == "log"
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert set(lines) >= set(study)
+    for name, r in study.items():
+        x, y = lines[name].get_data()
+        np.testing.assert_array_equal(x, np.arange(1, TRIALS + 1))
+        np.testing.assert_allclose(y, r.rms_tip_error * 1e3, rtol=1e-12)  # in mm
+    assert lines["A"].get_linestyle() == "-" and lines["E"].get_linestyle() == "-"
+    assert lines["model-based"].get_linestyle() != "-" and lines["PD"].get_linestyle() != "-"
+    assert lines["A"].get_color() != lines["E"].get_color()
+    assert "mm" in ax.get_ylabel()
+    assert ax.get_legend() is not None
+    assert "diverged" not in lines  # nothing diverged in three trials
+
+
+def test_learning_curve_marks_diverged_trials_and_uses_given_axes():
+    fig = Figure()
+    ax = fig.add_subplot()
+    out = plot.learning_curve({"B": fake("B", n=6, diverge_at=4)}, ax=ax)
+    assert out is fig
+    marks = [line for line in ax.get_lines() if line.get_label() == "diverged"]
+    assert len(marks) == 1
+    x, y = marks[0].get_data()
+    assert list(x) == [4] and np.all(np.isfinite(y)) and y[0] > 10.0  # placed above the curve (10 mm)
+
+
+def test_learning_curve_other_metric():
+    fig = plot.learning_curve(fake("C"), metric="stored_cells")
+    (line,) = fig.axes[0].get_lines()
+    np.testing.assert_array_equal(line.get_ydata(), [10, 20, 30, 40, 50])
+    with pytest.raises(KeyError):
+        plot.learning_curve(fake("C"), metric="no_such_metric")
+
+
+def test_arm_points_geometry():
+    pts = plot.arm_points(np.array([0.0, np.pi / 2]), (1.0, 0.5))
+    np.testing.assert_allclose(pts, [[0, 0], [1, 0], [1, 0.5]], atol=1e-15)
+    many = plot.arm_points(np.zeros((4, 2)))
+    assert many.shape == (4, 3, 2)
+
+
+def test_task_space_arm_matches_logged_tip(study):
+    """The arm drawn from the logged joint angles ends at the logged tip."""
+    log = study["E"].trial(-1)
+    tips = plot.arm_points(log.theta, (1.0, 1.0))[:, 2]
+    np.testing.assert_allclose(tips, log.tip, atol=1e-9)
+
+
+def test_task_space_panels_and_single_axes(study):
+    fig = plot.task_space(study, 1)
+    panels = [a for a in fig.axes if a.get_visible() and a.get_title() in study]
+    assert [a.get_title() for a in panels] == list(study)
+    for a in panels:
+        assert a.get_aspect() == 1.0
+        assert a.child_axes, "zoom inset missing"
+    fig2 = Figure()
+    ax = fig2.add_subplot()
+    assert plot.task_space(study, -1, ax=ax, instants=3) is fig2
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert "desired" in labels and all(name in labels for name in study)
+    assert "trial 3" in ax.get_title()
+    with pytest.raises(KeyError):
+        plot.task_space(study, 2)  # trial 2 was not kept
+
+
+def test_cartesian_time_and_errors(study):
+    fig = plot.cartesian_time(study, -1)
+    top, bottom = fig.axes
+    log = study["A"].trial(-1)
+    line = next(ln for ln in top.get_lines() if ln.get_label() == "A")
+    np.testing.assert_array_equal(line.get_xdata(), log.t)
+    np.testing.assert_array_equal(line.get_ydata(), log.tip[:, 0])
+    desired = next(ln for ln in bottom.get_lines() if ln.get_label() == "desired")
+    np.testing.assert_array_equal(desired.get_ydata(), log.tip_d[:, 1])
+
+    fig = plot.cartesian_errors(study, -1)
+    ex, ey = fig.axes
+    line = next(ln for ln in ey.get_lines() if ln.get_label() == "A")
+    np.testing.assert_allclose(line.get_ydata(), (log.tip[:, 1] - log.tip_d[:, 1]) * 1e3)
+    assert "mm" in ex.get_ylabel()
+
+
+def test_cartesian_time_on_given_axes_and_wrong_count(study):
+    fig = Figure()
+    axes = fig.subplots(2, 1)
+    assert plot.cartesian_time(study, 1, axes=axes) is fig
+    with pytest.raises(ValueError):
+        plot.cartesian_errors(study, 1, axes=[axes[0]])
+
+
+def test_torques_and_weight_norms(study):
+    fig = plot.torques(study, 1)
+    assert len(fig.axes) == 2  # one panel per joint
+    log = study["PD"].trial(1)
+    line = next(ln for ln in fig.axes[1].get_lines() if ln.get_label() == "PD")
+    np.testing.assert_array_equal(line.get_ydata(), log.torque[:, 1])
+
+    fig = plot.weight_norms(study)
+    norm_ax, cells_ax = fig.axes
+    labels = [ln.get_label() for ln in norm_ax.get_lines()]
+    assert labels == ["A", "E"]  # the baselines learn nothing and are left out
+    np.testing.assert_array_equal(norm_ax.get_lines()[1].get_ydata(), study["E"].weight_norm)
+    np.testing.assert_array_equal(cells_ax.get_lines()[1].get_ydata(), study["E"].stored_cells)
+    assert study["E"].stored_cells[-1] > 0
+
+
+def test_plot_rejects_non_results():
+    with pytest.raises(TypeError):
+        plot.learning_curve({"A": [1, 2, 3]})
+
+
+# -- tables ----------------------------------------------------------------------------------
+def test_summary_rows(study):
+    rows = report.summary_rows(study)
+    # trial 10 is out of range for a 3-trial run; 1 and -1 → 3
+    assert [(r["name"], r["trial"]) for r in rows] == [(n, k) for n in study for k in (1, TRIALS)]
+    for row in rows:
+        r = study[row["name"]]
+        assert list(row) == ["name", "trial", "status", *METRICS]
+        for m in METRICS:
+            assert row[m] == r.metrics[m][row["trial"] - 1]
+    assert [r["trial"] for r in report.summary_rows(study["A"], trials=(3, -1, 1))] == [3, 1]
+
+
+def test_summary_csv_numbers_are_exact(study, tmp_path):
+    path = report.write_summary_csv(study, tmp_path / "summary.csv")
+    with path.open(newline="") as f:
+        table = list(csv.reader(f))
+    assert table[0] == ["name", "trial", "status", *METRICS]
+    assert len(table) == 1 + 2 * len(study)
+    for cells in table[1:]:
+        name, trial = cells[0], int(cells[1])
+        r = study[name]
+        assert cells[2] == r.status[trial - 1]
+        for m, text in zip(METRICS, cells[3:]):
+            expected = r.metrics[m][trial - 1]
+            if m in ("stored_cells", "steps"):
+                assert int(text) == expected
+            else:
+                assert float(text) == expected, (name, trial, m, text, expected)  # bit-exact
+    assert report.read_summary_csv(path) == report.summary_rows(study)
+
+
+def test_summary_csv_nan_and_inf(tmp_path):
+    r = fake("B", n=4, diverge_at=4)
+    r.metrics["peak_tip_error"][3] = math.nan
+    rows = report.read_summary_csv(report.write_summary_csv(r, tmp_path / "s.csv", trials=(4,)))
+    assert rows[0]["status"] == "diverged"
+    assert rows[0]["rms_tip_error"] == math.inf and math.isnan(rows[0]["peak_tip_error"])
+
+
+def test_summary_markdown(study, tmp_path):
+    path = report.write_summary_md(study, tmp_path / "summary.md")
+    text = path.read_text(encoding="utf-8")
+    table = [line for line in text.splitlines() if line.startswith("|")]
+    assert len(table) == 2 + len(study)
+    header = [c.strip() for c in table[0].strip("|").split("|")]
+    for column in (
+        "RMS error, trial 1 [mm]",
+        "RMS error, trial 10 [mm]",
+        "RMS error, last trial [mm]",
+        "peak error [mm]",
+        "RMS velocity error [mm/s]",
+        "residual vibration [mm/s]",
+        "RMS torque [N·m]",
+        "RMS torque increment [N·m]",
+        "stored cells",
+        "weight norm",
+    ):
+        assert column in header
+    assert "residual vibration" in text.split("|")[0]  # explained above the table
+    row = {c.strip() for c in table[2].strip("|").split("|")}
+    e = study["A"]
+    assert f"{e.rms_tip_error[0] * 1e3:.4g}" in row and f"{e.rms_tip_error[-1] * 1e3:.4g}" in row
+    assert "—" in row  # trial 10 was not run
+    assert str(e.stored_cells[-1]) in row
+
+
+def test_summary_markdown_reports_divergence():
+    text = report.summary_markdown({"B": fake("B", n=6, diverge_at=4)})
+    assert "diverged at trial 4" in text
+
+
+# -- npz -------------------------------------------------------------------------------------
+def test_results_npz_round_trip(study, tmp_path):
+    path = report.write_results_npz(study, tmp_path / "results.npz")
+    assert path.name == "results.npz" and path.is_file()
+    back = report.read_results_npz(path)
+    assert list(back) == list(study)
+    for name, r in study.items():
+        b = back[name]
+        assert b.name == name and b.status == r.status and b.interrupted == r.interrupted
+        for m in METRICS:
+            assert b.metrics[m].dtype == r.metrics[m].dtype
+            np.testing.assert_array_equal(b.metrics[m], r.metrics[m])
+        assert sorted(b.logs) == sorted(r.logs)
+        for k, log in r.logs.items():
+            assert set(b.logs[k].arrays) == set(log.arrays)
+            for f, v in log.arrays.items():
+                np.testing.assert_array_equal(b.logs[k].arrays[f], v)
+        assert b.config == r.config
+        assert cram.ExperimentConfig(b.config) == cram.ExperimentConfig(r.config)
+
+
+def test_results_npz_keeps_interrupted_and_odd_names(tmp_path):
+    a = fake("run/1", n=2, logs=(2,))
+    a.interrupted = True
+    b = fake("run", n=3, logs=())
+    a.config = b.config = {}
+    back = report.read_results_npz(report.write_results_npz({"run/1": a, "run": b}, tmp_path / "x.npz"))
+    assert list(back) == ["run/1", "run"]
+    assert back["run/1"].interrupted and not back["run"].interrupted
+    assert back["run"].trials == 3 and back["run/1"].trials == 2
+    assert sorted(back["run/1"].logs) == [2] and not back["run"].logs
+    with pytest.raises(ValueError):
+        np.savez(tmp_path / "other.npz", a=np.zeros(2))
+        report.read_results_npz(tmp_path / "other.npz")
