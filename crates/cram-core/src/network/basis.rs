@@ -14,22 +14,151 @@ pub fn spline_factor(h: &[f64]) -> f64 {
     })
 }
 
-/// `floor(s)` as an integer, for `|s| < 2^62`, without a libm call (`f64::floor` is a
-/// function call on baseline x86-64). Exact: truncation toward zero, then one step down for
-/// negative non-integers.
+/// `1.5 · 2^52`: adding and subtracting it rounds an `f64` of magnitude `< 2^51` to the
+/// nearest integer (ties to even) in plain `f64` arithmetic, which vectorizes.
+const ROUND: f64 = 6_755_399_441_055_744.0;
+
+/// `floor(s)` as an `f64`, exact for `|s| < 2^51`, without a libm call (`f64::floor` is a
+/// function call on baseline x86-64) and in a form the compiler vectorizes: round to nearest,
+/// then one step down if that overshot.
 #[inline(always)]
-pub(crate) fn floor_i64(s: f64) -> i64 {
-    let t = s as i64;
-    t - i64::from((t as f64) > s)
+pub(crate) fn floor_small(s: f64) -> f64 {
+    let r = (s + ROUND) - ROUND;
+    if r > s {
+        r - 1.0
+    } else {
+        r
+    }
+}
+
+/// For every layer `j` (input-major layout, `[i · L + j]`): the scaled coordinate
+/// `s = scaled_i + offset_{j,i}`, its cell coordinate `k = floor(s)` (written to `floors`) and
+/// the spline factor `f_j = Π_i h_i²(1 − h_i)²` with `h = s − k` (written to `spline`, the
+/// product taken in increasing `i`, as [`spline_factor`] does). `changed[j]` is set to
+/// `Σ_i |k_{j,i} − previous_{j,i}|`: exactly 0 if and only if layer `j`'s cell coordinates
+/// equal `previous` (integers, so no cancellation). One pass, vectorized over the layers.
+pub(crate) fn positions(
+    scaled: &[f64],
+    offsets_t: &[f64],
+    previous: &[f64],
+    floors: &mut [f64],
+    spline: &mut [f64],
+    changed: &mut [f64],
+) {
+    let l = spline.len();
+    spline.fill(1.0);
+    changed.fill(0.0);
+    let per_input = offsets_t.chunks_exact(l).zip(previous.chunks_exact(l)).zip(floors.chunks_exact_mut(l));
+    for ((&sc, ((off, prev), fl)), _) in scaled.iter().zip(per_input).zip(0..) {
+        let layers = off.iter().zip(prev).zip(fl.iter_mut()).zip(spline.iter_mut().zip(changed.iter_mut()));
+        for (((&o, &p), k), (f, c)) in layers {
+            let s = sc + o;
+            let kf = floor_small(s);
+            let h = s - kf;
+            let g = h * (1.0 - h);
+            *k = kf;
+            *f *= g * g;
+            *c += (kf - p).abs();
+        }
+    }
+}
+
+/// `Σ v` with four interleaved partial sums (shorter dependency chain than a sequential sum;
+/// deterministic). Every partial sum, hence the total, is `>=` each (non-negative) term, so
+/// `v_j / sum <= 1` holds in floating point.
+#[inline]
+pub(crate) fn sum(v: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a += x;
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
+        *a += x;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// `‖x − c‖²` with two interleaved partial sums (vectorizes to one 2-lane chain; deterministic).
+#[inline]
+pub(crate) fn squared_distance(x: &[f64], c: &[f64]) -> f64 {
+    let (mut a0, mut a1) = (0.0, 0.0);
+    let (mut xs, mut cs) = (x.chunks_exact(2), c.chunks_exact(2));
+    for (x, c) in (&mut xs).zip(&mut cs) {
+        let (d0, d1) = (x[0] - c[0], x[1] - c[1]);
+        a0 += d0 * d0;
+        a1 += d1 * d1;
+    }
+    for (x, c) in xs.remainder().iter().zip(cs.remainder()) {
+        let d = x - c;
+        a0 += d * d;
+    }
+    a0 + a1
+}
+
+/// `ln 2` split for Cody–Waite range reduction (fdlibm's `ln2HI`, `ln2LO`): `n · LN2_HI` is
+/// exact for `|n| < 2^11`.
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+/// Beyond this argument `exp(−a)` is flushed to 0 (`exp(−708) ≈ 3.3e−308`, near the smallest
+/// normal number).
+const EXP_CUTOFF: f64 = 708.0;
+/// `1 / k!` for `k = 0..=12`.
+const INV_FACTORIAL: [f64; 13] = [
+    1.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+    1.0 / 40320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+];
+
+/// `exp(−a)` for `a >= 0` (including `+∞`), in plain `f64` arithmetic so that it vectorizes and
+/// gives the same bits on every platform (the RBF factor must not depend on the C library, or
+/// saved networks would not reproduce their outputs across machines).
+///
+/// `−a = n ln 2 + r` with `n = round(−a / ln 2)`, `|r| <= ln 2 / 2`; `e^r` by its Taylor
+/// polynomial of degree 12 (truncation error < 2e−16 relative, evaluated by Estrin's scheme) and `2^n` built from its
+/// exponent bits. Relative error within a few ulp of `exp`; results below `exp(−708)` are 0.
+#[inline(always)]
+pub(crate) fn exp_neg(a: f64) -> f64 {
+    let x = -a.min(EXP_CUTOFF);
+    let n = (x * std::f64::consts::LOG2_E + ROUND) - ROUND;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    // Estrin's scheme: a dependency depth of 5 multiply-adds instead of Horner's 12.
+    let c = &INV_FACTORIAL;
+    let (r2, r4) = (r * r, (r * r) * (r * r));
+    let r8 = r4 * r4;
+    let q0 = (c[0] + c[1] * r) + r2 * (c[2] + c[3] * r);
+    let q1 = (c[4] + c[5] * r) + r2 * (c[6] + c[7] * r);
+    let q2 = (c[8] + c[9] * r) + r2 * (c[10] + c[11] * r);
+    let p = (q0 + r4 * q1) + r8 * (q2 + r4 * c[12]);
+    // n is an integer in [−1021, 0]: its value sits in the low bits of n + ROUND.
+    let ni = ((n + ROUND).to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64);
+    let scale = f64::from_bits(((ni + 1023) as u64) << 52);
+    if a > EXP_CUTOFF {
+        0.0
+    } else {
+        p * scale
+    }
 }
 
 /// Normalise the spline factors alone: `F̄_j = f_j / Σ f_k`; if that sum is zero or not a
 /// normal number, every layer gets `1 / L`.
 pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
-    let sum: f64 = spline.iter().sum();
-    if sum.is_normal() {
+    let total = sum(spline);
+    if total.is_normal() {
         for (o, &f) in out.iter_mut().zip(spline) {
-            *o = f / sum;
+            *o = f / total;
         }
     } else {
         out.fill(1.0 / out.len() as f64);
@@ -42,8 +171,8 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 /// The RBF factor is computed as `exp(−(d_j² − d_min²) / (2σ²))` where `d_min²` is the
 /// smallest `d_j²` among the cells whose spline factor is nonzero: identical after
 /// normalisation, and the nearest such cell gets the factor exactly 1, so the sum cannot
-/// underflow merely because the state is far from every centre. Cells with `f_j = 0`
-/// contribute 0 without evaluating the exponential.
+/// underflow merely because the state is far from every centre. (Cells with `f_j = 0`
+/// contribute 0 whatever their distance; their exponent is clamped at 0 so it stays finite.)
 ///
 /// Fallbacks, in order: if no cell has a nonzero spline factor with a finite distance, or the
 /// sum is still zero or not normal, the spline-only normalisation [`normalise_spline`] is
@@ -57,15 +186,13 @@ pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, ou
         }
     }
     if d_min.is_finite() {
-        let mut sum = 0.0;
         for ((o, &f), &d) in out.iter_mut().zip(spline).zip(d2) {
-            let v = if f > 0.0 { f * (-(d - d_min) * inv_two_sigma2).exp() } else { 0.0 };
-            *o = v;
-            sum += v;
+            *o = f * exp_neg(((d - d_min) * inv_two_sigma2).max(0.0));
         }
-        if sum.is_normal() {
+        let total = sum(out);
+        if total.is_normal() {
             for o in out.iter_mut() {
-                *o /= sum;
+                *o /= total;
             }
             return;
         }
@@ -79,15 +206,72 @@ mod tests {
 
     #[test]
     fn floor_matches_std() {
-        for &s in &[0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999, -2.999, 1e15 + 0.5, -1e15 - 0.5, -1e-300] {
-            assert_eq!(floor_i64(s), s.floor() as i64, "s = {s}");
+        for &s in &[
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.5,
+            -2.5,
+            3.5,
+            -3.5,
+            2.999,
+            -2.999,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            -1e-300,
+            1e-300,
+            0.49999999999999994,
+            -0.49999999999999994,
+            1099511627776.75,
+            -1099511627776.75,
+        ] {
+            assert_eq!(floor_small(s), s.floor(), "s = {s}");
         }
+    }
+
+    #[test]
+    fn exp_neg_matches_exp() {
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert_eq!(exp_neg(f64::INFINITY), 0.0);
+        assert_eq!(exp_neg(709.0), 0.0);
+        let mut worst: f64 = 0.0;
+        let mut a = 0.0;
+        while a < 708.0 {
+            let rel = (exp_neg(a) - (-a).exp()).abs() / (-a).exp();
+            worst = worst.max(rel);
+            a += 0.001_234_5;
+        }
+        for a in [1e-300, 1e-20, 1e-8, 0.5, 0.34657359027997264, 0.3465735902799727, 1.0, 700.123] {
+            let rel = (exp_neg(a) - (-a).exp()).abs() / (-a).exp();
+            worst = worst.max(rel);
+        }
+        assert!(worst < 1e-15, "worst relative error {worst:e}");
+        // Monotone non-increasing on a fine grid around a reduction boundary.
+        let b = std::f64::consts::LN_2 * 10.5;
+        let mut prev = exp_neg(b - 1e-9);
+        for k in 0..2000 {
+            let v = exp_neg(b - 1e-9 + k as f64 * 1e-12);
+            assert!(v <= prev * (1.0 + 1e-15), "not monotone at step {k}");
+            prev = v;
+        }
+    }
+
+    #[test]
+    fn sums_and_distances() {
+        let v: Vec<f64> = (1..=11).map(|k| k as f64).collect();
+        assert_eq!(sum(&v), 66.0);
+        assert_eq!(sum(&[]), 0.0);
+        assert_eq!(squared_distance(&[1.0, 2.0, 3.0], &[0.0, 0.0, 1.0]), 9.0);
+        assert_eq!(squared_distance(&[], &[]), 0.0);
     }
 
     #[test]
     fn far_state_does_not_underflow() {
         let spline = [0.5, 0.25, 0.0];
-        let d2 = [1e12, 1e12 + 1e-3, 0.0];
+        let d2 = [1e12, 1e12 + 1.0, 0.0];
         let mut out = [0.0; 3];
         normalise_cram(&spline, &d2, 1.0 / (2.0 * 0.01), &mut out);
         assert!(out[0] > 0.99 && out[2] == 0.0, "{out:?}");

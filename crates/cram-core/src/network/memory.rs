@@ -172,7 +172,16 @@ impl Memory {
     #[inline]
     pub(crate) fn is_key(&self, id: u32, layer: usize, coords: &[i64]) -> bool {
         let i = id as usize;
-        i < self.len() && self.layers[i] as usize == layer && self.coords(id) == coords
+        // An explicit loop: slice `==` calls `memcmp`, which costs more than the compare.
+        i < self.len()
+            && self.layers[i] as usize == layer
+            && self.coords(id).iter().zip(coords).fold(true, |eq, (a, b)| eq & (a == b))
+    }
+
+    /// Whether `id` is a stored cell of layer `layer`. Safe for any `id`.
+    #[inline]
+    pub(crate) fn is_in_layer(&self, id: u32, layer: usize) -> bool {
+        self.layers.get(id as usize).is_some_and(|&j| j as usize == layer)
     }
 
     #[inline]
@@ -187,7 +196,7 @@ impl Memory {
             }
             if slot >> 32 == tag {
                 let id = slot as u32;
-                if self.layers[id as usize] as usize == layer && self.coords(id) == coords {
+                if self.is_key(id, layer, coords) {
                     return Probe::Found(id);
                 }
             }

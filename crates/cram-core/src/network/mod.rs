@@ -59,7 +59,7 @@ pub use config::{
 };
 pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
-use basis::{floor_i64, normalise_cram, normalise_spline};
+use basis::{normalise_cram, normalise_spline, positions, squared_distance};
 use memory::Memory;
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
@@ -136,13 +136,22 @@ pub struct Site {
     cells: Vec<u32>,
     /// Normalised basis `F̄_j` per layer at the last evaluation.
     basis: Vec<f64>,
+    /// Cell coordinates (as `f64`, input-major `[i · L + j]`) of the `previous` cells, so that
+    /// an unchanged cell is recognised without touching the memory.
+    floors: Vec<f64>,
     /// Whether the last evaluation succeeded (otherwise output is zero and update a no-op).
     valid: bool,
 }
 
 impl Site {
-    fn new(layers: usize) -> Self {
-        Self { previous: vec![NO_CELL; layers], cells: vec![NO_CELL; layers], basis: vec![0.0; layers], valid: false }
+    fn new(layers: usize, index_dim: usize) -> Self {
+        Self {
+            previous: vec![NO_CELL; layers],
+            cells: vec![NO_CELL; layers],
+            basis: vec![0.0; layers],
+            floors: vec![0.0; layers * index_dim],
+            valid: false,
+        }
     }
 
     /// The active cell of each layer at the last evaluation (`NO_CELL` before the first
@@ -175,10 +184,14 @@ impl Site {
 struct Scratch {
     /// `v_i / cell_size_i`.
     scaled: Vec<f64>,
+    /// `floor(s)` per input and layer, input-major (`[i · L + j]`).
+    floors: Vec<f64>,
     /// Integer coordinates of the current layer's cell.
     coords: Vec<i64>,
     /// Spline factor per layer.
     spline: Vec<f64>,
+    /// Per layer, 0 if the cell coordinates equal the site's previous ones.
+    changed: Vec<f64>,
     /// Squared state distance per layer.
     d2: Vec<f64>,
     /// Leak target per output.
@@ -201,8 +214,9 @@ impl PartialEq for Scratch {
 #[derive(Clone, PartialEq)]
 pub struct Cram {
     config: CramConfig,
-    /// `offsets[j·d + i] = offset_{j,i}`.
-    offsets: Vec<f64>,
+    /// Layer offsets, input-major so that one input's work over all layers vectorizes:
+    /// `offsets_t[i·L + j] = offset_{j,i}`.
+    offsets_t: Vec<f64>,
     /// `1 / (2σ²)`.
     inv_two_sigma2: f64,
     /// Whether the RBF factor is on (CRAM basis and `state_dim > 0`).
@@ -231,12 +245,14 @@ impl Cram {
     fn with_reserve(config: CramConfig, reserve: usize) -> Result<Self, NetworkError> {
         config.validate()?;
         let (l, d) = (config.layers, config.index_dim);
-        let offsets = (0..l).flat_map(|j| (0..d).map(move |i| config.offsets.offset(j, i, l))).collect();
+        let offsets_t = (0..d).flat_map(|i| (0..l).map(move |j| config.offsets.offset(j, i, l))).collect();
         let mem = Memory::new(d, config.state_dim, config.outputs, config.max_cells, reserve);
         let scratch = Scratch {
             scaled: vec![0.0; d],
+            floors: vec![0.0; d * l],
             coords: vec![0; d],
             spline: vec![0.0; l],
+            changed: vec![0.0; l],
             d2: vec![0.0; l],
             alpha: vec![0.0; config.outputs],
             out: vec![0.0; config.outputs],
@@ -244,7 +260,7 @@ impl Cram {
         Ok(Self {
             inv_two_sigma2: 1.0 / (2.0 * config.sigma * config.sigma),
             rbf: config.basis == BasisKind::Cram && config.state_dim > 0,
-            offsets,
+            offsets_t,
             mem,
             scratch,
             config,
@@ -258,13 +274,13 @@ impl Cram {
 
     /// A fresh evaluation site (no previous cells) for this network.
     pub fn new_site(&self) -> Site {
-        Site::new(self.config.layers)
+        Site::new(self.config.layers, self.config.index_dim)
     }
 
     /// The offset of input `input` in layer `layer`, in units of a cell (precomputed from
     /// [`OffsetScheme::offset`]).
     pub fn offset(&self, layer: usize, input: usize) -> f64 {
-        self.offsets[layer * self.config.index_dim + input]
+        self.offsets_t[input * self.config.layers + layer]
     }
 
     /// Find (or create) the active cell of every layer for `index`, move the centres of the
@@ -288,9 +304,11 @@ impl Cram {
         if state.len() != n {
             return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
         }
-        for len in [site.previous.len(), site.cells.len(), site.basis.len()] {
-            if len != l {
-                return Err(NetworkError::Dimension { field: "site", expected: l, actual: len });
+        for (len, expected) in
+            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), l * d)]
+        {
+            if len != expected {
+                return Err(NetworkError::Dimension { field: "site", expected, actual: len });
             }
         }
         if !index.iter().all(|x| x.is_finite()) {
@@ -299,7 +317,7 @@ impl Cram {
         if !state.iter().all(|x| x.is_finite()) {
             return Err(NetworkError::NonFinite { field: "state" });
         }
-        let Self { config, offsets, inv_two_sigma2, rbf, mem, scratch } = self;
+        let Self { config, offsets_t, inv_two_sigma2, rbf, mem, scratch } = self;
         for (i, ((s, &v), &c)) in scratch.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
             if !(s.abs() <= INDEX_LIMIT) {
@@ -314,43 +332,48 @@ impl Cram {
 
         site.valid = false;
         let rbf = *rbf;
-        let layers = offsets
-            .chunks_exact(d)
-            .zip(site.cells.iter_mut().zip(&site.previous))
-            .zip(scratch.spline.iter_mut().zip(scratch.d2.iter_mut()));
-        for (j, ((offset, (cell, &previous)), (spline, d2))) in layers.enumerate() {
-            let mut f = 1.0;
-            for ((k, &s), &o) in scratch.coords.iter_mut().zip(&scratch.scaled).zip(offset) {
-                let s = s + o;
-                let ki = floor_i64(s);
-                let h = s - ki as f64;
-                let g = h * (1.0 - h);
-                f *= g * g;
-                *k = ki;
-            }
-            *spline = f;
-            let coords = &scratch.coords[..];
-            if mem.is_key(previous, j, coords) {
-                // Same cell as at this site's previous evaluation: not entered.
+        // 1. Cell coordinates and spline factors of all layers at once (vectorizes), and which
+        //    layers' coordinates differ from the site's previous cells.
+        positions(
+            &scratch.scaled,
+            offsets_t,
+            &site.floors,
+            &mut scratch.floors,
+            &mut scratch.spline,
+            &mut scratch.changed,
+        );
+        // 2. The active cell of each layer: the site's previous one if its coordinates are
+        //    unchanged, else looked up or created; an entered cell's centre moves to the state.
+        for (j, ((cell, &previous), &changed)) in
+            site.cells.iter_mut().zip(&site.previous).zip(&scratch.changed).enumerate()
+        {
+            if changed == 0.0 && mem.is_in_layer(previous, j) {
                 *cell = previous;
-                if rbf {
-                    *d2 = state.iter().zip(mem.centre(previous)).map(|(x, c)| (x - c) * (x - c)).sum();
-                }
-            } else {
-                let (id, created) = mem.find_or_insert(j, coords, state)?;
-                if !created {
-                    mem.centre_mut(id).copy_from_slice(state);
-                }
-                *cell = id;
-                *d2 = 0.0;
+                continue;
+            }
+            for (k, &f) in scratch.coords.iter_mut().zip(scratch.floors[j..].iter().step_by(l)) {
+                *k = f as i64;
+            }
+            let (id, created) = mem.find_or_insert(j, &scratch.coords, state)?;
+            if !created {
+                mem.centre_mut(id).copy_from_slice(state);
+            }
+            *cell = id;
+        }
+        // 3. Squared state distances (exactly 0 for entered cells, whose centre is the state).
+        if rbf {
+            for (d2, &id) in scratch.d2.iter_mut().zip(&site.cells) {
+                *d2 = squared_distance(state, mem.centre(id));
             }
         }
+        // 4. Guarded normalisation.
         if rbf {
             normalise_cram(&scratch.spline, &scratch.d2, *inv_two_sigma2, &mut site.basis);
         } else {
             normalise_spline(&scratch.spline, &mut site.basis);
         }
         site.previous.copy_from_slice(&site.cells);
+        site.floors.copy_from_slice(&scratch.floors);
         site.valid = true;
         Ok(())
     }
@@ -478,15 +501,38 @@ impl Cram {
 }
 
 fn output_into(mem: &Memory, site: &Site, out: &mut [f64]) {
-    out.fill(0.0);
     if !site.valid {
+        out.fill(0.0);
         return;
     }
-    for (&id, &b) in site.cells.iter().zip(&site.basis) {
-        for (o, &w) in out.iter_mut().zip(mem.weights(id)) {
-            *o += b * w;
+    match out.len() {
+        1 => output_n::<1>(mem, site, out),
+        2 => output_n::<2>(mem, site, out),
+        3 => output_n::<3>(mem, site, out),
+        4 => output_n::<4>(mem, site, out),
+        _ => {
+            out.fill(0.0);
+            for (&id, &b) in site.cells.iter().zip(&site.basis) {
+                for (o, &w) in out.iter_mut().zip(mem.weights(id)) {
+                    *o += b * w;
+                }
+            }
         }
     }
+}
+
+/// [`output_into`] for `O` outputs, accumulating in registers (same order of operations as
+/// the general loop, so the same bits).
+#[inline(always)]
+fn output_n<const O: usize>(mem: &Memory, site: &Site, out: &mut [f64]) {
+    let mut acc = [0.0; O];
+    for (&id, &b) in site.cells.iter().zip(&site.basis) {
+        let w: &[f64; O] = mem.weights(id).try_into().expect("O outputs");
+        for k in 0..O {
+            acc[k] += b * w[k];
+        }
+    }
+    out.copy_from_slice(&acc);
 }
 
 fn update_cells(
@@ -501,21 +547,56 @@ fn update_cells(
     if !site.valid || !leak.is_finite() || !dt.is_finite() || !gradient.iter().all(|g| g.is_finite()) {
         return;
     }
-    alpha.fill(0.0);
-    if leak != 0.0 && target == LeakTarget::ActiveMean {
+    let mean = leak != 0.0 && target == LeakTarget::ActiveMean;
+    match gradient.len() {
+        1 => update_n::<1>(mem, site, gradient, leak, mean, dt),
+        2 => update_n::<2>(mem, site, gradient, leak, mean, dt),
+        3 => update_n::<3>(mem, site, gradient, leak, mean, dt),
+        4 => update_n::<4>(mem, site, gradient, leak, mean, dt),
+        _ => {
+            alpha.fill(0.0);
+            if mean {
+                for &id in &site.cells {
+                    for (a, &w) in alpha.iter_mut().zip(mem.weights(id)) {
+                        *a += w;
+                    }
+                }
+                let inv = 1.0 / site.cells.len() as f64;
+                for a in alpha.iter_mut() {
+                    *a *= inv;
+                }
+            }
+            for (&id, &b) in site.cells.iter().zip(&site.basis) {
+                for ((w, &g), &a) in mem.weights_mut(id).iter_mut().zip(gradient).zip(alpha.iter()) {
+                    *w += dt * (b * g - leak * (*w - a));
+                }
+            }
+        }
+    }
+}
+
+/// [`update_cells`] for `O` outputs with the leak target in registers (same operations and
+/// order as the general loop, so the same bits).
+#[inline(always)]
+fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
+    let g: &[f64; O] = gradient.try_into().expect("O outputs");
+    let mut alpha = [0.0; O];
+    if mean {
         for &id in &site.cells {
-            for (a, &w) in alpha.iter_mut().zip(mem.weights(id)) {
-                *a += w;
+            let w: &[f64; O] = mem.weights(id).try_into().expect("O outputs");
+            for k in 0..O {
+                alpha[k] += w[k];
             }
         }
         let inv = 1.0 / site.cells.len() as f64;
-        for a in alpha.iter_mut() {
+        for a in &mut alpha {
             *a *= inv;
         }
     }
     for (&id, &b) in site.cells.iter().zip(&site.basis) {
-        for ((w, &g), &a) in mem.weights_mut(id).iter_mut().zip(gradient).zip(alpha.iter()) {
-            *w += dt * (b * g - leak * (*w - a));
+        let w: &mut [f64; O] = mem.weights_mut(id).try_into().expect("O outputs");
+        for k in 0..O {
+            w[k] += dt * (b * g[k] - leak * (w[k] - alpha[k]));
         }
     }
 }
