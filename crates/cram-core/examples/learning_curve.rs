@@ -10,7 +10,10 @@ fn main() {
     let which = args.get(1).map_or("E", String::as_str);
     let trials: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
     let config = match which {
-        "model_based" => ExperimentConfig::with_controller("model-based", ControllerConfig::ModelBased(ModelBasedElasticConfig::default())),
+        "model_based" => ExperimentConfig::with_controller(
+            "model-based",
+            ControllerConfig::ModelBased(ModelBasedElasticConfig::default()),
+        ),
         "pd" => ExperimentConfig::with_controller("PD", ControllerConfig::MotorPd(MotorPdConfig::default())),
         s => ExperimentConfig::scheme(Scheme::from_label(s).expect("A-E, model_based or pd")),
     };

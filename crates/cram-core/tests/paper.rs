@@ -70,7 +70,12 @@ fn model_based_beats_e_on_trial_1_and_pd_is_worse_at_trial_100() {
     let mb = ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default()));
     let mb = run(&mb, 1);
     let e = &paper_runs()[&Scheme::E];
-    assert!(mb[0].rms_tip_error < e[0].rms_tip_error, "model-based {} vs E {}", mb[0].rms_tip_error, e[0].rms_tip_error);
+    assert!(
+        mb[0].rms_tip_error < e[0].rms_tip_error,
+        "model-based {} vs E {}",
+        mb[0].rms_tip_error,
+        e[0].rms_tip_error
+    );
     // SPEC §3: model-based backstepping tracks the catching task to about 0.01 mm RMS.
     assert!(mb[0].rms_tip_error < 2e-5, "model-based {}", mb[0].rms_tip_error);
     let pd = ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(MotorPdConfig::default()));

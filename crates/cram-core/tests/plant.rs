@@ -33,7 +33,8 @@ fn energy_is_conserved_without_damping_or_torque() {
 
 #[test]
 fn energy_is_conserved_with_gravity() {
-    let arm = ElasticArm::new(ElasticArmParams { damping: Vector2::zeros(), gravity: 9.81, ..Default::default() }).unwrap();
+    let arm =
+        ElasticArm::new(ElasticArmParams { damping: Vector2::zeros(), gravity: 9.81, ..Default::default() }).unwrap();
     let mut x = excited();
     let e0 = arm.energy(&x);
     for _ in 0..20_000 {

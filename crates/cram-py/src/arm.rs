@@ -2,7 +2,7 @@
 
 use cram_core::integrator::{rk4_hold, Dynamics};
 use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, RigidArm, RigidArmParams, RigidState};
-use nalgebra::{Vector2, SVector};
+use nalgebra::{SVector, Vector2};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;

@@ -9,9 +9,8 @@ use pyo3::prelude::*;
 
 /// A 1-D float array of any length.
 pub fn vector(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    let arr: PyArrayLike1<'_, f64, AllowTypeChange> = obj
-        .extract()
-        .map_err(|_| PyValueError::new_err(format!("`{name}` must be a 1-D array of numbers")))?;
+    let arr: PyArrayLike1<'_, f64, AllowTypeChange> =
+        obj.extract().map_err(|_| PyValueError::new_err(format!("`{name}` must be a 1-D array of numbers")))?;
     let v = arr.as_array().to_vec();
     finite(name, &v)?;
     Ok(v)

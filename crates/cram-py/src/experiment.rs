@@ -25,7 +25,9 @@ fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
         return Ok(ExperimentConfig::scheme(scheme));
     }
     let c = match preset {
-        "model_based" => ExperimentConfig::with_controller("model-based", ControllerConfig::ModelBased(Default::default())),
+        "model_based" => {
+            ExperimentConfig::with_controller("model-based", ControllerConfig::ModelBased(Default::default()))
+        }
         "pd" => ExperimentConfig::with_controller("PD", ControllerConfig::MotorPd(MotorPdConfig::default())),
         "rigid" => ExperimentConfig {
             name: "rigid".into(),
@@ -156,7 +158,11 @@ impl PyLearner {
     /// Run one whole trial in Rust with the GIL released. Returns the trial's metrics and,
     /// with `log=True`, its time series as NumPy arrays (allocated once, before the trial).
     #[pyo3(signature = (log = false))]
-    fn run_trial<'py>(&mut self, py: Python<'py>, log: bool) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
+    fn run_trial<'py>(
+        &mut self,
+        py: Python<'py>,
+        log: bool,
+    ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
         let mut buffer = log.then(|| self.inner.new_log());
         let inner = &mut self.inner;
         let metrics = py.detach(|| inner.run_trial(buffer.as_mut()));
@@ -227,4 +233,3 @@ impl PyLearner {
         )
     }
 }
-

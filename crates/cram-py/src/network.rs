@@ -102,9 +102,8 @@ impl PyCram {
         let net = &self.inner;
         let out = py.detach(|| -> Result<Vec<f64>, cram_core::network::NetworkError> {
             let mut out = vec![0.0; n * no];
-            let mut site = net.new_site();
             for k in 0..n {
-                net.predict(&mut site, &idx[k * di..(k + 1) * di], &st[k * ds..(k + 1) * ds], &mut out[k * no..(k + 1) * no])?;
+                net.predict(&idx[k * di..(k + 1) * di], &st[k * ds..(k + 1) * ds], &mut out[k * no..(k + 1) * no])?;
             }
             Ok(out)
         });
@@ -131,12 +130,11 @@ impl PyCram {
             Some(s) => crate::convert::vector_len("state_input", s, ds)?,
             None => vec![0.0; ds],
         };
-        let mut site = self.inner.new_site();
         let mut out = vec![0.0; no];
-        self.inner.predict(&mut site, &idx, &st, &mut out).or_py()?;
+        let p = self.inner.predict(&idx, &st, &mut out).or_py()?;
         let cells: Vec<i64> =
-            site.cells().iter().map(|&c| if c == cram_core::network::NO_CELL { -1 } else { c as i64 }).collect();
-        Ok((PyArray1::from_vec(py, cells), array1(py, site.basis())))
+            p.cells.iter().map(|&c| if c == cram_core::network::NO_CELL { -1 } else { c as i64 }).collect();
+        Ok((PyArray1::from_vec(py, cells), array1(py, &p.basis)))
     }
 
     /// One LMS step toward `target` at the input (entering cells, moving centres):
@@ -218,4 +216,3 @@ impl PyCram {
         )
     }
 }
-

@@ -68,7 +68,8 @@ impl PyTrajectory {
         times: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
         let ts = vector("times", times)?;
-        let (mut a, mut b, mut c) = (Vec::with_capacity(ts.len() * 2), Vec::with_capacity(ts.len() * 2), Vec::with_capacity(ts.len() * 2));
+        let (mut a, mut b, mut c) =
+            (Vec::with_capacity(ts.len() * 2), Vec::with_capacity(ts.len() * 2), Vec::with_capacity(ts.len() * 2));
         for &t in &ts {
             let d = self.inner.sample(t);
             a.extend_from_slice(d.theta.as_slice());

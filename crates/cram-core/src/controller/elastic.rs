@@ -183,7 +183,13 @@ struct Previous<const N: usize> {
 
 impl<const N: usize> Previous<N> {
     fn cleared() -> Self {
-        Self { valid: false, theta_dot: SVector::zeros(), x3_star: SVector::zeros(), torque: SVector::zeros(), r_norm: [0.0; 3] }
+        Self {
+            valid: false,
+            theta_dot: SVector::zeros(),
+            x3_star: SVector::zeros(),
+            torque: SVector::zeros(),
+            r_norm: [0.0; 3],
+        }
     }
 }
 
@@ -246,7 +252,8 @@ fn evaluate<const N: usize>(
     state: &[f64],
     which: usize,
 ) -> Result<SVector<f64, N>, ControllerError> {
-    net.evaluate(site, index, state).map_err(|source| ControllerError::Network { network: NETWORK_NAMES[which], source })?;
+    net.evaluate(site, index, state)
+        .map_err(|source| ControllerError::Network { network: NETWORK_NAMES[which], source })?;
     let mut out = SVector::<f64, N>::zeros();
     net.output(site, out.as_mut_slice());
     Ok(out)
@@ -307,7 +314,8 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
         // z1 = Λe1 + e2; virtual control x3* (85).
         let z1 = c.lambda.component_mul(&(x.theta - desired.theta)) + (x.theta_dot - desired.theta_dot);
         let y1 = evaluate::<N>(net1, &mut sites.gamma1, index, &state[..2 * N], 0)?;
-        let x3_star = -y1 * factor(&z1, &y1, c.gamma[0]) - robust(prev.r_norm[0], &z1) + x.theta - c.g1.component_mul(&z1);
+        let x3_star =
+            -y1 * factor(&z1, &y1, c.gamma[0]) - robust(prev.r_norm[0], &z1) + x.theta - c.g1.component_mul(&z1);
         // z2 = x3 − x3*; virtual control x4* (86).
         let z2 = x.phi - x3_star;
         let y2 = evaluate::<N>(net2, &mut sites.gamma2, index, &state[..3 * N], 1)?;

@@ -95,8 +95,8 @@ impl<const N: usize> ModelBasedElastic<N> {
         let (m, bias) = self.model.chain().mass_and_bias(&x.theta, &x.theta_dot);
         let m_dot = self.model.chain().mass_matrix_dot(&x.theta, &x.theta_dot);
         let f1 = bias + (x.theta_dot - x.phi_dot).component_mul(&p.damping);
-        let gamma1_w1 =
-            (m * (self.config.lambda.component_mul(&e2) - d.theta_ddot) - f1 + m_dot * z1 * 0.5).component_div(&p.stiffness);
+        let gamma1_w1 = (m * (self.config.lambda.component_mul(&e2) - d.theta_ddot) - f1 + m_dot * z1 * 0.5)
+            .component_div(&p.stiffness);
         -gamma1_w1 + x.theta - self.config.g1.component_mul(&z1)
     }
 

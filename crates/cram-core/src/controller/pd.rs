@@ -124,6 +124,7 @@ impl<const N: usize> Controller<N> for JointPd<N> {
         _trajectory: &T,
         _h: f64,
     ) -> Result<SVector<f64, N>, ControllerError> {
-        Ok(self.config.kp.component_mul(&(d.theta - x.theta)) + self.config.kd.component_mul(&(d.theta_dot - x.theta_dot)))
+        Ok(self.config.kp.component_mul(&(d.theta - x.theta))
+            + self.config.kd.component_mul(&(d.theta_dot - x.theta_dot)))
     }
 }

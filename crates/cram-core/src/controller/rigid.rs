@@ -241,7 +241,8 @@ impl<const N: usize> Controller<N> for NeuroadaptiveRigid<N> {
             }
         }
 
-        self.previous = Previous { valid: true, theta_dot: x.theta_dot, torque: u, r_norm: if needs_r { r.norm() } else { 0.0 } };
+        self.previous =
+            Previous { valid: true, theta_dot: x.theta_dot, torque: u, r_norm: if needs_r { r.norm() } else { 0.0 } };
         self.signals = Signals { z_norm: [z_norm, 0.0, 0.0], r_norm: [self.previous.r_norm, 0.0, 0.0] };
         Ok(u)
     }

@@ -49,6 +49,9 @@ mod basis;
 mod config;
 pub mod io;
 mod memory;
+mod predict;
+
+pub use predict::Prediction;
 
 use serde::{Deserialize, Serialize};
 

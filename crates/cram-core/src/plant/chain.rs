@@ -43,7 +43,12 @@ pub(crate) fn per_joint<const N: usize>(values: [f64; 2]) -> SVector<f64, N> {
 impl<const N: usize> Default for LinkParams<N> {
     /// Table I of the paper; for more than two links each extra link copies link 2.
     fn default() -> Self {
-        Self { link_masses: per_joint([1.0, 1.0]), tip_masses: per_joint([2.0, 1.0]), lengths: per_joint([1.0, 1.0]), gravity: 0.0 }
+        Self {
+            link_masses: per_joint([1.0, 1.0]),
+            tip_masses: per_joint([2.0, 1.0]),
+            lengths: per_joint([1.0, 1.0]),
+            gravity: 0.0,
+        }
     }
 }
 

@@ -159,7 +159,9 @@ impl ExperimentConfig {
             ArmConfig::Elastic(params) => {
                 let arm = ElasticArm::new(*params)?;
                 let controller = match &self.controller {
-                    ControllerConfig::Neuroadaptive(c) => ElasticController::Neuroadaptive(NeuroadaptiveElastic::new(c.clone())?),
+                    ControllerConfig::Neuroadaptive(c) => {
+                        ElasticController::Neuroadaptive(NeuroadaptiveElastic::new(c.clone())?)
+                    }
                     ControllerConfig::ModelBased(c) => ElasticController::ModelBased(ModelBasedElastic::new(*c, arm)?),
                     ControllerConfig::MotorPd(c) => ElasticController::MotorPd(MotorPd::new(*c)?),
                     other => return Err(mismatch(other, "rigid", "elastic")),
@@ -169,7 +171,9 @@ impl ExperimentConfig {
             ArmConfig::Rigid(params) => {
                 let arm = RigidArm::new(*params)?;
                 let controller = match &self.controller {
-                    ControllerConfig::RigidNeuroadaptive(c) => RigidController::Neuroadaptive(NeuroadaptiveRigid::new(c.clone())?),
+                    ControllerConfig::RigidNeuroadaptive(c) => {
+                        RigidController::Neuroadaptive(NeuroadaptiveRigid::new(c.clone())?)
+                    }
                     ControllerConfig::JointPd(c) => RigidController::JointPd(JointPd::new(*c)?),
                     other => return Err(mismatch(other, "elastic", "rigid")),
                 };
@@ -369,8 +373,11 @@ impl AnyLearner {
                 l.history = cp.history;
             }
             _ => {
-                return Err(ContainerError::Decode { kind: "learner checkpoint", reason: "arm and controller disagree".into() }
-                    .into())
+                return Err(ContainerError::Decode {
+                    kind: "learner checkpoint",
+                    reason: "arm and controller disagree".into(),
+                }
+                .into())
             }
         }
         Ok((cp.config, learner))

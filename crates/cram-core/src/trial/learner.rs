@@ -89,7 +89,8 @@ where
         };
         let motors = A::motors(&x);
         let motor_rate = motors.map_or(theta_dot, |(_, r)| r);
-        if let Some(message) = check(t, &config.bounds, A::is_finite(&x), &(theta - d.theta), [&theta_dot, &motor_rate], &u)
+        if let Some(message) =
+            check(t, &config.bounds, A::is_finite(&x), &(theta - d.theta), [&theta_dot, &motor_rate], &u)
         {
             status = TrialStatus::Diverged { time: t, message };
             break;
