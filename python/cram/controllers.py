@@ -95,4 +95,12 @@ class JointPD(Controller):
         super().__init__(_merge(config or _preset_controller("rigid_pd"), overrides), name)
 
 
-__all__ = ["Controller", "ElasticController", "ModelBased", "MotorPD", "RigidController", "JointPD", "SCHEMES"]
+__all__ = [
+    "Controller",
+    "ElasticController",
+    "ModelBased",
+    "MotorPD",
+    "RigidController",
+    "JointPD",
+    "SCHEMES",
+]

@@ -100,7 +100,9 @@ def load_configs(source: str | Path) -> list[ExperimentConfig]:
     """Read a TOML file (or TOML text) holding one experiment or ``[[experiment]]`` tables.
     Errors name the file, the line and the field."""
     path: Path | None = None
-    if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and source.endswith(".toml")):
+    if isinstance(source, Path) or (
+        isinstance(source, str) and "\n" not in source and source.endswith(".toml")
+    ):
         path = Path(source)
         text = path.read_text(encoding="utf-8")
     else:

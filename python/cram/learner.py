@@ -39,7 +39,11 @@ class Learner:
         name: str | None = None,
     ):
         controller = controller or ElasticController.paper("E")
-        arm = arm if arm is not None else (_cram.RigidArm.paper() if controller.arm_kind == "rigid" else _cram.ElasticArm.paper())
+        arm = (
+            arm
+            if arm is not None
+            else (_cram.RigidArm.paper() if controller.arm_kind == "rigid" else _cram.ElasticArm.paper())
+        )
         task = task or CatchingTask.paper()
         config = {
             "name": name or controller.name,

@@ -167,7 +167,7 @@ class Results:
 
     def save(self, path: str | Path) -> None:
         """Write ``results.npz``-style file of this one result."""
-        np.savez_compressed(path, **self.to_arrays())
+        np.savez_compressed(path, **self.to_arrays())  # type: ignore[arg-type]
 
 
 def from_arrays(name: str, arrays: dict[str, np.ndarray], config: dict[str, Any] | None = None) -> Results:
