@@ -10,7 +10,7 @@ from typing_extensions import Self
 
 __version__: str
 
-_Vec = Union[Sequence[float], npt.ArrayLike]
+_Vec = Sequence[float] | npt.ArrayLike
 _Path = Union[str, "PathLike[str]"]
 
 @final
