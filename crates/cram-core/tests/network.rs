@@ -280,6 +280,46 @@ fn learn_is_an_lms_step() {
     assert!((y[0] - 1.0).abs() < 1e-6 && (y[1] + 1.0).abs() < 1e-6, "{y:?}");
 }
 
+#[test]
+fn many_outputs_match_single_output_networks_bitwise() {
+    // Outputs are independent: a 6-output network (general code path) must give, bit for bit,
+    // what six 1-output networks (specialised path) give on the same data.
+    let make = |outputs: usize| {
+        let mut cfg = CramConfig::new(3, 2, outputs, vec![0.5, 0.5, 0.5]);
+        cfg.layers = 7;
+        Cram::new(cfg).unwrap()
+    };
+    let mut wide = make(6);
+    let mut narrow: Vec<Cram> = (0..6).map(|_| make(1)).collect();
+    let mut ws = wide.new_site();
+    let mut ns: Vec<Site> = narrow.iter().map(|n| n.new_site()).collect();
+    let mut rng = Rng(5);
+    let (mut v, mut x) = ([0.0; 3], [0.0; 2]);
+    for step in 0..400 {
+        rng.fill(&mut v, -1.0, 1.0);
+        rng.fill(&mut x, -0.3, 0.3);
+        let t: Vec<f64> = (0..6).map(|k| (v[0] * (k as f64 + 1.0)).sin() + x[1]).collect();
+        wide.evaluate(&mut ws, &v, &x).unwrap();
+        let g: Vec<f64> = t.iter().map(|t| 0.1 * t).collect();
+        if step % 2 == 0 {
+            wide.learn(&ws, &t, 0.7);
+        } else {
+            wide.update(&ws, &g, 0.2, LeakTarget::ActiveMean, 0.5);
+        }
+        let y = out(&wide, &ws);
+        for k in 0..6 {
+            narrow[k].evaluate(&mut ns[k], &v, &x).unwrap();
+            if step % 2 == 0 {
+                narrow[k].learn(&ns[k], &t[k..=k], 0.7);
+            } else {
+                narrow[k].update(&ns[k], &g[k..=k], 0.2, LeakTarget::ActiveMean, 0.5);
+            }
+            assert_eq!(y[k].to_bits(), out(&narrow[k], &ns[k])[0].to_bits(), "step {step} output {k}");
+        }
+    }
+    assert!(wide.max_abs_weight() > 0.1);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Continuity across cell boundaries.
 

@@ -31,35 +31,62 @@ pub(crate) fn floor_small(s: f64) -> f64 {
     }
 }
 
-/// For every layer `j` (input-major layout, `[i · L + j]`): the scaled coordinate
-/// `s = scaled_i + offset_{j,i}`, its cell coordinate `k = floor(s)` (written to `floors`) and
-/// the spline factor `f_j = Π_i h_i²(1 − h_i)²` with `h = s − k` (written to `spline`, the
-/// product taken in increasing `i`, as [`spline_factor`] does). `changed[j]` is set to
-/// `Σ_i |k_{j,i} − previous_{j,i}|`: exactly 0 if and only if layer `j`'s cell coordinates
-/// equal `previous` (integers, so no cancellation). One pass, vectorized over the layers.
+/// Layers are processed in blocks of this many lanes (the layer count is padded up to a
+/// multiple of it in the input-major arrays), so that each block's products and sums stay in
+/// registers while the inputs are looped over.
+pub(crate) const LANES: usize = 4;
+
+/// `layers` rounded up to a multiple of [`LANES`].
+pub(crate) fn padded(layers: usize) -> usize {
+    layers.div_ceil(LANES) * LANES
+}
+
+/// Index of (layer `j`, input `i`) in the blocked layout of the per-layer-and-input arrays
+/// (offsets, cell coordinates): layers in blocks of [`LANES`], each block holding its `d`
+/// inputs one after the other, `LANES` layers per input: `[(j / LANES · d + i) · LANES + j % LANES]`.
+#[inline(always)]
+pub(crate) fn blocked(j: usize, i: usize, d: usize) -> usize {
+    (j / LANES * d + i) * LANES + j % LANES
+}
+
+/// For every layer `j` (arrays in the [`blocked`] layout, layers padded to a multiple of
+/// [`LANES`]): the scaled coordinate `s = scaled_i + offset_{j,i}`, its cell coordinate
+/// `k = floor(s)` (written to `floors`) and the spline factor `f_j = Π_i h_i²(1 − h_i)²` with
+/// `h = s − k` (written to `spline`, the product taken in increasing `i`, as
+/// [`spline_factor`] does). `changed[j]` is set to `Σ_i |k_{j,i} − previous_{j,i}|`: exactly 0
+/// if and only if layer `j`'s cell coordinates equal `previous` (integers, so no
+/// cancellation). The padding lanes compute values that nobody reads.
 pub(crate) fn positions(
     scaled: &[f64],
-    offsets_t: &[f64],
+    offsets: &[f64],
     previous: &[f64],
     floors: &mut [f64],
     spline: &mut [f64],
     changed: &mut [f64],
 ) {
-    let l = spline.len();
-    spline.fill(1.0);
-    changed.fill(0.0);
-    let per_input = offsets_t.chunks_exact(l).zip(previous.chunks_exact(l)).zip(floors.chunks_exact_mut(l));
-    for ((&sc, ((off, prev), fl)), _) in scaled.iter().zip(per_input).zip(0..) {
-        let layers = off.iter().zip(prev).zip(fl.iter_mut()).zip(spline.iter_mut().zip(changed.iter_mut()));
-        for (((&o, &p), k), (f, c)) in layers {
-            let s = sc + o;
-            let kf = floor_small(s);
-            let h = s - kf;
-            let g = h * (1.0 - h);
-            *k = kf;
-            *f *= g * g;
-            *c += (kf - p).abs();
+    let block = scaled.len() * LANES;
+    let blocks = offsets
+        .chunks_exact(block)
+        .zip(previous.chunks_exact(block))
+        .zip(floors.chunks_exact_mut(block))
+        .zip(spline.chunks_exact_mut(LANES).zip(changed.chunks_exact_mut(LANES)));
+    for (((off, prev), fl), (spline, changed)) in blocks {
+        let mut f = [1.0; LANES];
+        let mut c = [0.0; LANES];
+        let inputs = off.chunks_exact(LANES).zip(prev.chunks_exact(LANES)).zip(fl.chunks_exact_mut(LANES));
+        for (((off, prev), fl), &sc) in inputs.zip(scaled) {
+            for k in 0..LANES {
+                let s = sc + off[k];
+                let kf = floor_small(s);
+                let h = s - kf;
+                let g = h * (1.0 - h);
+                fl[k] = kf;
+                f[k] *= g * g;
+                c[k] += (kf - prev[k]).abs();
+            }
         }
+        spline.copy_from_slice(&f);
+        changed.copy_from_slice(&c);
     }
 }
 

@@ -59,7 +59,7 @@ pub use config::{
 };
 pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
-use basis::{normalise_cram, normalise_spline, positions, squared_distance};
+use basis::{blocked, normalise_cram, normalise_spline, padded, positions, squared_distance, LANES};
 use memory::Memory;
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
@@ -136,8 +136,8 @@ pub struct Site {
     cells: Vec<u32>,
     /// Normalised basis `F̄_j` per layer at the last evaluation.
     basis: Vec<f64>,
-    /// Cell coordinates (as `f64`, input-major `[i · L + j]`) of the `previous` cells, so that
-    /// an unchanged cell is recognised without touching the memory.
+    /// Cell coordinates (as `f64`, in the blocked layout of the offsets) of the `previous`
+    /// cells, so that an unchanged cell is recognised without touching the memory.
     floors: Vec<f64>,
     /// Whether the last evaluation succeeded (otherwise output is zero and update a no-op).
     valid: bool,
@@ -149,7 +149,7 @@ impl Site {
             previous: vec![NO_CELL; layers],
             cells: vec![NO_CELL; layers],
             basis: vec![0.0; layers],
-            floors: vec![0.0; layers * index_dim],
+            floors: vec![0.0; padded(layers) * index_dim],
             valid: false,
         }
     }
@@ -214,9 +214,10 @@ impl PartialEq for Scratch {
 #[derive(Clone, PartialEq)]
 pub struct Cram {
     config: CramConfig,
-    /// Layer offsets, input-major so that one input's work over all layers vectorizes:
-    /// `offsets_t[i·L + j] = offset_{j,i}`.
-    offsets_t: Vec<f64>,
+    /// Layer offsets in a blocked layout, so that the work of a block of layers vectorizes:
+    /// `offsets[blocked(j, i, d)] = offset_{j,i}`, layers padded to a multiple of the block
+    /// size (padding offsets are 0).
+    offsets: Vec<f64>,
     /// `1 / (2σ²)`.
     inv_two_sigma2: f64,
     /// Whether the RBF factor is on (CRAM basis and `state_dim > 0`).
@@ -245,14 +246,20 @@ impl Cram {
     fn with_reserve(config: CramConfig, reserve: usize) -> Result<Self, NetworkError> {
         config.validate()?;
         let (l, d) = (config.layers, config.index_dim);
-        let offsets_t = (0..d).flat_map(|i| (0..l).map(move |j| config.offsets.offset(j, i, l))).collect();
+        let lp = padded(l);
+        let mut offsets = vec![0.0; lp * d];
+        for j in 0..l {
+            for i in 0..d {
+                offsets[blocked(j, i, d)] = config.offsets.offset(j, i, l);
+            }
+        }
         let mem = Memory::new(d, config.state_dim, config.outputs, config.max_cells, reserve);
         let scratch = Scratch {
             scaled: vec![0.0; d],
-            floors: vec![0.0; d * l],
+            floors: vec![0.0; d * lp],
             coords: vec![0; d],
-            spline: vec![0.0; l],
-            changed: vec![0.0; l],
+            spline: vec![0.0; lp],
+            changed: vec![0.0; lp],
             d2: vec![0.0; l],
             alpha: vec![0.0; config.outputs],
             out: vec![0.0; config.outputs],
@@ -260,7 +267,7 @@ impl Cram {
         Ok(Self {
             inv_two_sigma2: 1.0 / (2.0 * config.sigma * config.sigma),
             rbf: config.basis == BasisKind::Cram && config.state_dim > 0,
-            offsets_t,
+            offsets,
             mem,
             scratch,
             config,
@@ -279,8 +286,12 @@ impl Cram {
 
     /// The offset of input `input` in layer `layer`, in units of a cell (precomputed from
     /// [`OffsetScheme::offset`]).
+    ///
+    /// # Panics
+    /// If `layer >= layers` or `input >= index_dim`.
     pub fn offset(&self, layer: usize, input: usize) -> f64 {
-        self.offsets_t[input * self.config.layers + layer]
+        assert!(layer < self.config.layers && input < self.config.index_dim, "layer or input out of range");
+        self.offsets[blocked(layer, input, self.config.index_dim)]
     }
 
     /// Find (or create) the active cell of every layer for `index`, move the centres of the
@@ -298,6 +309,7 @@ impl Cram {
     /// No allocation once the active cells exist (creating a cell beyond `reserve_cells` may).
     pub fn evaluate(&mut self, site: &mut Site, index: &[f64], state: &[f64]) -> Result<(), NetworkError> {
         let (l, d, n) = (self.config.layers, self.config.index_dim, self.config.state_dim);
+        let lp = padded(l);
         if index.len() != d {
             return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
         }
@@ -305,7 +317,7 @@ impl Cram {
             return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
         }
         for (len, expected) in
-            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), l * d)]
+            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), lp * d)]
         {
             if len != expected {
                 return Err(NetworkError::Dimension { field: "site", expected, actual: len });
@@ -317,7 +329,7 @@ impl Cram {
         if !state.iter().all(|x| x.is_finite()) {
             return Err(NetworkError::NonFinite { field: "state" });
         }
-        let Self { config, offsets_t, inv_two_sigma2, rbf, mem, scratch } = self;
+        let Self { config, offsets, inv_two_sigma2, rbf, mem, scratch } = self;
         for (i, ((s, &v), &c)) in scratch.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
             if !(s.abs() <= INDEX_LIMIT) {
@@ -336,7 +348,7 @@ impl Cram {
         //    layers' coordinates differ from the site's previous cells.
         positions(
             &scratch.scaled,
-            offsets_t,
+            offsets,
             &site.floors,
             &mut scratch.floors,
             &mut scratch.spline,
@@ -351,7 +363,8 @@ impl Cram {
                 *cell = previous;
                 continue;
             }
-            for (k, &f) in scratch.coords.iter_mut().zip(scratch.floors[j..].iter().step_by(l)) {
+            let first = blocked(j, 0, d);
+            for (k, &f) in scratch.coords.iter_mut().zip(scratch.floors[first..].iter().step_by(LANES)) {
                 *k = f as i64;
             }
             let (id, created) = mem.find_or_insert(j, &scratch.coords, state)?;
@@ -368,9 +381,9 @@ impl Cram {
         }
         // 4. Guarded normalisation.
         if rbf {
-            normalise_cram(&scratch.spline, &scratch.d2, *inv_two_sigma2, &mut site.basis);
+            normalise_cram(&scratch.spline[..l], &scratch.d2, *inv_two_sigma2, &mut site.basis);
         } else {
-            normalise_spline(&scratch.spline, &mut site.basis);
+            normalise_spline(&scratch.spline[..l], &mut site.basis);
         }
         site.previous.copy_from_slice(&site.cells);
         site.floors.copy_from_slice(&scratch.floors);
@@ -511,28 +524,52 @@ fn output_into(mem: &Memory, site: &Site, out: &mut [f64]) {
         3 => output_n::<3>(mem, site, out),
         4 => output_n::<4>(mem, site, out),
         _ => {
-            out.fill(0.0);
-            for (&id, &b) in site.cells.iter().zip(&site.basis) {
-                for (o, &w) in out.iter_mut().zip(mem.weights(id)) {
-                    *o += b * w;
-                }
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = split_sum(&site.cells, &site.basis, |id, b| b * mem.weights(id)[k]);
             }
         }
     }
 }
 
-/// [`output_into`] for `O` outputs, accumulating in registers (same order of operations as
-/// the general loop, so the same bits).
+/// `Σ_j term(cells[j], basis[j])` with even and odd layers in two partial sums (half the
+/// dependency chain of a sequential sum), added at the end. Deterministic; every output and
+/// leak-target path uses this same order, so they give the same bits.
+#[inline(always)]
+fn split_sum(cells: &[u32], basis: &[f64], term: impl Fn(u32, f64) -> f64) -> f64 {
+    let (mut even, mut odd) = (0.0, 0.0);
+    let (mut c, mut b) = (cells.chunks_exact(2), basis.chunks_exact(2));
+    for (c, b) in (&mut c).zip(&mut b) {
+        even += term(c[0], b[0]);
+        odd += term(c[1], b[1]);
+    }
+    if let (&[c], &[b]) = (c.remainder(), b.remainder()) {
+        even += term(c, b);
+    }
+    even + odd
+}
+
+/// [`output_into`] for `O` outputs, accumulating in registers, in the order of [`split_sum`].
 #[inline(always)]
 fn output_n<const O: usize>(mem: &Memory, site: &Site, out: &mut [f64]) {
-    let mut acc = [0.0; O];
-    for (&id, &b) in site.cells.iter().zip(&site.basis) {
-        let w: &[f64; O] = mem.weights(id).try_into().expect("O outputs");
+    let (mut even, mut odd) = ([0.0; O], [0.0; O]);
+    let w = |id: u32| -> &[f64; O] { mem.weights(id).try_into().expect("O outputs") };
+    let (mut c, mut b) = (site.cells.chunks_exact(2), site.basis.chunks_exact(2));
+    for (c, b) in (&mut c).zip(&mut b) {
+        let (w0, w1) = (w(c[0]), w(c[1]));
         for k in 0..O {
-            acc[k] += b * w[k];
+            even[k] += b[0] * w0[k];
+            odd[k] += b[1] * w1[k];
         }
     }
-    out.copy_from_slice(&acc);
+    if let (&[c], &[b]) = (c.remainder(), b.remainder()) {
+        let w0 = w(c);
+        for k in 0..O {
+            even[k] += b * w0[k];
+        }
+    }
+    for k in 0..O {
+        out[k] = even[k] + odd[k];
+    }
 }
 
 fn update_cells(
@@ -554,17 +591,9 @@ fn update_cells(
         3 => update_n::<3>(mem, site, gradient, leak, mean, dt),
         4 => update_n::<4>(mem, site, gradient, leak, mean, dt),
         _ => {
-            alpha.fill(0.0);
-            if mean {
-                for &id in &site.cells {
-                    for (a, &w) in alpha.iter_mut().zip(mem.weights(id)) {
-                        *a += w;
-                    }
-                }
-                let inv = 1.0 / site.cells.len() as f64;
-                for a in alpha.iter_mut() {
-                    *a *= inv;
-                }
+            let inv = 1.0 / site.cells.len() as f64;
+            for (k, a) in alpha.iter_mut().enumerate() {
+                *a = if mean { split_sum(&site.cells, &site.basis, |id, _| mem.weights(id)[k]) * inv } else { 0.0 };
             }
             for (&id, &b) in site.cells.iter().zip(&site.basis) {
                 for ((w, &g), &a) in mem.weights_mut(id).iter_mut().zip(gradient).zip(alpha.iter()) {
@@ -576,21 +605,31 @@ fn update_cells(
 }
 
 /// [`update_cells`] for `O` outputs with the leak target in registers (same operations and
-/// order as the general loop, so the same bits).
+/// order as the general path, so the same bits).
 #[inline(always)]
 fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
     let g: &[f64; O] = gradient.try_into().expect("O outputs");
     let mut alpha = [0.0; O];
     if mean {
-        for &id in &site.cells {
-            let w: &[f64; O] = mem.weights(id).try_into().expect("O outputs");
+        let (mut even, mut odd) = ([0.0; O], [0.0; O]);
+        let w = |id: u32| -> &[f64; O] { mem.weights(id).try_into().expect("O outputs") };
+        let mut c = site.cells.chunks_exact(2);
+        for c in &mut c {
+            let (w0, w1) = (w(c[0]), w(c[1]));
             for k in 0..O {
-                alpha[k] += w[k];
+                even[k] += w0[k];
+                odd[k] += w1[k];
+            }
+        }
+        if let &[c] = c.remainder() {
+            let w0 = w(c);
+            for k in 0..O {
+                even[k] += w0[k];
             }
         }
         let inv = 1.0 / site.cells.len() as f64;
-        for a in &mut alpha {
-            *a *= inv;
+        for k in 0..O {
+            alpha[k] = (even[k] + odd[k]) * inv;
         }
     }
     for (&id, &b) in site.cells.iter().zip(&site.basis) {
