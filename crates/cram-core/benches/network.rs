@@ -21,8 +21,11 @@ fn config() -> CramConfig {
     cfg
 }
 
+/// (index, state) samples.
+type Path = Vec<([f64; 6], [f64; 8])>;
+
 /// (index, state) along a smooth periodic joint trajectory.
-fn path() -> Vec<([f64; 6], [f64; 8])> {
+fn path() -> Path {
     let dt = 4.0 * PI / STEPS as f64;
     (0..STEPS)
         .map(|n| {
@@ -39,7 +42,7 @@ fn path() -> Vec<([f64; 6], [f64; 8])> {
 }
 
 /// A network that has seen the path once (so its cells exist), with `extra` cells elsewhere.
-fn network(extra: usize) -> (Cram, Site, Vec<([f64; 6], [f64; 8])>) {
+fn network(extra: usize) -> (Cram, Site, Path) {
     let mut net = Cram::new(config()).unwrap();
     let points = path();
     let mut site = net.new_site();

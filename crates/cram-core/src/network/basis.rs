@@ -127,8 +127,8 @@ pub(crate) fn squared_distance(x: &[f64], c: &[f64]) -> f64 {
 
 /// `ln 2` split for Cody–Waite range reduction (fdlibm's `ln2HI`, `ln2LO`): `n · LN2_HI` is
 /// exact for `|n| < 2^11`.
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000); // 6.93147180369123816490e-01
+const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76); // 1.90821492927058770002e-10
 /// Beyond this argument `exp(−a)` is flushed to 0 (`exp(−708) ≈ 3.3e−308`, near the smallest
 /// normal number).
 const EXP_CUTOFF: f64 = 708.0;
@@ -154,8 +154,9 @@ const INV_FACTORIAL: [f64; 13] = [
 /// saved networks would not reproduce their outputs across machines).
 ///
 /// `−a = n ln 2 + r` with `n = round(−a / ln 2)`, `|r| <= ln 2 / 2`; `e^r` by its Taylor
-/// polynomial of degree 12 (truncation error < 2e−16 relative, evaluated by Estrin's scheme) and `2^n` built from its
-/// exponent bits. Relative error within a few ulp of `exp`; results below `exp(−708)` are 0.
+/// polynomial of degree 12 (truncation error < 2e−16 relative; Estrin's scheme) and `2^n`
+/// built from its exponent bits. Relative error within a few ulp of `exp` (tested `< 1e−15`);
+/// results below `exp(−708)` are flushed to 0.
 #[inline(always)]
 pub(crate) fn exp_neg(a: f64) -> f64 {
     let x = -a.min(EXP_CUTOFF);

@@ -12,21 +12,22 @@
 //! cells. The table is linear probing over a power-of-two number of `u64` slots, kept at a
 //! load factor ≤ 1/2; a slot holds `(hash >> 32) << 32 | id` (the high hash half as a tag that
 //! rejects most non-matching probes without touching the key), or `u64::MAX` when empty. The
-//! probe starts at `hash & (slots − 1)`. The hash is [`key_hash`], fixed and documented, so
-//! cell ids, table layout and saved files do not depend on the process or the release.
+//! probe starts at `hash & (slots − 1)`. The hash is [`Cram::key_hash`](super::Cram::key_hash),
+//! fixed and documented, so cell ids, table layout and saved files do not depend on the process
+//! or the release.
 
 use super::NetworkError;
 
 const EMPTY: u64 = u64::MAX;
 const MIN_SLOTS: usize = 16;
 
-/// Seed of [`key_hash`]: the first 64 bits of the fractional part of π.
+/// Seed of [`Cram::key_hash`](super::Cram::key_hash): the first 64 bits of the fractional part of π.
 pub const HASH_SEED: u64 = 0x243F_6A88_85A3_08D3;
-/// Per-word multiplier of [`key_hash`]: 2^64 / φ (the golden ratio), odd.
+/// Per-word multiplier of [`Cram::key_hash`](super::Cram::key_hash): 2^64 / φ (the golden ratio), odd.
 pub const HASH_MUL: u64 = 0x9E37_79B9_7F4A_7C15;
-/// First multiplier of the splitmix64 finaliser used by [`key_hash`].
+/// First multiplier of the splitmix64 finaliser used by [`Cram::key_hash`](super::Cram::key_hash).
 pub const MIX_MUL_1: u64 = 0xBF58_476D_1CE4_E5B9;
-/// Second multiplier of the splitmix64 finaliser used by [`key_hash`].
+/// Second multiplier of the splitmix64 finaliser used by [`Cram::key_hash`](super::Cram::key_hash).
 pub const MIX_MUL_2: u64 = 0x94D0_49BB_1331_11EB;
 
 /// The fixed 64-bit hash of a cell key. All arithmetic is wrapping on `u64`:
@@ -297,7 +298,7 @@ impl Memory {
 
     /// Allocated capacity, in cells, of the flat storage (the smallest over its vectors).
     pub(crate) fn capacity(&self) -> usize {
-        let cap = |len: usize, stride: usize| if stride == 0 { usize::MAX } else { len / stride };
+        let cap = |len: usize, stride: usize| len.checked_div(stride).unwrap_or(usize::MAX);
         self.layers
             .capacity()
             .min(cap(self.coords.capacity(), self.index_dim))

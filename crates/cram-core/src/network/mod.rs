@@ -44,6 +44,20 @@
 //! # Files
 //! [`Cram::save`] / [`Cram::load`] use a versioned, checksummed format (see [`io`]); `Cram` is
 //! also `serde` (config, cell keys, weights and centres; the table is rebuilt on load).
+//!
+//! # Determinism
+//! Everything is plain IEEE `f64` arithmetic in a fixed order (Rust never contracts `a·b + c`
+//! into an FMA on its own), and the RBF's exponential is a portable polynomial rather than the
+//! C library's `exp`, so a network gives the same bits on every platform and after a reload.
+//! (In floating point `h` can round to exactly 1 for an `s` a hair below an integer; the
+//! spline factor is 0 there, as at `h = 0`, so nothing depends on it.)
+//!
+//! # Cost
+//! `evaluate` works on all layers at once in vectorizable loops (layers in blocks of 4): cell
+//! coordinates and spline factors, a comparison with the site's previous coordinates (an
+//! unchanged cell needs no hash lookup), the state distances, the exponentials and the
+//! normalisation. Only layers that entered another cell touch the hash table. Nothing is
+//! allocated unless a cell is created beyond [`CramConfig::reserve_cells`].
 
 mod basis;
 mod config;
@@ -127,7 +141,11 @@ pub enum NetworkError {
 /// One evaluation site over a [`Cram`] memory: the previous active cell of every layer (which
 /// decides when a cell is *entered* and its centre moves), and the active cells and normalised
 /// basis of the last evaluation (which [`Cram::output`] and [`Cram::update`] use). All buffers
-/// are allocated at creation ([`Cram::new_site`]); a site belongs to the network that made it.
+/// are allocated at creation ([`Cram::new_site`]).
+///
+/// A site belongs to the network that made it (or a clone or reload of it taken before the
+/// site's cells were created): used with another network it may select wrong cells or make
+/// `output`/`update` panic on an out-of-range cell id.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Site {
     /// Active cell per layer at the previous successful evaluation (`NO_CELL` = none).
@@ -332,7 +350,8 @@ impl Cram {
         let Self { config, offsets, inv_two_sigma2, rbf, mem, scratch } = self;
         for (i, ((s, &v), &c)) in scratch.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
-            if !(s.abs() <= INDEX_LIMIT) {
+            // `s` is never NaN (finite / finite positive); an infinity fails the test.
+            if s.abs() > INDEX_LIMIT {
                 return Err(NetworkError::OutOfRange {
                     field: "index",
                     component: i,
@@ -409,8 +428,11 @@ impl Cram {
     /// ```
     ///
     /// with `α_k = 0` ([`LeakTarget::Zero`], plain e-modification) or the mean over the site's
-    /// `L` active cells of `w_{·,k}` before the update ([`LeakTarget::ActiveMean`]). In the
-    /// controller `gradient = β Γᵀz`-style terms are passed per output, `leak = βν‖z‖`.
+    /// `L` active cells of `w_{·,k}` before the update ([`LeakTarget::ActiveMean`]). For the
+    /// paper's (88), `ŵ̇ = β(Γᵀz − ν‖z‖(ŵ − α) + η‖z‖Γ'ᵀr)` at control period `h`, this is
+    /// `update(Γ site, z, ν‖z‖, target, βh)` and, for the on-line learning term,
+    /// `update(Γ' site, η‖z‖ r, leak', target, βh)` (how the leak is split between the two
+    /// sites is the controller's choice).
     ///
     /// Does nothing if the site has no valid evaluation, or if `leak`, `dt` or a gradient
     /// component is not finite (so the weights are never poisoned by NaN). No allocation.
