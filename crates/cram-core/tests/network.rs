@@ -882,6 +882,33 @@ fn save_load_round_trips_bitwise() {
     assert!(matches!(Cram::load(&temp_path("does-not-exist.cram")), Err(NetworkError::Io(_))));
 }
 
+#[test]
+fn json_round_trip_keeps_cells_and_weights() {
+    // serde_json (without `float_roundtrip`) is only ulp-exact for f64, so compare keys exactly
+    // and numbers to 1e-15 relative; the postcard and file round trips above are bitwise.
+    let net = trained(OffsetScheme::Asymmetric);
+    let json = serde_json::to_string(&net).unwrap();
+    let back: Cram = serde_json::from_str(&json).unwrap();
+    assert_eq!(back.config(), net.config());
+    assert_eq!(back.stored_cells(), net.stored_cells());
+    for c in 0..net.stored_cells() as u32 {
+        assert_eq!(back.cell_key(c), net.cell_key(c));
+        for (a, b) in back
+            .cell_weights(c)
+            .iter()
+            .chain(back.cell_centre(c))
+            .zip(net.cell_weights(c).iter().chain(net.cell_centre(c)))
+        {
+            assert!((a - b).abs() <= 1e-15 * b.abs(), "cell {c}: {a} vs {b}");
+        }
+    }
+    // Inconsistent serde data is refused with a message.
+    let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value["layers"].as_array_mut().unwrap().push(serde_json::json!(0));
+    let err = serde_json::from_value::<Cram>(value).unwrap_err().to_string();
+    assert!(err.contains("coords"), "{err}");
+}
+
 fn format_error(bytes: &[u8]) -> String {
     match Cram::from_bytes(bytes) {
         Err(NetworkError::Format(m)) => m,

@@ -43,6 +43,9 @@ pub enum OffsetScheme {
 
 impl OffsetScheme {
     /// The offset of input `input` in layer `layer` of `layers`, in units of a cell, in `[0, 1)`.
+    ///
+    /// # Panics
+    /// If `layers == 0`.
     pub fn offset(self, layer: usize, input: usize, layers: usize) -> f64 {
         let numerator = match self {
             OffsetScheme::Uniform => layer % layers,

@@ -8,6 +8,11 @@
 //! the lengths, layers, finiteness and uniqueness of the keys are validated. Cell ids, and so
 //! the outputs, are reproduced exactly (bitwise, with a bit-exact format such as postcard).
 //!
+//! Note on JSON: `serde_json` without its `float_roundtrip` feature parses an `f64` only to
+//! within an ulp (about 17 % of random values come back with a different last bit), so a
+//! network embedded in a JSON checkpoint reloads with the same cells but not bitwise the same
+//! weights unless that feature is enabled. Postcard and the file format below are exact.
+//!
 //! # File format, version 1
 //! | bytes | content |
 //! |---|---|
