@@ -44,6 +44,20 @@
 //! # Files
 //! [`Cram::save`] / [`Cram::load`] use a versioned, checksummed format (see [`io`]); `Cram` is
 //! also `serde` (config, cell keys, weights and centres; the table is rebuilt on load).
+//!
+//! # Determinism
+//! Everything is plain IEEE `f64` arithmetic in a fixed order (Rust never contracts `a·b + c`
+//! into an FMA on its own), and the RBF's exponential is a portable polynomial rather than the
+//! C library's `exp`, so a network gives the same bits on every platform and after a reload.
+//! (In floating point `h` can round to exactly 1 for an `s` a hair below an integer; the
+//! spline factor is 0 there, as at `h = 0`, so nothing depends on it.)
+//!
+//! # Cost
+//! `evaluate` works on all layers at once in vectorizable loops (layers in blocks of 4): cell
+//! coordinates and spline factors, a comparison with the site's previous coordinates (an
+//! unchanged cell needs no hash lookup), the state distances, the exponentials and the
+//! normalisation. Only layers that entered another cell touch the hash table. Nothing is
+//! allocated unless a cell is created beyond [`CramConfig::reserve_cells`].
 
 mod basis;
 mod config;
@@ -62,7 +76,7 @@ pub use config::{
 };
 pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
-use basis::{normalise_cram, normalise_spline, positions, squared_distance};
+use basis::{blocked, normalise_cram, normalise_spline, padded, positions, squared_distance, LANES};
 use memory::Memory;
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
@@ -130,7 +144,11 @@ pub enum NetworkError {
 /// One evaluation site over a [`Cram`] memory: the previous active cell of every layer (which
 /// decides when a cell is *entered* and its centre moves), and the active cells and normalised
 /// basis of the last evaluation (which [`Cram::output`] and [`Cram::update`] use). All buffers
-/// are allocated at creation ([`Cram::new_site`]); a site belongs to the network that made it.
+/// are allocated at creation ([`Cram::new_site`]).
+///
+/// A site belongs to the network that made it (or a clone or reload of it taken before the
+/// site's cells were created): used with another network it may select wrong cells or make
+/// `output`/`update` panic on an out-of-range cell id.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Site {
     /// Active cell per layer at the previous successful evaluation (`NO_CELL` = none).
@@ -139,8 +157,8 @@ pub struct Site {
     cells: Vec<u32>,
     /// Normalised basis `F̄_j` per layer at the last evaluation.
     basis: Vec<f64>,
-    /// Cell coordinates (as `f64`, input-major `[i · L + j]`) of the `previous` cells, so that
-    /// an unchanged cell is recognised without touching the memory.
+    /// Cell coordinates (as `f64`, in the blocked layout of the offsets) of the `previous`
+    /// cells, so that an unchanged cell is recognised without touching the memory.
     floors: Vec<f64>,
     /// Whether the last evaluation succeeded (otherwise output is zero and update a no-op).
     valid: bool,
@@ -152,7 +170,7 @@ impl Site {
             previous: vec![NO_CELL; layers],
             cells: vec![NO_CELL; layers],
             basis: vec![0.0; layers],
-            floors: vec![0.0; layers * index_dim],
+            floors: vec![0.0; padded(layers) * index_dim],
             valid: false,
         }
     }
@@ -217,9 +235,10 @@ impl PartialEq for Scratch {
 #[derive(Clone, PartialEq)]
 pub struct Cram {
     config: CramConfig,
-    /// Layer offsets, input-major so that one input's work over all layers vectorizes:
-    /// `offsets_t[i·L + j] = offset_{j,i}`.
-    offsets_t: Vec<f64>,
+    /// Layer offsets in a blocked layout, so that the work of a block of layers vectorizes:
+    /// `offsets[blocked(j, i, d)] = offset_{j,i}`, layers padded to a multiple of the block
+    /// size (padding offsets are 0).
+    offsets: Vec<f64>,
     /// `1 / (2σ²)`.
     inv_two_sigma2: f64,
     /// Whether the RBF factor is on (CRAM basis and `state_dim > 0`).
@@ -248,14 +267,20 @@ impl Cram {
     fn with_reserve(config: CramConfig, reserve: usize) -> Result<Self, NetworkError> {
         config.validate()?;
         let (l, d) = (config.layers, config.index_dim);
-        let offsets_t = (0..d).flat_map(|i| (0..l).map(move |j| config.offsets.offset(j, i, l))).collect();
+        let lp = padded(l);
+        let mut offsets = vec![0.0; lp * d];
+        for j in 0..l {
+            for i in 0..d {
+                offsets[blocked(j, i, d)] = config.offsets.offset(j, i, l);
+            }
+        }
         let mem = Memory::new(d, config.state_dim, config.outputs, config.max_cells, reserve);
         let scratch = Scratch {
             scaled: vec![0.0; d],
-            floors: vec![0.0; d * l],
+            floors: vec![0.0; d * lp],
             coords: vec![0; d],
-            spline: vec![0.0; l],
-            changed: vec![0.0; l],
+            spline: vec![0.0; lp],
+            changed: vec![0.0; lp],
             d2: vec![0.0; l],
             alpha: vec![0.0; config.outputs],
             out: vec![0.0; config.outputs],
@@ -263,7 +288,7 @@ impl Cram {
         Ok(Self {
             inv_two_sigma2: 1.0 / (2.0 * config.sigma * config.sigma),
             rbf: config.basis == BasisKind::Cram && config.state_dim > 0,
-            offsets_t,
+            offsets,
             mem,
             scratch,
             config,
@@ -282,8 +307,12 @@ impl Cram {
 
     /// The offset of input `input` in layer `layer`, in units of a cell (precomputed from
     /// [`OffsetScheme::offset`]).
+    ///
+    /// # Panics
+    /// If `layer >= layers` or `input >= index_dim`.
     pub fn offset(&self, layer: usize, input: usize) -> f64 {
-        self.offsets_t[input * self.config.layers + layer]
+        assert!(layer < self.config.layers && input < self.config.index_dim, "layer or input out of range");
+        self.offsets[blocked(layer, input, self.config.index_dim)]
     }
 
     /// Find (or create) the active cell of every layer for `index`, move the centres of the
@@ -301,6 +330,7 @@ impl Cram {
     /// No allocation once the active cells exist (creating a cell beyond `reserve_cells` may).
     pub fn evaluate(&mut self, site: &mut Site, index: &[f64], state: &[f64]) -> Result<(), NetworkError> {
         let (l, d, n) = (self.config.layers, self.config.index_dim, self.config.state_dim);
+        let lp = padded(l);
         if index.len() != d {
             return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
         }
@@ -308,7 +338,7 @@ impl Cram {
             return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
         }
         for (len, expected) in
-            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), l * d)]
+            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), lp * d)]
         {
             if len != expected {
                 return Err(NetworkError::Dimension { field: "site", expected, actual: len });
@@ -320,10 +350,11 @@ impl Cram {
         if !state.iter().all(|x| x.is_finite()) {
             return Err(NetworkError::NonFinite { field: "state" });
         }
-        let Self { config, offsets_t, inv_two_sigma2, rbf, mem, scratch } = self;
+        let Self { config, offsets, inv_two_sigma2, rbf, mem, scratch } = self;
         for (i, ((s, &v), &c)) in scratch.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
-            if !(s.abs() <= INDEX_LIMIT) {
+            // `s` is never NaN (finite / finite positive); an infinity fails the test.
+            if s.abs() > INDEX_LIMIT {
                 return Err(NetworkError::OutOfRange {
                     field: "index",
                     component: i,
@@ -339,7 +370,7 @@ impl Cram {
         //    layers' coordinates differ from the site's previous cells.
         positions(
             &scratch.scaled,
-            offsets_t,
+            offsets,
             &site.floors,
             &mut scratch.floors,
             &mut scratch.spline,
@@ -354,7 +385,8 @@ impl Cram {
                 *cell = previous;
                 continue;
             }
-            for (k, &f) in scratch.coords.iter_mut().zip(scratch.floors[j..].iter().step_by(l)) {
+            let first = blocked(j, 0, d);
+            for (k, &f) in scratch.coords.iter_mut().zip(scratch.floors[first..].iter().step_by(LANES)) {
                 *k = f as i64;
             }
             let (id, created) = mem.find_or_insert(j, &scratch.coords, state)?;
@@ -371,9 +403,9 @@ impl Cram {
         }
         // 4. Guarded normalisation.
         if rbf {
-            normalise_cram(&scratch.spline, &scratch.d2, *inv_two_sigma2, &mut site.basis);
+            normalise_cram(&scratch.spline[..l], &scratch.d2, *inv_two_sigma2, &mut site.basis);
         } else {
-            normalise_spline(&scratch.spline, &mut site.basis);
+            normalise_spline(&scratch.spline[..l], &mut site.basis);
         }
         site.previous.copy_from_slice(&site.cells);
         site.floors.copy_from_slice(&scratch.floors);
@@ -399,8 +431,11 @@ impl Cram {
     /// ```
     ///
     /// with `α_k = 0` ([`LeakTarget::Zero`], plain e-modification) or the mean over the site's
-    /// `L` active cells of `w_{·,k}` before the update ([`LeakTarget::ActiveMean`]). In the
-    /// controller `gradient = β Γᵀz`-style terms are passed per output, `leak = βν‖z‖`.
+    /// `L` active cells of `w_{·,k}` before the update ([`LeakTarget::ActiveMean`]). For the
+    /// paper's (88), `ŵ̇ = β(Γᵀz − ν‖z‖(ŵ − α) + η‖z‖Γ'ᵀr)` at control period `h`, this is
+    /// `update(Γ site, z, ν‖z‖, target, βh)` and, for the on-line learning term,
+    /// `update(Γ' site, η‖z‖ r, leak', target, βh)` (how the leak is split between the two
+    /// sites is the controller's choice).
     ///
     /// Does nothing if the site has no valid evaluation, or if `leak`, `dt` or a gradient
     /// component is not finite (so the weights are never poisoned by NaN). No allocation.
@@ -514,28 +549,52 @@ fn output_into(mem: &Memory, site: &Site, out: &mut [f64]) {
         3 => output_n::<3>(mem, site, out),
         4 => output_n::<4>(mem, site, out),
         _ => {
-            out.fill(0.0);
-            for (&id, &b) in site.cells.iter().zip(&site.basis) {
-                for (o, &w) in out.iter_mut().zip(mem.weights(id)) {
-                    *o += b * w;
-                }
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = split_sum(&site.cells, &site.basis, |id, b| b * mem.weights(id)[k]);
             }
         }
     }
 }
 
-/// [`output_into`] for `O` outputs, accumulating in registers (same order of operations as
-/// the general loop, so the same bits).
+/// `Σ_j term(cells[j], basis[j])` with even and odd layers in two partial sums (half the
+/// dependency chain of a sequential sum), added at the end. Deterministic; every output and
+/// leak-target path uses this same order, so they give the same bits.
+#[inline(always)]
+fn split_sum(cells: &[u32], basis: &[f64], term: impl Fn(u32, f64) -> f64) -> f64 {
+    let (mut even, mut odd) = (0.0, 0.0);
+    let (mut c, mut b) = (cells.chunks_exact(2), basis.chunks_exact(2));
+    for (c, b) in (&mut c).zip(&mut b) {
+        even += term(c[0], b[0]);
+        odd += term(c[1], b[1]);
+    }
+    if let (&[c], &[b]) = (c.remainder(), b.remainder()) {
+        even += term(c, b);
+    }
+    even + odd
+}
+
+/// [`output_into`] for `O` outputs, accumulating in registers, in the order of [`split_sum`].
 #[inline(always)]
 fn output_n<const O: usize>(mem: &Memory, site: &Site, out: &mut [f64]) {
-    let mut acc = [0.0; O];
-    for (&id, &b) in site.cells.iter().zip(&site.basis) {
-        let w: &[f64; O] = mem.weights(id).try_into().expect("O outputs");
+    let (mut even, mut odd) = ([0.0; O], [0.0; O]);
+    let w = |id: u32| -> &[f64; O] { mem.weights(id).try_into().expect("O outputs") };
+    let (mut c, mut b) = (site.cells.chunks_exact(2), site.basis.chunks_exact(2));
+    for (c, b) in (&mut c).zip(&mut b) {
+        let (w0, w1) = (w(c[0]), w(c[1]));
         for k in 0..O {
-            acc[k] += b * w[k];
+            even[k] += b[0] * w0[k];
+            odd[k] += b[1] * w1[k];
         }
     }
-    out.copy_from_slice(&acc);
+    if let (&[c], &[b]) = (c.remainder(), b.remainder()) {
+        let w0 = w(c);
+        for k in 0..O {
+            even[k] += b * w0[k];
+        }
+    }
+    for k in 0..O {
+        out[k] = even[k] + odd[k];
+    }
 }
 
 fn update_cells(
@@ -557,17 +616,9 @@ fn update_cells(
         3 => update_n::<3>(mem, site, gradient, leak, mean, dt),
         4 => update_n::<4>(mem, site, gradient, leak, mean, dt),
         _ => {
-            alpha.fill(0.0);
-            if mean {
-                for &id in &site.cells {
-                    for (a, &w) in alpha.iter_mut().zip(mem.weights(id)) {
-                        *a += w;
-                    }
-                }
-                let inv = 1.0 / site.cells.len() as f64;
-                for a in alpha.iter_mut() {
-                    *a *= inv;
-                }
+            let inv = 1.0 / site.cells.len() as f64;
+            for (k, a) in alpha.iter_mut().enumerate() {
+                *a = if mean { split_sum(&site.cells, &site.basis, |id, _| mem.weights(id)[k]) * inv } else { 0.0 };
             }
             for (&id, &b) in site.cells.iter().zip(&site.basis) {
                 for ((w, &g), &a) in mem.weights_mut(id).iter_mut().zip(gradient).zip(alpha.iter()) {
@@ -579,21 +630,31 @@ fn update_cells(
 }
 
 /// [`update_cells`] for `O` outputs with the leak target in registers (same operations and
-/// order as the general loop, so the same bits).
+/// order as the general path, so the same bits).
 #[inline(always)]
 fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
     let g: &[f64; O] = gradient.try_into().expect("O outputs");
     let mut alpha = [0.0; O];
     if mean {
-        for &id in &site.cells {
-            let w: &[f64; O] = mem.weights(id).try_into().expect("O outputs");
+        let (mut even, mut odd) = ([0.0; O], [0.0; O]);
+        let w = |id: u32| -> &[f64; O] { mem.weights(id).try_into().expect("O outputs") };
+        let mut c = site.cells.chunks_exact(2);
+        for c in &mut c {
+            let (w0, w1) = (w(c[0]), w(c[1]));
             for k in 0..O {
-                alpha[k] += w[k];
+                even[k] += w0[k];
+                odd[k] += w1[k];
+            }
+        }
+        if let &[c] = c.remainder() {
+            let w0 = w(c);
+            for k in 0..O {
+                even[k] += w0[k];
             }
         }
         let inv = 1.0 / site.cells.len() as f64;
-        for a in &mut alpha {
-            *a *= inv;
+        for k in 0..O {
+            alpha[k] = (even[k] + odd[k]) * inv;
         }
     }
     for (&id, &b) in site.cells.iter().zip(&site.basis) {
