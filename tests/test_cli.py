@@ -285,3 +285,33 @@ def test_interrupted_run_writes_partial_results(tmp_path, capsys, monkeypatch):
     assert "interrupted after trial 2" in (tmp_path / "summary.md").read_text(encoding="utf-8")
     assert (tmp_path / "fig7_task_space_first.png").is_file()
     assert not (tmp_path / "fig8_task_space_last.png").exists()  # no log of the last trial run
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_ctrl_c_in_a_real_run(tmp_path):
+    """SIGINT during `cram reproduce`: the finished trials are written, exit code 130."""
+    import signal
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cram", "reproduce", "--trials", "100000", "--schemes", "E"]
+        + ["--no-baselines", "--no-plots", "--jobs", "1", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a shell's background job ignores SIGINT, and Python then never raises KeyboardInterrupt
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        first = proc.stderr.readline()  # the progress line: the trials have started
+        assert first.startswith("["), first
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    results = report.read_results_npz(out / "results.npz")
+    assert results["E"].interrupted and 1 <= results["E"].trials < 100000
+    assert cram.load_configs(out / "config.toml")[0].trials == 100000
+    assert str(out / "summary.md") in stdout

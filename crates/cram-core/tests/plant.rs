@@ -220,3 +220,20 @@ fn three_link_chain_conserves_energy() {
     assert!(((arm.energy(&x) - e0) / e0).abs() < 1e-9);
     assert_eq!(arm.modes(&Vector3::zeros()).unwrap().len(), 3);
 }
+
+#[test]
+fn two_link_closed_form_matches_the_general_chain() {
+    // The N = 2 fast path (no gravity) against the general path (gravity on, then removed).
+    let flat = ElasticArm::paper();
+    let g = 9.81;
+    let heavy = ElasticArm::new(ElasticArmParams { gravity: g, ..Default::default() }).unwrap();
+    for (th, thd) in [((0.3, 1.2), (0.5, -0.7)), ((-2.0, -0.4), (1.5, 2.5)), ((0.0, 0.0), (0.0, 0.0))] {
+        let (th, thd) = (Vector2::new(th.0, th.1), Vector2::new(thd.0, thd.1));
+        let (m1, f1) = flat.chain().mass_and_bias(&th, &thd);
+        let (m2, f2) = heavy.chain().mass_and_bias(&th, &thd);
+        let f2 = f2 - heavy.chain().gravity_torque(&th);
+        assert!((m1 - m2).amax() < 1e-13, "{m1} {m2}");
+        assert!((f1 - f2).amax() < 1e-12, "{f1} {f2}");
+        assert!((m1 - flat.chain().mass_matrix(&th)).amax() < 1e-13);
+    }
+}

@@ -175,6 +175,9 @@ impl<const N: usize> SerialChain<N> {
         theta: &SVector<f64, N>,
         theta_dot: &SVector<f64, N>,
     ) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
+        if N == 2 && self.gravity == 0.0 {
+            return self.mass_and_bias_two_link(theta, theta_dot);
+        }
         let q = Self::absolute(theta);
         let qd = Self::absolute(theta_dot);
         let mut mq = self.beta;
@@ -196,6 +199,32 @@ impl<const N: usize> SerialChain<N> {
             }
         }
         (Self::congruence(&mq), Self::to_joint(c))
+    }
+
+    /// [`mass_and_bias`](Self::mass_and_bias) in closed form for two links in the horizontal
+    /// plane (the hot path of the paper's arm): with `c2, s2` of θ2,
+    /// `M = [[β11 + β22 + 2β12 c2, β22 + β12 c2], [β22 + β12 c2, β22]]` and
+    /// `f = β12 s2 (−(2θ̇1θ̇2 + θ̇2²), θ̇1²)`.
+    #[inline(always)]
+    fn mass_and_bias_two_link(
+        &self,
+        theta: &SVector<f64, N>,
+        theta_dot: &SVector<f64, N>,
+    ) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
+        let (b11, b12, b22) = (self.beta[(0, 0)], self.beta[(0, 1)], self.beta[(1, 1)]);
+        let (s2, c2) = theta[1].sin_cos();
+        let (w1, w2) = (theta_dot[0], theta_dot[1]);
+        let off = b22 + b12 * c2;
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        m[(0, 0)] = b11 + b22 + 2.0 * b12 * c2;
+        m[(0, 1)] = off;
+        m[(1, 0)] = off;
+        m[(1, 1)] = b22;
+        let h = b12 * s2;
+        let mut f = SVector::<f64, N>::zeros();
+        f[0] = -h * (2.0 * w1 * w2 + w2 * w2);
+        f[1] = h * w1 * w1;
+        (m, f)
     }
 
     /// Gravity torques `∂V/∂θ` alone.

@@ -1,0 +1,62 @@
+//! Plant step, whole trials and the per-step cost of the closed loop (issue 6).
+//!
+//! `cargo bench --bench trial`. Trials report throughput in control steps, so criterion's
+//! "elem/s" is steps per second and its time per element is the cost of one closed-loop step
+//! (controller + RK4 plant + metrics) inside a real trial.
+
+use std::hint::black_box;
+
+use cram_core::controller::Scheme;
+use cram_core::plant::{ElasticArm, ElasticState, RigidArm, RigidState};
+use cram_core::trial::{run_trial, AnyLearner, ControllerConfig, ExperimentConfig};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use nalgebra::Vector2;
+
+fn plant(c: &mut Criterion) {
+    let arm = ElasticArm::paper();
+    let mut x = ElasticState {
+        theta: Vector2::new(-0.9, 1.8),
+        theta_dot: Vector2::new(0.1, -0.1),
+        phi: Vector2::new(-0.89, 1.79),
+        phi_dot: Vector2::zeros(),
+    };
+    let u = Vector2::new(0.1, -0.05);
+    c.bench_function("plant/elastic_rk4_step", |b| {
+        b.iter(|| {
+            arm.step(black_box(&mut x), black_box(&u), 1e-3);
+        })
+    });
+    let rigid = RigidArm::paper();
+    let mut xr = RigidState { theta: Vector2::new(-0.9, 1.8), theta_dot: Vector2::new(0.1, -0.1) };
+    c.bench_function("plant/rigid_rk4_step", |b| {
+        b.iter(|| {
+            rigid.step(black_box(&mut xr), black_box(&u), 1e-3);
+        })
+    });
+}
+
+fn trials(c: &mut Criterion) {
+    let mut group = c.benchmark_group("trial");
+    group.sample_size(20);
+    let configs = [
+        ("scheme_e", ExperimentConfig::scheme(Scheme::E)),
+        ("scheme_a", ExperimentConfig::scheme(Scheme::A)),
+        ("model_based", ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default()))),
+        ("motor_pd", ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(Default::default()))),
+    ];
+    for (name, config) in configs {
+        let mut learner = config.build().unwrap();
+        // Warm up: the first trial creates the cells the trajectory visits.
+        learner.run_trial(None);
+        let AnyLearner::Elastic(l) = &mut learner else { unreachable!() };
+        let steps = l.new_log().capacity() as u64;
+        group.throughput(Throughput::Elements(steps));
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None)))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, plant, trials);
+criterion_main!(benches);

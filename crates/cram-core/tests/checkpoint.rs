@@ -1,0 +1,87 @@
+//! Learner checkpoints (issue 7): resuming gives results bitwise identical to never stopping;
+//! damaged files give clear errors.
+
+use cram_core::container::ContainerError;
+use cram_core::controller::Scheme;
+use cram_core::trial::{AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig, ExperimentError};
+
+fn resume_matches(config: ExperimentConfig) {
+    let mut straight = config.build().unwrap();
+    let mut stopped = config.build().unwrap();
+    for _ in 0..2 {
+        straight.run_trial(None);
+        stopped.run_trial(None);
+    }
+    let bytes = stopped.checkpoint_bytes(&config);
+    drop(stopped);
+    let (restored_config, mut resumed) = AnyLearner::from_checkpoint_bytes(&bytes).unwrap();
+    assert_eq!(restored_config, config);
+    assert_eq!(resumed.history(), straight.history());
+    let mut log_a = straight.new_log();
+    let mut log_b = resumed.new_log();
+    for _ in 0..2 {
+        let a = straight.run_trial(Some(&mut log_a));
+        let b = resumed.run_trial(Some(&mut log_b));
+        assert_eq!(a, b, "{}", config.name);
+        assert_eq!(a.rms_tip_error.to_bits(), b.rms_tip_error.to_bits());
+    }
+    assert_eq!(log_a, log_b);
+}
+
+#[test]
+fn resumed_learners_match_uninterrupted_ones() {
+    resume_matches(ExperimentConfig::scheme(Scheme::E));
+    resume_matches(ExperimentConfig::scheme(Scheme::C));
+    resume_matches(ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default())));
+    resume_matches(ExperimentConfig {
+        name: "rigid".into(),
+        arm: ArmConfig::Rigid(Default::default()),
+        controller: ControllerConfig::RigidNeuroadaptive(Default::default()),
+        ..Default::default()
+    });
+}
+
+#[test]
+fn damaged_checkpoints_are_named() {
+    let config = ExperimentConfig::scheme(Scheme::E);
+    let mut learner = config.build().unwrap();
+    learner.run_trial(None);
+    let bytes = learner.checkpoint_bytes(&config);
+    let err = |b: &[u8]| match AnyLearner::from_checkpoint_bytes(b) {
+        Err(ExperimentError::Checkpoint(e)) => e,
+        Err(other) => panic!("expected a checkpoint error, got {other}"),
+        Ok(_) => panic!("damaged checkpoint loaded"),
+    };
+    assert!(matches!(err(&bytes[..bytes.len() / 2]), ContainerError::Truncated { .. }));
+    let mut flipped = bytes.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x40;
+    assert!(matches!(err(&flipped), ContainerError::Checksum { .. }));
+    let mut future = bytes.clone();
+    future[8..12].copy_from_slice(&99u32.to_le_bytes());
+    let e = err(&future);
+    assert!(matches!(e, ContainerError::Version { found: 99, .. }), "{e}");
+    assert!(e.to_string().contains("99"));
+    assert!(matches!(err(b"not a checkpoint at all"), ContainerError::Magic { .. }));
+}
+
+#[test]
+fn save_is_atomic_and_load_round_trips() {
+    let dir = std::env::temp_dir().join(format!("cram-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("learner.ckpt");
+    let config = ExperimentConfig::scheme(Scheme::D);
+    let mut learner = config.build().unwrap();
+    learner.run_trial(None);
+    learner.save(&config, &path).unwrap();
+    let (_, loaded) = AnyLearner::load(&path).unwrap();
+    assert_eq!(loaded.history(), learner.history());
+    // Only the checkpoint is left: the temporary file was renamed over it.
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names, vec![std::ffi::OsString::from("learner.ckpt")]);
+    // A failed save leaves the old checkpoint intact.
+    let bad = dir.join("missing-dir").join("learner.ckpt");
+    assert!(learner.save(&config, &bad).is_err());
+    assert!(AnyLearner::load(&path).is_ok());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
