@@ -315,3 +315,26 @@ def test_ctrl_c_in_a_real_run(tmp_path):
     assert results["E"].interrupted and 1 <= results["E"].trials < 100000
     assert cram.load_configs(out / "config.toml")[0].trials == 100000
     assert str(out / "summary.md") in stdout
+
+
+def test_unwritable_output_fails_before_running(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert cli.main(["reproduce", "--trials", "1", "--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cram: error: cannot create the output directory") and "Traceback" not in err
+
+
+def test_without_matplotlib_tables_are_still_written(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # `import matplotlib` raises ImportError
+    code = cli.main(
+        ["reproduce", "--trials", "1", "--schemes", "E", "--no-baselines", "--out", str(tmp_path)]
+    )
+    assert code == 0
+    assert "matplotlib is not installed" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "config.toml",
+        "results.npz",
+        "summary.csv",
+        "summary.md",
+    ]

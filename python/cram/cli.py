@@ -220,9 +220,17 @@ def _write_outputs(
         written.append(report.write_summary_md(results, out / "summary.md", trials=KEEP))
         written.append(report.write_results_npz(results, out / "results.npz"))
         if plots:
-            from . import plot
+            try:
+                import matplotlib  # noqa: F401
+            except ImportError:
+                print(
+                    "cram: matplotlib is not installed, no figures written (pip install 'cram[plot]')",
+                    file=sys.stderr,
+                )
+            else:
+                from . import plot
 
-            written.extend(plot.save_all(results, out))
+                written.extend(plot.save_all(results, out))
         _say(quiet, report.summary_markdown(results, trials=KEEP))
     print("wrote:")
     for path in written:
@@ -233,6 +241,10 @@ def _write_outputs(
 def _run(configs: Sequence[Any], args: argparse.Namespace) -> int:
     from .experiment import run_experiments
 
+    try:  # fail before the run, not after it
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CliError(f"cannot create the output directory {args.out}: {e.strerror or e}") from None
     stop = threading.Event()
     results = run_experiments(configs, jobs=args.jobs, progress=not args.quiet, keep=KEEP, stop=stop)
     interrupted = stop.is_set() or any(r.interrupted for r in results.values())
