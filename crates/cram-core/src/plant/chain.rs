@@ -169,7 +169,7 @@ impl<const N: usize> SerialChain<N> {
 
     /// Mass matrix and bias forces (Coriolis, centrifugal, gravity) `f(θ, θ̇)` so that
     /// `M θ̈ + f = τ`, sharing the trigonometry.
-    #[inline]
+    #[inline(always)]
     pub fn mass_and_bias(
         &self,
         theta: &SVector<f64, N>,

@@ -227,10 +227,11 @@ impl<const N: usize> Dynamics for ElasticArm<N> {
 pub(crate) fn solve_spd<const N: usize>(m: SMatrix<f64, N, N>, b: SVector<f64, N>) -> SVector<f64, N> {
     if N == 2 {
         // Closed form: the paper's arm, and the hot loop.
-        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
+        // One division on RK4's critical path instead of two.
+        let inv_det = 1.0 / (m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]);
         let mut y = SVector::<f64, N>::zeros();
-        y[0] = (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) / det;
-        y[1] = (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) / det;
+        y[0] = (m[(1, 1)] * b[0] - m[(0, 1)] * b[1]) * inv_det;
+        y[1] = (m[(0, 0)] * b[1] - m[(1, 0)] * b[0]) * inv_det;
         return y;
     }
     match m.cholesky() {
