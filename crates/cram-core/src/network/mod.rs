@@ -172,8 +172,8 @@ impl Site {
         }
     }
 
-    /// The active cell of each layer at the last evaluation (`NO_CELL` before the first
-    /// successful one). `cells()[j]` is a cell of layer `j`.
+    /// The active cell of each layer at the last evaluation: `cells()[j]` is a cell of layer `j`.
+    /// Meaningful only if [`is_valid`](Self::is_valid) (`NO_CELL` on a fresh site).
     pub fn cells(&self) -> &[u32] {
         &self.cells
     }
