@@ -1,6 +1,6 @@
 //! The rigid-robot controller of Section 2 and its variants on the rigid arm.
 
-use cram_core::controller::{NeuroadaptiveRigidConfig, RobustTerm};
+use cram_core::controller::{JointPdConfig, NeuroadaptiveRigidConfig, RobustTerm};
 use cram_core::trial::{ArmConfig, ControllerConfig, ExperimentConfig, TrialMetrics, TrialStatus};
 
 fn rigid(name: &str, controller: ControllerConfig) -> ExperimentConfig {
@@ -23,7 +23,11 @@ fn rigid_neuroadaptive_learns_and_beats_pd() {
         runs[0].rms_tip_error,
         runs[19].rms_tip_error
     );
-    let pd = run(&rigid("pd", ControllerConfig::JointPd(Default::default())), 1);
+    // Against PD with the same feedback (u = −G(Λe + ė) is PD with Kp = GΛ, Kd = G): what the
+    // network adds. (The default JointPd is far stiffer than the paper's G = Λ = 2I.)
+    let c = NeuroadaptiveRigidConfig::<2>::default();
+    let same_feedback = JointPdConfig { kp: c.g.component_mul(&c.lambda), kd: c.g };
+    let pd = run(&rigid("pd", ControllerConfig::JointPd(same_feedback)), 1);
     assert!(
         runs[19].rms_tip_error < pd[0].rms_tip_error,
         "learned {} vs PD {}",
