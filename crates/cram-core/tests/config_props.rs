@@ -78,8 +78,7 @@ proptest! {
     #[test]
     fn toml_with_arbitrary_numbers_never_panics(beta in any_float(), period in any_float()) {
         let text = format!("[controller]\nkind = \"neuroadaptive\"\nbeta = {beta:?}\n[trial]\nperiod = {period:?}\n")
-            .replace("NaN", "nan")
-            .replace("inf", "inf");
+            .replace("NaN", "nan");
         match ExperimentConfig::from_toml(&text) {
             Ok(c) => { let _ = c.validate(); }
             Err(e) => prop_assert!(!e.to_string().is_empty()),

@@ -8,7 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{array1, array2, matrix, positive, svector, to_python, vector_len};
+use crate::convert::{array1, array2, matrix, positive, svector, to_python, vector_len, ArrayPair};
 use crate::errors::OrPyErr;
 
 fn param(name: &str, obj: Option<&Bound<'_, PyAny>>, default: Vector2<f64>) -> PyResult<Vector2<f64>> {
@@ -224,11 +224,7 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
     }
 
     /// Elastic modes linearised about rest at `theta`: (frequencies in Hz, damping ratios).
-    fn modes<'py>(
-        &self,
-        py: Python<'py>,
-        theta: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn modes<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> ArrayPair<'py, f64, f64> {
         let modes = self.inner.modes(&svector::<2>("theta", theta)?).or_py()?;
         let f: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
         let z: Vec<f64> = modes.iter().map(|m| m.damping_ratio).collect();

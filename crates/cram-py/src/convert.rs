@@ -82,6 +82,9 @@ pub fn positive(name: &str, x: f64) -> PyResult<f64> {
     }
 }
 
+/// Two NumPy arrays returned together.
+pub type ArrayPair<'py, A, B> = PyResult<(Bound<'py, PyArray1<A>>, Bound<'py, PyArray1<B>>)>;
+
 /// A 1-D NumPy array.
 pub fn array1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
@@ -89,7 +92,7 @@ pub fn array1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 
 /// A 2-D NumPy array from a row-major vector, without copying it again.
 pub fn array2<'py>(py: Python<'py>, v: Vec<f64>, cols: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows = if cols == 0 { 0 } else { v.len() / cols };
+    let rows = v.len().checked_div(cols).unwrap_or(0);
     PyArray1::from_vec(py, v).reshape([rows, cols])
 }
 

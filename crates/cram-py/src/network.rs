@@ -7,7 +7,7 @@ use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::{array1, array2, rows, scalar, to_python, vector};
+use crate::convert::{array1, array2, rows, scalar, to_python, vector, ArrayPair};
 use crate::errors::OrPyErr;
 
 /// A CMAC-RBF associative memory. `predict` and `basis` only read the memory; `learn`
@@ -123,7 +123,7 @@ impl PyCram {
         py: Python<'py>,
         index_input: &Bound<'py, PyAny>,
         state_input: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> ArrayPair<'py, i64, f64> {
         let (di, ds, no) = self.dims();
         let idx = crate::convert::vector_len("index_input", index_input, di)?;
         let st = match state_input {

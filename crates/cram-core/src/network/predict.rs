@@ -44,7 +44,7 @@ impl Cram {
             let mut f = 1.0;
             for (i, k) in coords.iter_mut().enumerate() {
                 let s = index[i] / c.cell_sizes[i];
-                if !(s.abs() <= INDEX_LIMIT) {
+                if s.is_nan() || s.abs() > INDEX_LIMIT {
                     return Err(NetworkError::OutOfRange {
                         field: "index",
                         component: i,

@@ -217,6 +217,8 @@ fn mismatch(c: &ControllerConfig, needs: &'static str, arm: &'static str) -> Exp
 macro_rules! dispatch_controller {
     ($(#[$doc:meta])* $name:ident, $state:ident, { $($(#[$vdoc:meta])* $variant:ident($inner:ty)),+ }) => {
         $(#[$doc])*
+        // Unboxed on purpose: one per learner, dispatched every control period.
+        #[allow(clippy::large_enum_variant)]
         #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
         pub enum $name {
             $($(#[$vdoc])* $variant($inner),)+
@@ -274,6 +276,7 @@ dispatch_controller!(
 );
 
 /// A learner of either arm, as built from an [`ExperimentConfig`].
+#[allow(clippy::large_enum_variant)] // one per experiment; boxing buys nothing
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyLearner {
     /// On the elastic arm.
@@ -283,6 +286,7 @@ pub enum AnyLearner {
 }
 
 /// What a checkpoint holds besides the config: everything the learner changed.
+#[allow(clippy::large_enum_variant)] // transient, while a checkpoint is written or read
 #[derive(Serialize, Deserialize)]
 enum LearnedState {
     Elastic(ElasticController),
