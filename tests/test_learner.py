@@ -66,6 +66,7 @@ def test_kept_log_shapes(three_e):
     np.testing.assert_allclose(np.diff(log.t), 1e-3, atol=1e-12)
     assert log.t[0] == 0.0
     assert result.trial(-1) is log  # negative counts from the end
+    assert log.trial == 3 and result.trial(1).trial == 1
 
 
 def test_metrics_recomputed_from_the_log(three_e):

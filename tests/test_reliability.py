@@ -57,8 +57,13 @@ def fnv1a64(data: bytes) -> int:
 # == checkpoints ================================================================================
 @pytest.mark.parametrize(
     "make, k",
-    [(lambda: paper_learner("E"), 2), (lambda: paper_learner("C"), 1), (rigid_learner, 2)],
-    ids=["scheme-E", "scheme-C", "rigid"],
+    [
+        (lambda: paper_learner("E"), 2),
+        (lambda: paper_learner("C"), 1),
+        (lambda: paper_learner("E", networks=[{"offsets": "asymmetric", "cell_theta": 0.4}] * 3), 1),
+        (rigid_learner, 2),
+    ],
+    ids=["scheme-E", "scheme-C", "scheme-E-asymmetric", "rigid"],
 )
 def test_resume_is_bitwise_identical(tmp_path, make, k):
     reference = make().run(trials=k + 3, keep=[k + 3])
@@ -714,10 +719,9 @@ def test_stop_event_interrupts_a_run():
     worker.start()
     threading.Event().wait(0.3)
     stop.set()
-    # the run ends after the trial in progress (tens of ms); the bound is lenient for a loaded
-    # machine: it checks that setting the event ends the run, not how fast
-    worker.join(timeout=5.0)
-    assert not worker.is_alive(), "run(stop=event) did not return after the event was set"
+    # the run ends after the trial in progress (20–70 ms); a second is the issue's bound
+    worker.join(timeout=1.0)
+    assert not worker.is_alive(), "run(stop=event) did not return within 1 s of the event"
     result = box["result"]
     assert result.interrupted
     assert 1 <= len(result.status) < 1000
@@ -803,6 +807,58 @@ def test_learners_in_threads_match_sequential_runs():
             assert np.array_equal(threaded[s].trial(3).arrays[f], sequential[s].trial(3).arrays[f]), (s, f)
     # and the schemes differ from one another (the comparison is not vacuous)
     assert len({float(sequential[s].rms_tip_error[0]) for s in schemes}) == 3
+
+
+def test_concurrent_saves_to_one_path(tmp_path):
+    """BUG repro: two threads saving checkpoints to the same path collide on the temporary file
+    (its name is `.{name}.tmp-{pid}`, the same for every thread), so saves fail with
+    "No such file or directory" and a half-written file can be renamed into place."""
+    learners = [paper_learner("E"), rigid_learner()]
+    for k, learner in enumerate(learners):
+        learner.run(trials=k + 1)
+    target = tmp_path / "shared.ckpt"
+    errors: list[BaseException] = []
+
+    def save(learner):
+        for _ in range(30):
+            try:
+                learner.save(target)
+            except BaseException as exc:
+                errors.append(exc)
+
+    threads = [threading.Thread(target=save, args=(lr,)) for lr in learners]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert cram.Learner.load(target).trials_run in (1, 2)
+    assert os.listdir(tmp_path) == ["shared.ckpt"]
+    assert not errors, f"{len(errors)} of 60 saves failed, e.g. {errors[0]!r}"
+
+
+def test_one_learner_shared_by_two_threads_fails_cleanly():
+    learner = paper_learner("E")
+    outcomes: list[object] = []
+    barrier = threading.Barrier(2)
+
+    def run():
+        barrier.wait()
+        try:
+            outcomes.append(learner.run(trials=2).trials)
+        except BaseException as exc:
+            outcomes.append(exc)
+
+    threads = [threading.Thread(target=run) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for o in outcomes:
+        if isinstance(o, BaseException):
+            assert isinstance(o, RuntimeError) and "borrow" in str(o), repr(o)  # PyO3's guard
+    done = [o for o in outcomes if isinstance(o, int)]
+    assert done, outcomes
+    assert learner.trials_run == max(done) and learner.trials_run in (2, 4)
 
 
 def test_run_experiments_in_parallel_matches_sequential():
