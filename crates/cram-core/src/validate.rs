@@ -11,6 +11,9 @@ pub enum ValueError {
     /// The value must be strictly positive.
     #[error("`{field}` must be > 0, got {value}")]
     NotPositive { field: &'static str, value: f64 },
+    /// The value is outside its accepted range.
+    #[error("`{field}` must be in [{min:e}, {max:e}], got {value:e}")]
+    OutOfRange { field: &'static str, value: f64, min: f64, max: f64 },
     /// The value must be zero or positive.
     #[error("`{field}` must be >= 0, got {value}")]
     Negative { field: &'static str, value: f64 },
@@ -22,6 +25,16 @@ pub fn finite(field: &'static str, value: f64) -> Result<f64, ValueError> {
         Ok(value)
     } else {
         Err(ValueError::NotFinite { field, value })
+    }
+}
+
+/// `value` is finite and within `[min, max]`.
+pub fn within(field: &'static str, value: f64, min: f64, max: f64) -> Result<f64, ValueError> {
+    finite(field, value)?;
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(ValueError::OutOfRange { field, value, min, max })
     }
 }
 

@@ -241,19 +241,19 @@ fn catching_validation_names_the_field() {
     let d = CatchingTaskParams::default();
     assert_eq!(
         bad(CatchingTaskParams { speed: -0.1, ..d }),
-        TrajectoryError::Value(ValueError::NotPositive { field: "speed", value: -0.1 })
+        TrajectoryError::Value(ValueError::OutOfRange { field: "speed", value: -0.1, min: 1e-6, max: 1e3 })
     );
     assert_eq!(
         bad(CatchingTaskParams { ramp_time: 0.0, ..d }),
-        TrajectoryError::Value(ValueError::NotPositive { field: "ramp_time", value: 0.0 })
+        TrajectoryError::Value(ValueError::OutOfRange { field: "ramp_time", value: 0.0, min: 1e-3, max: 1e5 })
     );
     assert_eq!(
         bad(CatchingTaskParams { stop_time: 0.0, ..d }),
-        TrajectoryError::Value(ValueError::NotPositive { field: "stop_time", value: 0.0 })
+        TrajectoryError::Value(ValueError::OutOfRange { field: "stop_time", value: 0.0, min: 1e-3, max: 1e5 })
     );
     assert_eq!(
         bad(CatchingTaskParams { hold_time: -1.0, ..d }),
-        TrajectoryError::Value(ValueError::Negative { field: "hold_time", value: -1.0 })
+        TrajectoryError::Value(ValueError::OutOfRange { field: "hold_time", value: -1.0, min: 0.0, max: 1e5 })
     );
     assert!(matches!(
         bad(CatchingTaskParams { start: [f64::NAN, 0.0], ..d }),
@@ -344,11 +344,11 @@ fn point_to_point_validation_names_the_field() {
     let err = |p| PointToPoint::<2>::new(p).unwrap_err();
     assert_eq!(
         err(PointToPointParams { move_time: 0.0, ..d }),
-        TrajectoryError::Value(ValueError::NotPositive { field: "move_time", value: 0.0 })
+        TrajectoryError::Value(ValueError::OutOfRange { field: "move_time", value: 0.0, min: 1e-3, max: 1e5 })
     );
     assert_eq!(
         err(PointToPointParams { hold_time: -0.5, ..d }),
-        TrajectoryError::Value(ValueError::Negative { field: "hold_time", value: -0.5 })
+        TrajectoryError::Value(ValueError::OutOfRange { field: "hold_time", value: -0.5, min: 0.0, max: 1e5 })
     );
     assert!(matches!(
         err(PointToPointParams { goal: Vector2::new(0.0, f64::INFINITY), ..d }),
@@ -481,7 +481,7 @@ fn config_toml_defaults_and_overrides() {
     let bad: TrajectoryConfig = toml::from_str("kind = \"catching\"\nspeed = -1.0").unwrap();
     assert_eq!(
         bad.build().unwrap_err(),
-        TrajectoryError::Value(ValueError::NotPositive { field: "speed", value: -1.0 })
+        TrajectoryError::Value(ValueError::OutOfRange { field: "speed", value: -1.0, min: 1e-6, max: 1e3 })
     );
 }
 

@@ -62,10 +62,20 @@ impl Flat<4> for RigidState<2> {
     }
 }
 
-fn flat<'py, S: Flat<W>, const W: usize>(py: Python<'py>, x: &S) -> Bound<'py, PyArray1<f64>> {
+fn flat<'py, S: Flat<W>, const W: usize>(py: Python<'py>, x: &S, what: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let mut v = [0.0; W];
     x.write(&mut v);
-    array1(py, &v)
+    finite_result(what, &v)?;
+    Ok(array1(py, &v))
+}
+
+/// Never a silent NaN: a result that overflowed is an error naming the call.
+fn finite_result(what: &str, v: &[f64]) -> PyResult<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!("{what} is not finite: the inputs are out of the model's range")))
+    }
 }
 
 macro_rules! arm_methods {
@@ -83,7 +93,7 @@ macro_rules! arm_methods {
             ) -> PyResult<Bound<'py, PyArray1<f64>>> {
                 let x = <$state<2> as Flat<$width>>::read("state", state)?;
                 let u = svector::<2>("torque", torque)?;
-                Ok(flat(py, &self.inner.derivative(&x, &u)))
+                flat(py, &self.inner.derivative(&x, &u), "derivative")
             }
 
             /// One RK4 step of length `h` with `torque` held.
@@ -99,7 +109,7 @@ macro_rules! arm_methods {
                 let mut x = <$state<2> as Flat<$width>>::read("state", state)?;
                 let u = svector::<2>("torque", torque)?;
                 rk4_hold(&self.inner, &mut x, &u, positive("h", h)?, substeps_checked(substeps)?);
-                Ok(flat(py, &x))
+                flat(py, &x, "the stepped state")
             }
 
             /// Simulate from `state0` under `torques` (T, 2), each held for `h`: states (T+1, W).
@@ -118,29 +128,41 @@ macro_rules! arm_methods {
                 let (h, substeps) = (positive("h", h)?, substeps_checked(substeps)?);
                 let arm = self.inner;
                 let out = py.detach(move || simulate_flat::<_, $width>(&arm, x0, &u, h, substeps));
+                if let Some(k) = out.iter().position(|v| !v.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "the simulation became non-finite at step {}: the inputs are out of the model's range",
+                        k / $width
+                    )));
+                }
                 array2(py, out, $width)
             }
 
             /// Mass matrix `M(θ)` (2, 2) of the links.
             fn mass_matrix<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
                 let m = self.mass(&svector::<2>("theta", theta)?);
+                finite_result("the mass matrix", m.as_slice())?;
                 array2(py, m.transpose().as_slice().to_vec(), 2)
             }
 
             /// Tip position `(x, y)`, m.
             fn tip<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                Ok(array1(py, self.inner.chain().tip(&svector::<2>("theta", theta)?).as_slice()))
+                let tip = self.inner.chain().tip(&svector::<2>("theta", theta)?);
+                finite_result("the tip position", tip.as_slice())?;
+                Ok(array1(py, tip.as_slice()))
             }
 
             /// Tip Jacobian `∂(x, y)/∂θ` (2, 2).
             fn jacobian<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
                 let j = self.inner.chain().jacobian(&svector::<2>("theta", theta)?);
+                finite_result("the Jacobian", j.as_slice())?;
                 array2(py, j.transpose().as_slice().to_vec(), 2)
             }
 
             /// Total energy of `state`, J.
             fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
-                Ok(self.inner.energy(&<$state<2> as Flat<$width>>::read("state", state)?))
+                let e = self.inner.energy(&<$state<2> as Flat<$width>>::read("state", state)?);
+                finite_result("the energy", &[e])?;
+                Ok(e)
             }
 
             /// The parameters as a dict (the `[arm]` section of an experiment config).

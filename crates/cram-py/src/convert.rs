@@ -59,6 +59,15 @@ pub fn rows(name: &str, obj: &Bound<'_, PyAny>, cols: usize) -> PyResult<(Vec<f6
     }
 }
 
+/// `FileNotFoundError` for a missing file, before any format error.
+pub fn existing_file(path: &std::path::Path) -> PyResult<()> {
+    if path.exists() {
+        Ok(())
+    } else {
+        Err(pyo3::exceptions::PyFileNotFoundError::new_err(format!("no such file: {}", path.display())))
+    }
+}
+
 /// Reject NaN and infinities.
 pub fn finite(name: &str, v: &[f64]) -> PyResult<()> {
     match v.iter().position(|x| !x.is_finite()) {
@@ -102,8 +111,72 @@ pub fn to_python<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResu
     py.import("json")?.call_method1("loads", (text,))
 }
 
-/// A Python object as a serde value (through JSON), naming `what` in the error.
+/// A Python value as JSON, refusing non-finite floats with the path of the offending field.
+fn to_json(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
+    use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+    let here = |p: &str| if p.is_empty() { "(top level)".to_string() } else { p.to_string() };
+    if obj.is_none() {
+        return Ok(serde_json::Value::Null);
+    }
+    if let Ok(b) = obj.cast::<PyBool>() {
+        return Ok(serde_json::Value::Bool(b.is_true()));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        if let Ok(i) = obj.extract::<i64>() {
+            return Ok(i.into());
+        }
+        if let Ok(u) = obj.extract::<u64>() {
+            return Ok(u.into());
+        }
+        return Err(crate::errors::ConfigError::new_err(format!("`{}`: integer out of range", here(path))));
+    }
+    if obj.is_instance_of::<PyFloat>() || obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>() {
+        if let Ok(x) = obj.extract::<f64>() {
+            return serde_json::Number::from_f64(x).map(serde_json::Value::Number).ok_or_else(|| {
+                crate::errors::ConfigError::new_err(format!("`{}` must be finite, got {x}", here(path)))
+            });
+        }
+    }
+    if let Ok(s) = obj.cast::<PyString>() {
+        return Ok(serde_json::Value::String(s.extract::<String>()?));
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut map = serde_json::Map::new();
+        for (k, v) in d.iter() {
+            let key: String = k.str()?.extract()?;
+            let sub = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+            map.insert(key, to_json(&v, &sub)?);
+        }
+        return Ok(serde_json::Value::Object(map));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() || obj.hasattr("tolist")? {
+        let items = if obj.hasattr("tolist")? { obj.call_method0("tolist")? } else { obj.clone() };
+        if let Ok(seq) = items.try_iter() {
+            let mut out = Vec::new();
+            for (i, v) in seq.enumerate() {
+                out.push(to_json(&v?, &format!("{}[{i}]", here(path)))?);
+            }
+            return Ok(serde_json::Value::Array(out));
+        }
+    }
+    Err(crate::errors::ConfigError::new_err(format!(
+        "`{}`: unsupported value of type {}",
+        here(path),
+        obj.get_type().name()?
+    )))
+}
+
+/// A Python object (dicts, lists, numbers, strings) as a serde value, naming `what` and the
+/// path of the offending field in every error.
 pub fn from_python<T: serde::de::DeserializeOwned>(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<T> {
-    let text: String = obj.py().import("json")?.call_method1("dumps", (obj,))?.extract()?;
-    serde_json::from_str(&text).map_err(|e| crate::errors::ConfigError::new_err(format!("{what}: {e}")))
+    let value = to_json(obj, "")?;
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if path == "." {
+            crate::errors::ConfigError::new_err(format!("{what}: {inner}"))
+        } else {
+            crate::errors::ConfigError::new_err(format!("{what}: `{path}`: {inner}"))
+        }
+    })
 }

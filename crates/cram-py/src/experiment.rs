@@ -220,6 +220,7 @@ impl PyLearner {
     /// Restore a learner from a checkpoint.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        crate::convert::existing_file(&path)?;
         let (config, inner) = py.detach(|| AnyLearner::load(&path)).or_py()?;
         Ok(Self { config, inner })
     }

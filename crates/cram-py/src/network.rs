@@ -151,6 +151,9 @@ impl PyCram {
     ) -> PyResult<Bound<'py, PyAny>> {
         let (di, ds, no) = self.dims();
         let rate = scalar("rate", rate)?;
+        if rate < 0.0 {
+            return Err(PyValueError::new_err(format!("`rate` must be >= 0, got {rate}")));
+        }
         let (idx, n, batched) = rows("index_input", index_input, di)?;
         let st = match state_input {
             Some(s) => rows("state_input", s, ds)?.0,
@@ -199,6 +202,7 @@ impl PyCram {
     /// Load a network saved with `save`; outputs are reproduced exactly.
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Self> {
+        crate::convert::existing_file(&path)?;
         let inner = Cram::load(&path).or_py()?;
         let site = inner.new_site();
         Ok(Self { inner, site })

@@ -16,6 +16,8 @@ pub const DEFAULT_RESERVE_CELLS: usize = 4096;
 pub const MAX_LAYERS: usize = 1 << 16;
 /// Largest accepted `max_cells`: cell ids are `u32` and `u32::MAX` means "no cell".
 pub const MAX_CELLS_LIMIT: usize = u32::MAX as usize - 1;
+/// Largest `reserve_cells`: 2^22 cells are allocated at construction (≈ 0.3 GB for Γ3).
+pub const MAX_RESERVE_CELLS: usize = 1 << 22;
 
 /// How the L layers are displaced against each other (in units of a cell).
 ///
@@ -193,6 +195,10 @@ impl CramConfig {
                 "max_cells",
                 format!("{} cells of stride {stride} overflow the address space", self.max_cells),
             );
+        }
+        if self.reserve_cells > MAX_RESERVE_CELLS {
+            // Reserved up front: an unchecked request would abort the process on allocation.
+            return config("reserve_cells", format!("must be <= {MAX_RESERVE_CELLS}, got {}", self.reserve_cells));
         }
         if self.reserve_cells > self.max_cells {
             return config(

@@ -167,6 +167,10 @@ impl<const N: usize> ElasticArm<N> {
     /// The rigid-body (zero-frequency) modes of the unconstrained chain are left out.
     pub fn modes(&self, theta: &SVector<f64, N>) -> Result<Vec<Mode>, PlantError> {
         let m = self.chain.mass_matrix(theta);
+        if !m.iter().all(|v| v.is_finite()) {
+            // The eigen-solver would never converge on NaN (e.g. θ1 + θ2 overflowing).
+            return Err(PlantError::Modes("the mass matrix is not finite at this configuration"));
+        }
         let m_inv = m.try_inverse().ok_or(PlantError::Modes("singular mass matrix"))?;
         let k = SMatrix::<f64, N, N>::from_diagonal(&self.params.stiffness);
         let d = SMatrix::<f64, N, N>::from_diagonal(&self.params.damping);
@@ -188,6 +192,9 @@ impl<const N: usize> ElasticArm<N> {
         ];
         for (r, c, b) in blocks {
             a.view_mut((r * n, c * n), (n, n)).copy_from(&b);
+        }
+        if !a.iter().all(|v| v.is_finite()) {
+            return Err(PlantError::Modes("the linearisation is not finite at this configuration"));
         }
         let scale = a.amax().max(1.0);
         let eig = a.complex_eigenvalues();

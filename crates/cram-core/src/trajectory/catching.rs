@@ -76,11 +76,12 @@ impl CatchingTaskParams {
     pub fn validate(&self) -> Result<(), TrajectoryError> {
         validate::finite("start", self.start[0])?;
         validate::finite("start", self.start[1])?;
-        validate::positive("speed", self.speed)?;
-        validate::positive("ramp_time", self.ramp_time)?;
+        // Durations below 1 ms make the blend polynomials overflow; above 10⁵ s a trial cannot run.
+        validate::within("speed", self.speed, 1e-6, 1e3)?;
+        validate::within("ramp_time", self.ramp_time, 1e-3, 1e5)?;
         validate::finite("stop_y", self.stop_y)?;
-        validate::positive("stop_time", self.stop_time)?;
-        validate::non_negative("hold_time", self.hold_time)?;
+        validate::within("stop_time", self.stop_time, 1e-3, 1e5)?;
+        validate::within("hold_time", self.hold_time, 0.0, 1e5)?;
         validate::positive("lengths", self.lengths[0])?;
         validate::positive("lengths", self.lengths[1])?;
 

@@ -73,10 +73,13 @@ impl Default for PointToPointParams<2> {
 impl<const N: usize> PointToPointParams<N> {
     /// Reject non-finite angles, a non-positive move time or a negative hold, naming the field.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
-        validate::all_finite("start", self.start.as_slice())?;
-        validate::all_finite("goal", self.goal.as_slice())?;
-        validate::positive("move_time", self.move_time)?;
-        validate::non_negative("hold_time", self.hold_time)?;
+        // Joint angles beyond ±10³ rad and moves shorter than 1 ms overflow the blend's derivatives.
+        for (&a, &b) in self.start.iter().zip(self.goal.iter()) {
+            validate::within("start", a, -1e3, 1e3)?;
+            validate::within("goal", b, -1e3, 1e3)?;
+        }
+        validate::within("move_time", self.move_time, 1e-3, 1e5)?;
+        validate::within("hold_time", self.hold_time, 0.0, 1e5)?;
         Ok(())
     }
 }

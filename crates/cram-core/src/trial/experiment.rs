@@ -34,6 +34,9 @@ pub enum ExperimentError {
     /// The trial settings are invalid.
     #[error("trial: {0}")]
     Trial(#[from] ValueError),
+    /// The trial would have more control periods than a log can hold.
+    #[error("trial.period: a trial of this trajectory would take {steps:.3e} control periods (at most {max})")]
+    TooLong { steps: f64, max: usize },
     /// The controller does not drive this kind of arm.
     #[error("controller `{controller}` needs an {needs} arm, but the arm is {arm}")]
     Mismatch { controller: &'static str, needs: &'static str, arm: &'static str },
@@ -41,6 +44,9 @@ pub enum ExperimentError {
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] ContainerError),
 }
+
+/// Most control periods in one trial (10⁷: 2.8 h at 1 ms; a full log is then ~3 GB).
+pub const MAX_TRIAL_STEPS: usize = 10_000_000;
 
 /// The plant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -155,6 +161,10 @@ impl ExperimentConfig {
     pub fn build(&self) -> Result<AnyLearner, ExperimentError> {
         self.trial.validate()?;
         let trajectory = self.trajectory.build()?;
+        let steps = trajectory.duration() / self.trial.period;
+        if steps.is_nan() || steps > MAX_TRIAL_STEPS as f64 {
+            return Err(ExperimentError::TooLong { steps, max: MAX_TRIAL_STEPS });
+        }
         match &self.arm {
             ArmConfig::Elastic(params) => {
                 let arm = ElasticArm::new(*params)?;

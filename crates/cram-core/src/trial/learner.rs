@@ -33,17 +33,17 @@ fn check<const N: usize>(
     let e = joint_error.amax();
     if e > bounds.max_joint_error {
         return Some(format!(
-            "joint error |θ − θ_d| = {e:.4} rad left the bound {} rad at t = {t:.4} s",
+            "joint error |θ − θ_d| = {e:.4e} rad left the bound {} rad at t = {t:.4} s",
             bounds.max_joint_error
         ));
     }
     let rate = rates[0].amax().max(rates[1].amax());
     if rate > bounds.max_rate {
-        return Some(format!("joint rate {rate:.4} rad/s left the bound {} rad/s at t = {t:.4} s", bounds.max_rate));
+        return Some(format!("joint rate {rate:.4e} rad/s left the bound {} rad/s at t = {t:.4} s", bounds.max_rate));
     }
     let torque = u.amax();
     if torque > bounds.max_torque {
-        return Some(format!("torque {torque:.4} N·m left the bound {} N·m at t = {t:.4} s", bounds.max_torque));
+        return Some(format!("torque {torque:.4e} N·m left the bound {} N·m at t = {t:.4} s", bounds.max_torque));
     }
     None
 }
@@ -95,6 +95,12 @@ where
             status = TrialStatus::Diverged { time: t, message };
             break;
         }
+        let signals = controller.signals();
+        if !signals.z_norm.iter().chain(&signals.r_norm).all(|v| v.is_finite()) {
+            let message = format!("controller errors ‖z‖, ‖r‖ became non-finite at t = {t:.4} s");
+            status = TrialStatus::Diverged { time: t, message };
+            break;
+        }
         let tip = chain.tip(&theta);
         let tip_d = chain.tip(&d.theta);
         let velocity = chain.jacobian(&theta) * theta_dot;
@@ -114,12 +120,15 @@ where
                 tip_velocity: &velocity,
                 tip_velocity_d: &velocity_d,
                 torque: &u,
-                signals: &controller.signals(),
+                signals: &signals,
             });
         }
         arm.advance(&mut x, &u, h, config.substeps);
         u_prev = u;
     }
+    // Forget the per-trial memory now (it is cleared before the next trial anyway), so a
+    // checkpoint taken after a diverged trial holds no non-finite leftovers.
+    controller.begin_trial();
     acc.finish(status, controller.stored_cells(), controller.weight_norm())
 }
 
