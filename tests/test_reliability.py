@@ -347,7 +347,9 @@ def run_isolated(code: str, timeout: float = 10.0) -> tuple[str, str]:
     wrapped = "import cram, numpy as np\ntry:\n" + textwrap.indent(textwrap.dedent(code), "    ")
     wrapped += (
         "\n    print('OK', flush=True)\nexcept BaseException as e:\n"
-        "    print('RAISED', type(e).__module__ + '.' + type(e).__name__ + ':', str(e)[:200], flush=True)\n"
+        # A cram error that is also a ValueError (ConfigError, CheckpointError) counts as one.
+        "    base = next((b for b in (ValueError, OverflowError, MemoryError) if isinstance(e, b)), type(e))\n"
+        "    print('RAISED', base.__module__ + '.' + base.__name__ + ':', type(e).__name__, str(e)[:200], flush=True)\n"
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", wrapped], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
@@ -378,7 +380,7 @@ def assert_clean_in_child(code: str, timeout: float = 10.0) -> None:
 
 def test_isolated_runner_reports_outcomes():
     assert run_isolated("cram.Cram(6, 4, 2, [1.0] * 6)")[0] == "OK"
-    assert run_isolated("cram.Cram(6, 4, 2, [1.0] * 5)")[0].startswith("RAISED cram.errors.ConfigError")
+    assert run_isolated("cram.Cram(6, 4, 2, [1.0] * 5)")[0].startswith("RAISED builtins.ValueError: ConfigError")
     assert run_isolated("import os; os.abort()")[0].startswith("CRASH")
 
 

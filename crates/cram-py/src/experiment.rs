@@ -3,7 +3,11 @@
 
 use std::path::PathBuf;
 
-use cram_core::controller::{MotorPdConfig, NeuroadaptiveRigidConfig, Scheme};
+use cram_core::controller::{
+    JointPdConfig, ModelBasedElasticConfig, MotorPdConfig, NeuroadaptiveElasticConfig, NeuroadaptiveRigidConfig, Scheme,
+};
+use cram_core::plant::{ElasticArmParams, RigidArmParams};
+use cram_core::trajectory::{CatchingTaskParams, PointToPointParams};
 use cram_core::trial::{
     AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig, ExperimentSet, TrialLog, TrialMetrics, TrialStatus,
 };
@@ -13,6 +17,46 @@ use pyo3::types::{PyDict, PyList};
 
 use crate::convert::{array1, array2, from_python, to_python};
 use crate::errors::OrPyErr;
+
+/// An experiment config from a Python dict. serde cannot follow a field path into the
+/// internally tagged sections (`arm`, `trajectory`, `controller` have a `kind`), so when one of
+/// them is at fault it is decoded again as its own type to name the field inside it.
+pub fn experiment_from_python(obj: &Bound<'_, PyAny>) -> PyResult<ExperimentConfig> {
+    from_python::<ExperimentConfig>("experiment config", obj).map_err(|err| refine(obj, err))
+}
+
+fn refine(obj: &Bound<'_, PyAny>, err: PyErr) -> PyErr {
+    let Ok(dict) = obj.cast::<PyDict>() else { return err };
+    for section in ["arm", "trajectory", "controller"] {
+        let Ok(Some(inner)) = dict.get_item(section) else { continue };
+        let Some(inner) = inner.cast::<PyDict>().ok().and_then(|d| d.copy().ok()) else { continue };
+        let kind: Option<String> = inner.get_item("kind").ok().flatten().and_then(|k| k.extract().ok());
+        let _ = inner.del_item("kind");
+        let what = format!("experiment config: `{section}`");
+        let found = match (section, kind.as_deref()) {
+            ("arm", Some("elastic")) => from_python::<ElasticArmParams<2>>(&what, inner.as_any()).err(),
+            ("arm", Some("rigid")) => from_python::<RigidArmParams<2>>(&what, inner.as_any()).err(),
+            ("trajectory", Some("catching")) => from_python::<CatchingTaskParams>(&what, inner.as_any()).err(),
+            ("trajectory", Some("point_to_point")) => from_python::<PointToPointParams<2>>(&what, inner.as_any()).err(),
+            ("controller", Some("neuroadaptive")) => {
+                from_python::<NeuroadaptiveElasticConfig<2>>(&what, inner.as_any()).err()
+            }
+            ("controller", Some("model_based")) => {
+                from_python::<ModelBasedElasticConfig<2>>(&what, inner.as_any()).err()
+            }
+            ("controller", Some("motor_pd")) => from_python::<MotorPdConfig<2>>(&what, inner.as_any()).err(),
+            ("controller", Some("rigid_neuroadaptive")) => {
+                from_python::<NeuroadaptiveRigidConfig<2>>(&what, inner.as_any()).err()
+            }
+            ("controller", Some("joint_pd")) => from_python::<JointPdConfig<2>>(&what, inner.as_any()).err(),
+            _ => None,
+        };
+        if let Some(e) = found {
+            return e;
+        }
+    }
+    err
+}
 
 /// The experiment config for a named preset: "A" … "E", "model_based", "pd", "rigid", "rigid_pd".
 #[pyfunction]
@@ -69,21 +113,21 @@ pub fn configs_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py
 /// Write several config dicts as `[[experiment]]` tables.
 #[pyfunction]
 pub fn configs_to_toml(configs: &Bound<'_, PyAny>) -> PyResult<String> {
-    let cs: Vec<ExperimentConfig> = from_python("experiment configs", configs)?;
+    let cs = configs.try_iter()?.map(|c| experiment_from_python(&c?)).collect::<PyResult<Vec<_>>>()?;
     Ok(ExperimentSet::to_toml(&cs))
 }
 
 /// Write a config dict as TOML.
 #[pyfunction]
 pub fn config_to_toml(config: &Bound<'_, PyAny>) -> PyResult<String> {
-    let c: ExperimentConfig = from_python("experiment config", config)?;
+    let c = experiment_from_python(config)?;
     Ok(c.to_toml())
 }
 
 /// Fill in defaults and check a config dict; returns the complete dict.
 #[pyfunction]
 pub fn normalize_config<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    let c: ExperimentConfig = from_python("experiment config", config)?;
+    let c = experiment_from_python(config)?;
     c.validate().or_py()?;
     to_python(py, &c)
 }
@@ -150,7 +194,7 @@ impl PyLearner {
     /// Build from an experiment config dict (missing fields take the paper's defaults).
     #[new]
     fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let config: ExperimentConfig = from_python("experiment config", config)?;
+        let config = experiment_from_python(config)?;
         let inner = config.build().or_py()?;
         Ok(Self { config, inner })
     }

@@ -386,6 +386,6 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
     }
 
     fn weight_norm(&self) -> f64 {
-        self.networks.iter().map(|n| n.weight_norm().powi(2)).sum::<f64>().sqrt()
+        self.networks.iter().map(Cram::weight_norm).fold(0.0, f64::hypot)
     }
 }

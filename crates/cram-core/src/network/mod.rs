@@ -481,7 +481,12 @@ impl Cram {
 
     /// Euclidean norm of all stored weights.
     pub fn weight_norm(&self) -> f64 {
-        self.mem.weights.iter().map(|w| w * w).sum::<f64>().sqrt()
+        // Scaled by the largest weight, so weights near f64::MAX do not overflow the squares.
+        let scale = self.max_abs_weight();
+        if scale == 0.0 {
+            return 0.0;
+        }
+        scale * self.mem.weights.iter().map(|w| (w / scale) * (w / scale)).sum::<f64>().sqrt()
     }
 
     /// Largest absolute stored weight (0 with no cells).
@@ -622,7 +627,10 @@ fn update_cells(
             }
             for (&id, &b) in site.cells.iter().zip(&site.basis) {
                 for ((w, &g), &a) in mem.weights_mut(id).iter_mut().zip(gradient).zip(alpha.iter()) {
-                    *w += dt * (b * g - leak * (*w - a));
+                    let next = *w + dt * (b * g - leak * (*w - a));
+                    if next.is_finite() {
+                        *w = next;
+                    }
                 }
             }
         }
@@ -660,7 +668,11 @@ fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], lea
     for (&id, &b) in site.cells.iter().zip(&site.basis) {
         let w: &mut [f64; O] = mem.weights_mut(id).try_into().expect("O outputs");
         for k in 0..O {
-            w[k] += dt * (b * g[k] - leak * (w[k] - alpha[k]));
+            // An update that would overflow leaves the weight as it was: never a non-finite weight.
+            let next = w[k] + dt * (b * g[k] - leak * (w[k] - alpha[k]));
+            if next.is_finite() {
+                w[k] = next;
+            }
         }
     }
 }

@@ -133,7 +133,8 @@ impl Accumulator {
             rms_torque_increment: mean(self.increment_sq, self.steps.saturating_sub(1)),
             peak_torque: self.peak_torque,
             stored_cells,
-            weight_norm,
+            // Saturated so that metrics stay finite (and checkpoints encodable) whatever happened.
+            weight_norm: weight_norm.min(f64::MAX),
         }
     }
 }
