@@ -348,8 +348,10 @@ def run_isolated(code: str, timeout: float = 10.0) -> tuple[str, str]:
     wrapped += (
         "\n    print('OK', flush=True)\nexcept BaseException as e:\n"
         # A cram error that is also a ValueError (ConfigError, CheckpointError) counts as one.
-        "    base = next((b for b in (ValueError, OverflowError, MemoryError) if isinstance(e, b)), type(e))\n"
-        "    print('RAISED', base.__module__ + '.' + base.__name__ + ':', type(e).__name__, str(e)[:200], flush=True)\n"
+        "    clean = (ValueError, OverflowError, MemoryError)\n"
+        "    base = next((b for b in clean if isinstance(e, b)), type(e))\n"
+        "    name = base.__module__ + '.' + base.__name__ + ':'\n"
+        "    print('RAISED', name, type(e).__name__, str(e)[:200], flush=True)\n"
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", wrapped], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
@@ -380,7 +382,9 @@ def assert_clean_in_child(code: str, timeout: float = 10.0) -> None:
 
 def test_isolated_runner_reports_outcomes():
     assert run_isolated("cram.Cram(6, 4, 2, [1.0] * 6)")[0] == "OK"
-    assert run_isolated("cram.Cram(6, 4, 2, [1.0] * 5)")[0].startswith("RAISED builtins.ValueError: ConfigError")
+    assert run_isolated("cram.Cram(6, 4, 2, [1.0] * 5)")[0].startswith(
+        "RAISED builtins.ValueError: ConfigError"
+    )
     assert run_isolated("import os; os.abort()")[0].startswith("CRASH")
 
 
