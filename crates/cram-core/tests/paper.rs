@@ -122,6 +122,39 @@ fn plain_cmac_basis_on_the_elastic_arm() {
 }
 
 #[test]
+fn binary_hypercube_cmac_on_the_elastic_arm() {
+    // Albus's hypercube CMAC (binary cells, F̄_j = 1/L): the paper (Section 4) claims such bases
+    // destabilise an elastic robot, because the network output, hence the torque, jumps every
+    // time a layer changes cell. Scheme E with the binary basis for 30 trials; this records
+    // what happens (see the printed figures and the observation below).
+    let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+    for n in &mut c.networks {
+        n.basis = BasisKind::Binary;
+    }
+    let config = ExperimentConfig::with_controller("E-binary", ControllerConfig::Neuroadaptive(c));
+    let runs = run(&config, 30);
+    let cram = &paper_runs()[&Scheme::E];
+    for k in [1, 2, 5, 10, 20, 30] {
+        let (b, c) = (&runs[k - 1], &cram[k - 1]);
+        println!(
+            "binary CMAC, scheme E, trial {k}: {:?} rms tip {:.3e} (CRAM {:.3e}), rms du {:.3e} (CRAM {:.3e})",
+            b.status, b.rms_tip_error, c.rms_tip_error, b.rms_torque_increment, c.rms_torque_increment
+        );
+    }
+    // Observed: every trial completes; the binary network learns, more slowly than CRAM (trial
+    // 30: 3.2e-3 m against 2.9e-3 m), and its RMS torque increment stays of CRAM's order (no
+    // chatter): with the index taken from the desired trajectory and 25 layers, a cell change
+    // moves the output by 1/25 of a weight difference, which the elastic joints filter. The
+    // paper's claim is not reproduced here.
+    assert!(runs.iter().all(|m| m.status == TrialStatus::Completed));
+    let tip = rms(&runs, 30) / rms(cram, 30);
+    assert!((0.8..1.5).contains(&tip), "binary / CRAM rms tip error at trial 30 = {tip}");
+    assert!(rms(&runs, 30) < rms(&runs, 1), "the binary network still learns");
+    let du = runs[29].rms_torque_increment / cram[29].rms_torque_increment;
+    assert!((0.5..2.0).contains(&du), "binary / CRAM rms torque increment at trial 30 = {du}");
+}
+
+#[test]
 fn unstable_config_ends_diverged_without_nan() {
     let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::A);
     c.beta = 1e6;

@@ -237,3 +237,18 @@ fn two_link_closed_form_matches_the_general_chain() {
         assert!((m1 - flat.chain().mass_matrix(&th)).amax() < 1e-13);
     }
 }
+
+#[test]
+fn tip_and_velocity_equal_tip_and_jacobian_bitwise() {
+    let chain = *ElasticArm::paper().chain();
+    for k in 0..2000 {
+        let t = k as f64 * 0.0137;
+        let theta = Vector2::new(3.0 * t.sin() - 0.4, 2.5 * (1.3 * t).cos() + 1e-3 * t);
+        let theta_dot = Vector2::new(2.0 * t.cos(), -0.7 * (0.4 * t).sin());
+        let (tip, v) = chain.tip_and_velocity(&theta, &theta_dot);
+        let (tip0, v0) = (chain.tip(&theta), chain.jacobian(&theta) * theta_dot);
+        for (a, b) in tip.iter().chain(v.iter()).zip(tip0.iter().chain(v0.iter())) {
+            assert_eq!(a.to_bits(), b.to_bits(), "theta {theta:?}");
+        }
+    }
+}

@@ -7,7 +7,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use super::{optimal_factor, robust_term, Controller, ControllerError, Modifications, Scheme, Signals};
-use crate::network::{BasisKind, Cram, CramConfig, LeakTarget, OffsetScheme, Site};
+use crate::network::{BasisKind, Cram, CramConfig, LeakTarget, OffsetScheme, Positions, Site};
 use crate::plant::ElasticState;
 use crate::trajectory::{Desired, Trajectory};
 use crate::validate;
@@ -193,6 +193,22 @@ impl<const N: usize> Previous<N> {
     }
 }
 
+/// Scratch for the index positions shared between networks (recomputed at every control
+/// period, so not part of the controller's value).
+#[derive(Debug, Clone, Default)]
+struct SharedPositions {
+    /// Of the desired index `(θ_d, θ̇_d, θ̈_d)`, for Γ1, Γ2, Γ3.
+    desired: Positions,
+    /// Of the actual index `(x1, x2, ẋ2)`, for Γ'1, Γ'3.
+    actual: Positions,
+}
+
+impl PartialEq for SharedPositions {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// The neuroadaptive backstepping controller (85)–(88) with its three networks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NeuroadaptiveElastic<const N: usize> {
@@ -202,6 +218,8 @@ pub struct NeuroadaptiveElastic<const N: usize> {
     previous: Previous<N>,
     #[serde(skip)]
     signals: Signals,
+    #[serde(skip)]
+    positions: SharedPositions,
 }
 
 const NETWORK_NAMES: [&str; 3] = ["gamma1", "gamma2", "gamma3"];
@@ -224,7 +242,8 @@ impl<const N: usize> NeuroadaptiveElastic<N> {
             gamma3: networks[2].new_site(),
             gamma3_actual: networks[2].new_site(),
         };
-        Ok(Self { config, networks, sites, previous: Previous::cleared(), signals: Signals::default() })
+        let positions = SharedPositions { desired: networks[0].new_positions(), actual: networks[0].new_positions() };
+        Ok(Self { config, networks, sites, previous: Previous::cleared(), signals: Signals::default(), positions })
     }
 
     /// The configuration it was built from.
@@ -243,17 +262,34 @@ impl<const N: usize> NeuroadaptiveElastic<N> {
     }
 }
 
-/// Evaluate one network at a site and return its output Γŵ.
+/// Whether two networks have the same index geometry (layers, offsets, cell sizes), so that
+/// the positions of an index computed by one serve the other.
+fn same_geometry(a: &Cram, b: &Cram) -> bool {
+    let (a, b) = (a.config(), b.config());
+    a.layers == b.layers && a.offsets == b.offsets && a.cell_sizes == b.cell_sizes
+}
+
+/// Evaluate `net` at `site` with the index's positions computed by `owner` if `ok` (the
+/// positions are valid and `net` has the geometry of the network that computed them),
+/// otherwise from the index itself (which also reports any input error exactly as
+/// [`Cram::evaluate`] does); bitwise the same either way.
 #[inline]
-fn evaluate<const N: usize>(
+fn evaluate_shared<const N: usize>(
     net: &mut Cram,
     site: &mut Site,
+    positions: Option<&Positions>,
     index: &[f64],
     state: &[f64],
     which: usize,
 ) -> Result<SVector<f64, N>, ControllerError> {
-    net.evaluate(site, index, state)
-        .map_err(|source| ControllerError::Network { network: NETWORK_NAMES[which], source })?;
+    match positions {
+        Some(p) => net
+            .evaluate_at(site, p, state)
+            .map_err(|source| ControllerError::Network { network: NETWORK_NAMES[which], source })?,
+        None => net
+            .evaluate(site, index, state)
+            .map_err(|source| ControllerError::Network { network: NETWORK_NAMES[which], source })?,
+    }
     let mut out = SVector::<f64, N>::zeros();
     net.output(site, out.as_mut_slice());
     Ok(out)
@@ -292,6 +328,9 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
         let prev = self.previous;
         let [net1, net2, net3] = &mut self.networks;
         let sites = &mut self.sites;
+        let shared = &mut self.positions;
+        let share2 = same_geometry(net1, net2);
+        let share3 = same_geometry(net1, net3);
         // Column-major, so the slices are (θ_d, θ̇_d, θ̈_d) and (x1, x2, x3, x4) back to back.
         let index = SMatrix::<f64, N, 3>::from_columns(&[desired.theta, desired.theta_dot, desired.theta_ddot]);
         let state = SMatrix::<f64, N, 4>::from_columns(&[x.theta, x.theta_dot, x.phi, x.phi_dot]);
@@ -313,18 +352,22 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
 
         // z1 = Λe1 + e2; virtual control x3* (85).
         let z1 = c.lambda.component_mul(&(x.theta - desired.theta)) + (x.theta_dot - desired.theta_dot);
-        let y1 = evaluate::<N>(net1, &mut sites.gamma1, index, &state[..2 * N], 0)?;
+        // The index positions, once for Γ1, Γ2, Γ3 (an input error is then reported by Γ1's
+        // own evaluation, exactly as without sharing).
+        let desired_ok = net1.positions(&mut shared.desired, index).is_ok();
+        let pos = desired_ok.then_some(&shared.desired);
+        let y1 = evaluate_shared::<N>(net1, &mut sites.gamma1, pos, index, &state[..2 * N], 0)?;
         let x3_star =
             -y1 * factor(&z1, &y1, c.gamma[0]) - robust(prev.r_norm[0], &z1) + x.theta - c.g1.component_mul(&z1);
         // z2 = x3 − x3*; virtual control x4* (86).
         let z2 = x.phi - x3_star;
-        let y2 = evaluate::<N>(net2, &mut sites.gamma2, index, &state[..3 * N], 1)?;
+        let y2 = evaluate_shared::<N>(net2, &mut sites.gamma2, pos.filter(|_| share2), index, &state[..3 * N], 1)?;
         let x4_star = -y2 * factor(&z2, &y2, c.gamma[1]) - robust(prev.r_norm[1], &z2) + x.theta_dot
             - z1
             - c.g2.component_mul(&z2);
         // z3 = x4 − x4*; torque u (87).
         let z3 = x.phi_dot - x4_star;
-        let y3 = evaluate::<N>(net3, &mut sites.gamma3, index, state, 2)?;
+        let y3 = evaluate_shared::<N>(net3, &mut sites.gamma3, pos.filter(|_| share3), index, state, 2)?;
         let u = -y3 * factor(&z3, &y3, c.gamma[2]) - robust(prev.r_norm[2], &z3) - z2 - c.g3.component_mul(&z3);
 
         // On-line learning errors (78), (83), (81): backward differences over one period, and
@@ -334,11 +377,15 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
         if needs_r {
             let acceleration = (x.theta_dot - prev.theta_dot) / h;
             let actual = SMatrix::<f64, N, 3>::from_columns(&[x.theta, x.theta_dot, acceleration]);
-            let y1_actual = evaluate::<N>(net1, &mut sites.gamma1_actual, actual.as_slice(), &state[..2 * N], 0)?;
+            let actual = actual.as_slice();
+            let actual_ok = net1.positions(&mut shared.actual, actual).is_ok();
+            let pos = actual_ok.then_some(&shared.actual);
+            let y1_actual = evaluate_shared::<N>(net1, &mut sites.gamma1_actual, pos, actual, &state[..2 * N], 0)?;
             r[0] = (x.theta - x.phi) - y1_actual;
             let x3_star_dot = (x3_star - prev.x3_star) / h;
             r[1] = (x.theta_dot - x3_star_dot) - y2;
-            let y3_actual = evaluate::<N>(net3, &mut sites.gamma3_actual, actual.as_slice(), state, 2)?;
+            let y3_actual =
+                evaluate_shared::<N>(net3, &mut sites.gamma3_actual, pos.filter(|_| share3), actual, state, 2)?;
             r[2] = -prev.torque - y3_actual;
         }
 

@@ -53,28 +53,35 @@ pub(crate) fn blocked(j: usize, i: usize, d: usize) -> usize {
 /// [`LANES`]): the scaled coordinate `s = scaled_i + offset_{j,i}`, its cell coordinate
 /// `k = floor(s)` (written to `floors`) and the spline factor `f_j = Π_i h_i²(1 − h_i)²` with
 /// `h = s − k` (written to `spline`, the product taken in increasing `i`, as
-/// [`spline_factor`] does). `changed[j]` is set to `Σ_i |k_{j,i} − previous_{j,i}|`: exactly 0
-/// if and only if layer `j`'s cell coordinates equal `previous` (integers, so no
-/// cancellation). The padding lanes compute values that nobody reads.
-pub(crate) fn positions(
-    scaled: &[f64],
-    offsets: &[f64],
-    previous: &[f64],
-    floors: &mut [f64],
-    spline: &mut [f64],
-    changed: &mut [f64],
-) {
+/// [`spline_factor`] does). The padding lanes compute values that nobody reads.
+pub(crate) fn positions(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
+    positions_impl(scaled, offsets, floors, spline)
+}
+
+/// Whether the CPU has AVX2. The hot loops are compiled twice, for the baseline target and
+/// with AVX2 enabled (wider vectors), and chosen at run time: the same IEEE operations in the
+/// same order either way (Rust never contracts into FMA, and FMA is not enabled), so the
+/// results are bitwise identical; only the speed differs.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) fn avx2() -> bool {
+    std::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn positions_avx2(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
+    positions_impl(scaled, offsets, floors, spline)
+}
+
+#[inline(always)]
+fn positions_impl(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
     let block = scaled.len() * LANES;
-    let blocks = offsets
-        .chunks_exact(block)
-        .zip(previous.chunks_exact(block))
-        .zip(floors.chunks_exact_mut(block))
-        .zip(spline.chunks_exact_mut(LANES).zip(changed.chunks_exact_mut(LANES)));
-    for (((off, prev), fl), (spline, changed)) in blocks {
+    let blocks = offsets.chunks_exact(block).zip(floors.chunks_exact_mut(block)).zip(spline.chunks_exact_mut(LANES));
+    for ((off, fl), spline) in blocks {
         let mut f = [1.0; LANES];
-        let mut c = [0.0; LANES];
-        let inputs = off.chunks_exact(LANES).zip(prev.chunks_exact(LANES)).zip(fl.chunks_exact_mut(LANES));
-        for (((off, prev), fl), &sc) in inputs.zip(scaled) {
+        let inputs = off.chunks_exact(LANES).zip(fl.chunks_exact_mut(LANES));
+        for ((off, fl), &sc) in inputs.zip(scaled) {
             for k in 0..LANES {
                 let s = sc + off[k];
                 let kf = floor_small(s);
@@ -82,10 +89,25 @@ pub(crate) fn positions(
                 let g = h * (1.0 - h);
                 fl[k] = kf;
                 f[k] *= g * g;
-                c[k] += (kf - prev[k]).abs();
             }
         }
         spline.copy_from_slice(&f);
+    }
+}
+
+/// `changed[j] = Σ_i |k_{j,i} − previous_{j,i}|` per layer (blocked layout as in
+/// [`positions`]): exactly 0 if and only if layer `j`'s cell coordinates equal `previous`
+/// (integers, so no cancellation).
+pub(crate) fn changed(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64]) {
+    let block = d * LANES;
+    let blocks = floors.chunks_exact(block).zip(previous.chunks_exact(block)).zip(changed.chunks_exact_mut(LANES));
+    for ((fl, prev), changed) in blocks {
+        let mut c = [0.0; LANES];
+        for (fl, prev) in fl.chunks_exact(LANES).zip(prev.chunks_exact(LANES)) {
+            for k in 0..LANES {
+                c[k] += (fl[k] - prev[k]).abs();
+            }
+        }
         changed.copy_from_slice(&c);
     }
 }
@@ -93,7 +115,7 @@ pub(crate) fn positions(
 /// `Σ v` with four interleaved partial sums (shorter dependency chain than a sequential sum;
 /// deterministic). Every partial sum, hence the total, is `>=` each (non-negative) term, so
 /// `v_j / sum <= 1` holds in floating point.
-#[inline]
+#[inline(always)]
 pub(crate) fn sum(v: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let mut chunks = v.chunks_exact(4);
@@ -182,6 +204,7 @@ pub(crate) fn exp_neg(a: f64) -> f64 {
 
 /// Normalise the spline factors alone: `F̄_j = f_j / Σ f_k`; if that sum is zero or not a
 /// normal number, every layer gets `1 / L`.
+#[inline(always)]
 pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
     let total = sum(spline);
     if total.is_normal() {
@@ -207,6 +230,17 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 /// used; if that sum is not normal either, the basis is uniform `1 / L`. So the result is
 /// always finite, in `[0, 1]`, and sums to 1 up to rounding.
 pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
+    normalise_cram_impl(spline, d2, inv_two_sigma2, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
+    normalise_cram_impl(spline, d2, inv_two_sigma2, out)
+}
+
+#[inline(always)]
+fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
     let mut d_min = f64::INFINITY;
     for (&f, &d) in spline.iter().zip(d2) {
         if f > 0.0 && d < d_min {

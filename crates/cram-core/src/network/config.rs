@@ -69,6 +69,11 @@ pub enum BasisKind {
     /// Plain CMAC with spline cells: `F_j = f_j` (eq. 95), the RBF factor off. The state input
     /// is ignored by the basis (centres are still tracked, so the memory stays interchangeable).
     Cmac,
+    /// Albus's original hypercube CMAC: `F_j = 1` inside the active cell of every layer (a
+    /// binary, discontinuous receptive field), so the normalised basis is `1 / L` for every
+    /// layer wherever the index is, and the output jumps when a layer changes cell. Neither the
+    /// spline nor the state input enters the basis (centres are still tracked). Serde `"binary"`.
+    Binary,
 }
 
 /// What the leakage term of [`Cram::update`](super::Cram::update) pulls the active weights toward.

@@ -14,7 +14,8 @@
 //! - the spline factor `f_j = Π_i h_i²(1 − h_i)²` (eq. 95, [`spline_factor`]);
 //! - an RBF centre `c_j` over the *state* input `x` (`state_dim` components), giving the CRAM
 //!   basis `F_j = f_j · exp(−‖x − c_j‖² / (2σ_s²))` (eq. 96), or `F_j = f_j` with
-//!   [`BasisKind::Cmac`];
+//!   [`BasisKind::Cmac`], or Albus's hypercube `F_j = 1` (so `F̄_j = 1 / L`) with
+//!   [`BasisKind::Binary`];
 //! - one weight per output (eq. 97).
 //!
 //! The output is `y_k = Σ_j F̄_j w_{j,k}` with the normalised basis `F̄_j = F_j / Σ_l F_l`.
@@ -76,7 +77,7 @@ pub use config::{
 };
 pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
-use basis::{blocked, normalise_cram, normalise_spline, padded, positions, squared_distance, LANES};
+use basis::{blocked, changed, normalise_cram, normalise_spline, padded, squared_distance, LANES};
 use memory::Memory;
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
@@ -203,14 +204,10 @@ impl Site {
 /// Per-call scratch buffers, allocated once. Not part of the network's value.
 #[derive(Clone, Debug)]
 struct Scratch {
-    /// `v_i / cell_size_i`.
-    scaled: Vec<f64>,
-    /// `floor(s)` per input and layer, input-major (`[i · L + j]`).
-    floors: Vec<f64>,
+    /// The positions of the index of the current [`Cram::evaluate`] call.
+    own: Positions,
     /// Integer coordinates of the current layer's cell.
     coords: Vec<i64>,
-    /// Spline factor per layer.
-    spline: Vec<f64>,
     /// Per layer, 0 if the cell coordinates equal the site's previous ones.
     changed: Vec<f64>,
     /// Squared state distance per layer.
@@ -219,6 +216,59 @@ struct Scratch {
     alpha: Vec<f64>,
     /// Output, then gradient, for `learn`.
     out: Vec<f64>,
+}
+
+/// The positions of one index input in every layer of a network: the cell coordinates and the
+/// spline factors (step 1 of [`Cram::evaluate`]), computed by [`Cram::positions`] and consumed
+/// by [`Cram::evaluate_at`].
+///
+/// They depend only on the index, the number of layers, the offset scheme and the cell sizes,
+/// so networks that agree on these (the controller's Γ1, Γ2, Γ3, all indexed by
+/// `(θ_d, θ̇_d, θ̈_d)`) can share one computation: `evaluate_at` with shared positions gives
+/// bitwise the same result as `evaluate` with the index. A `Positions` remembers the geometry
+/// it was computed for, and `evaluate_at` refuses positions of another geometry.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Positions {
+    layers: usize,
+    offset_scheme: OffsetScheme,
+    cell_sizes: Vec<f64>,
+    /// `v_i / cell_size_i`.
+    scaled: Vec<f64>,
+    /// `floor(s)` per layer and input, in the blocked layout of the offsets.
+    floors: Vec<f64>,
+    /// Spline factor per layer (padded).
+    spline: Vec<f64>,
+    /// Whether the last [`Cram::positions`] call succeeded.
+    valid: bool,
+}
+
+impl Positions {
+    /// Whether the last computation succeeded.
+    pub fn is_valid(&self) -> bool {
+        self.valid
+    }
+
+    /// The spline factor `f_j` of each layer's active cell.
+    pub fn spline(&self) -> &[f64] {
+        &self.spline[..self.layers.min(self.spline.len())]
+    }
+
+    fn for_config(config: &CramConfig) -> Self {
+        let lp = padded(config.layers);
+        Self {
+            layers: config.layers,
+            offset_scheme: config.offsets,
+            cell_sizes: config.cell_sizes.clone(),
+            scaled: vec![0.0; config.index_dim],
+            floors: vec![0.0; lp * config.index_dim],
+            spline: vec![0.0; lp],
+            valid: false,
+        }
+    }
+
+    fn fits(&self, config: &CramConfig) -> bool {
+        self.layers == config.layers && self.offset_scheme == config.offsets && self.cell_sizes == config.cell_sizes
+    }
 }
 
 impl PartialEq for Scratch {
@@ -276,10 +326,8 @@ impl Cram {
         }
         let mem = Memory::new(d, config.state_dim, config.outputs, config.max_cells, reserve);
         let scratch = Scratch {
-            scaled: vec![0.0; d],
-            floors: vec![0.0; d * lp],
+            own: Positions::for_config(&config),
             coords: vec![0; d],
-            spline: vec![0.0; lp],
             changed: vec![0.0; lp],
             d2: vec![0.0; l],
             alpha: vec![0.0; config.outputs],
@@ -303,6 +351,12 @@ impl Cram {
     /// A fresh evaluation site (no previous cells) for this network.
     pub fn new_site(&self) -> Site {
         Site::new(self.config.layers, self.config.index_dim)
+    }
+
+    /// Buffers for the [`Positions`] of an index in this network (and in any network of the
+    /// same geometry), allocated once.
+    pub fn new_positions(&self) -> Positions {
+        Positions::for_config(&self.config)
     }
 
     /// The offset of input `input` in layer `layer`, in units of a cell (precomputed from
@@ -350,8 +404,40 @@ impl Cram {
         if !state.iter().all(|x| x.is_finite()) {
             return Err(NetworkError::NonFinite { field: "state" });
         }
-        let Self { config, offsets, inv_two_sigma2, rbf, mem, scratch } = self;
-        for (i, ((s, &v), &c)) in scratch.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
+        let mut own = std::mem::take(&mut self.scratch.own);
+        let result = self.positions(&mut own, index).and_then(|()| self.evaluate_unchecked(site, &own, state));
+        self.scratch.own = own;
+        result
+    }
+
+    /// Step 1 of [`evaluate`](Self::evaluate) alone: the cell coordinates and spline factors of
+    /// `index` in every layer, written into `positions` (whose buffers are sized on first use
+    /// and reused after). The result can be passed to [`evaluate_at`](Self::evaluate_at) of
+    /// this network or of any network with the same layers, offset scheme and cell sizes.
+    ///
+    /// Errors (and `positions` marked invalid): wrong length ([`NetworkError::Dimension`]),
+    /// non-finite ([`NetworkError::NonFinite`]) or out-of-range ([`NetworkError::OutOfRange`])
+    /// index. No allocation after the first call with a given `positions`.
+    pub fn positions(&self, positions: &mut Positions, index: &[f64]) -> Result<(), NetworkError> {
+        let config = &self.config;
+        let (l, d) = (config.layers, config.index_dim);
+        let lp = padded(l);
+        positions.valid = false;
+        if index.len() != d {
+            return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
+        }
+        if !index.iter().all(|x| x.is_finite()) {
+            return Err(NetworkError::NonFinite { field: "index" });
+        }
+        if !positions.fits(config) {
+            positions.layers = l;
+            positions.offset_scheme = config.offsets;
+            positions.cell_sizes.clone_from(&config.cell_sizes);
+        }
+        positions.scaled.resize(d, 0.0);
+        positions.floors.resize(lp * d, 0.0);
+        positions.spline.resize(lp, 0.0);
+        for (i, ((s, &v), &c)) in positions.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
             // `s` is never NaN (finite / finite positive); an infinity fails the test.
             if s.abs() > INDEX_LIMIT {
@@ -363,19 +449,57 @@ impl Cram {
                 });
             }
         }
+        basis::positions(&positions.scaled, &self.offsets, &mut positions.floors, &mut positions.spline);
+        positions.valid = true;
+        Ok(())
+    }
 
+    /// [`evaluate`](Self::evaluate) with the index's [`Positions`] already computed (by
+    /// [`positions`](Self::positions) of this or a network of the same geometry): bitwise the
+    /// same result as `evaluate(site, index, state)`.
+    ///
+    /// Errors, with nothing changed: positions invalid or of another geometry
+    /// ([`NetworkError::Config`] with field `"positions"`), and as `evaluate` for the state and
+    /// the site.
+    pub fn evaluate_at(&mut self, site: &mut Site, positions: &Positions, state: &[f64]) -> Result<(), NetworkError> {
+        let (l, d, n) = (self.config.layers, self.config.index_dim, self.config.state_dim);
+        let lp = padded(l);
+        if state.len() != n {
+            return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
+        }
+        for (len, expected) in
+            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), lp * d)]
+        {
+            if len != expected {
+                return Err(NetworkError::Dimension { field: "site", expected, actual: len });
+            }
+        }
+        if !state.iter().all(|x| x.is_finite()) {
+            return Err(NetworkError::NonFinite { field: "state" });
+        }
+        if !positions.valid || !positions.fits(&self.config) {
+            return Err(NetworkError::Config {
+                field: "positions",
+                reason: "invalid, or computed for another layer count, offset scheme or cell sizes".into(),
+            });
+        }
+        self.evaluate_unchecked(site, positions, state)
+    }
+
+    /// Steps 2–4 of `evaluate`, inputs already checked.
+    fn evaluate_unchecked(
+        &mut self,
+        site: &mut Site,
+        positions: &Positions,
+        state: &[f64],
+    ) -> Result<(), NetworkError> {
+        let (l, d) = (self.config.layers, self.config.index_dim);
+        let binary = &(self.config.basis == BasisKind::Binary);
+        let Self { inv_two_sigma2, rbf, mem, scratch, .. } = self;
         site.valid = false;
         let rbf = *rbf;
-        // 1. Cell coordinates and spline factors of all layers at once (vectorizes), and which
-        //    layers' coordinates differ from the site's previous cells.
-        positions(
-            &scratch.scaled,
-            offsets,
-            &site.floors,
-            &mut scratch.floors,
-            &mut scratch.spline,
-            &mut scratch.changed,
-        );
+        // Which layers' coordinates differ from the site's previous cells.
+        changed(d, &positions.floors, &site.floors, &mut scratch.changed);
         // 2. The active cell of each layer: the site's previous one if its coordinates are
         //    unchanged, else looked up or created; an entered cell's centre moves to the state.
         for (j, ((cell, &previous), &changed)) in
@@ -386,7 +510,7 @@ impl Cram {
                 continue;
             }
             let first = blocked(j, 0, d);
-            for (k, &f) in scratch.coords.iter_mut().zip(scratch.floors[first..].iter().step_by(LANES)) {
+            for (k, &f) in scratch.coords.iter_mut().zip(positions.floors[first..].iter().step_by(LANES)) {
                 *k = f as i64;
             }
             let (id, created) = mem.find_or_insert(j, &scratch.coords, state)?;
@@ -403,12 +527,14 @@ impl Cram {
         }
         // 4. Guarded normalisation.
         if rbf {
-            normalise_cram(&scratch.spline[..l], &scratch.d2, *inv_two_sigma2, &mut site.basis);
+            normalise_cram(&positions.spline[..l], &scratch.d2, *inv_two_sigma2, &mut site.basis);
+        } else if *binary {
+            site.basis.fill(1.0 / l as f64);
         } else {
-            normalise_spline(&scratch.spline[..l], &mut site.basis);
+            normalise_spline(&positions.spline[..l], &mut site.basis);
         }
         site.previous.copy_from_slice(&site.cells);
-        site.floors.copy_from_slice(&scratch.floors);
+        site.floors.copy_from_slice(&positions.floors);
         site.valid = true;
         Ok(())
     }

@@ -44,7 +44,7 @@ impl Cram {
             let mut f = 1.0;
             for (i, k) in coords.iter_mut().enumerate() {
                 let s = index[i] / c.cell_sizes[i];
-                if !(s.abs() <= INDEX_LIMIT) {
+                if s.is_nan() || s.abs() > INDEX_LIMIT {
                     return Err(NetworkError::OutOfRange {
                         field: "index",
                         component: i,
@@ -69,6 +69,7 @@ impl Cram {
         match c.basis {
             BasisKind::Cram => normalise_cram(&spline, &d2, 1.0 / (2.0 * c.sigma * c.sigma), &mut basis),
             BasisKind::Cmac => normalise_spline(&spline, &mut basis),
+            BasisKind::Binary => basis.fill(1.0 / l as f64),
         }
         out.fill(0.0);
         for (&id, &b) in cells.iter().zip(&basis) {

@@ -272,6 +272,26 @@ impl<const N: usize> SerialChain<N> {
         jac
     }
 
+    /// The tip position and the tip velocity `J(θ) θ̇` together, sharing the trigonometry:
+    /// bitwise `(tip(θ), jacobian(θ) * θ̇)`, with one `sin_cos` per link instead of two.
+    #[inline]
+    pub fn tip_and_velocity(
+        &self,
+        theta: &SVector<f64, N>,
+        theta_dot: &SVector<f64, N>,
+    ) -> (Vector2<f64>, Vector2<f64>) {
+        let q = Self::absolute(theta);
+        let trig: SVector<(f64, f64), N> = q.map(f64::sin_cos);
+        let tip = (0..N).fold(Vector2::zeros(), |p, i| p + self.lengths[i] * Vector2::new(trig[i].1, trig[i].0));
+        let mut jac = SMatrix::<f64, 2, N>::zeros();
+        let mut acc = Vector2::zeros();
+        for i in (0..N).rev() {
+            acc += self.lengths[i] * Vector2::new(-trig[i].0, trig[i].1);
+            jac.set_column(i, &acc);
+        }
+        (tip, jac * theta_dot)
+    }
+
     /// Link lengths.
     pub fn lengths(&self) -> &SVector<f64, N> {
         &self.lengths

@@ -217,6 +217,9 @@ fn mismatch(c: &ControllerConfig, needs: &'static str, arm: &'static str) -> Exp
 macro_rules! dispatch_controller {
     ($(#[$doc:meta])* $name:ident, $state:ident, { $($(#[$vdoc:meta])* $variant:ident($inner:ty)),+ }) => {
         $(#[$doc])*
+        // Built once per experiment and matched every step: the variants stay inline (boxing the
+        // large ones would add an indirection to the hot loop).
+        #[allow(clippy::large_enum_variant)]
         #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
         pub enum $name {
             $($(#[$vdoc])* $variant($inner),)+
@@ -274,6 +277,7 @@ dispatch_controller!(
 );
 
 /// A learner of either arm, as built from an [`ExperimentConfig`].
+#[allow(clippy::large_enum_variant)] // one per experiment; inline keeps the trial loop direct
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyLearner {
     /// On the elastic arm.
@@ -284,6 +288,7 @@ pub enum AnyLearner {
 
 /// What a checkpoint holds besides the config: everything the learner changed.
 #[derive(Serialize, Deserialize)]
+#[allow(clippy::large_enum_variant)] // transient (checkpoint encoding)
 enum LearnedState {
     Elastic(ElasticController),
     Rigid(RigidController),

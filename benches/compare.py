@@ -1,0 +1,405 @@
+"""cram against a plain NumPy implementation and MuJoCo, measured in one process (issue 6).
+
+    PYTHONPATH=/tmp/perf-site python benches/compare.py [--quick]
+
+1. The plant: Spong's elastic-joint two-link arm (Table I) with RK4 at h = 1 ms.
+   - cram: `ElasticArm.simulate` (the whole run in Rust);
+   - NumPy: `np_derivative` / `np_rk4` below, a readable transcription of
+     `crates/cram-core/src/plant/elastic.rs` and `plant/chain.rs`;
+   - MuJoCo (if installed): link hinges and rotor hinges coupled by fixed tendons with the
+     joint stiffness and damping (`mujoco_model`), `integrator="RK4"`.
+   All three must agree on a 2 s open-loop run to 1e-9 (max over every state component and
+   step) before any time is compared.
+2. The scheme-E control step (controller plus plant): cram's whole paper trial (7.5 s) divided
+   by its steps, against `NpSchemeE` below, a readable NumPy transcription of
+   `controller/elastic.rs` and `network/` (5 CRAM evaluations, 5 updates, one RK4 step).
+Ratios are measured in this run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+
+import numpy as np
+
+import cram
+
+# Table I of the paper (the defaults of `ElasticArmParams`).
+def _f(v) -> str:
+    """A number for the MJCF, exactly (shortest round-trip repr)."""
+    return repr(float(v))
+
+
+LINK_MASSES = np.array([1.0, 1.0])
+TIP_MASSES = np.array([2.0, 1.0])
+LENGTHS = np.array([1.0, 1.0])
+MOTOR_INERTIAS = np.array([0.4, 0.2])
+STIFFNESS = np.array([10.0, 5.0])
+DAMPING = np.array([0.00627658, 0.002175])
+H = 1e-3
+
+
+def median_time(f, repeats: int) -> float:
+    """Median wall time of `f()` over `repeats` calls, in seconds."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+# --------------------------------------------------------------------------------------------
+# The plant in NumPy (plant/chain.rs, plant/elastic.rs). State x = (θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2).
+
+# Inertia coefficients of two uniform rods with tip masses, relative joint angles.
+_OUTBOARD = np.array([LINK_MASSES[1] + TIP_MASSES[1], 0.0])
+_MOMENT = LINK_MASSES * LENGTHS / 2 + TIP_MASSES * LENGTHS + LENGTHS * _OUTBOARD
+B11 = LINK_MASSES[0] * LENGTHS[0] ** 2 / 3 + (TIP_MASSES[0] + _OUTBOARD[0]) * LENGTHS[0] ** 2
+B22 = LINK_MASSES[1] * LENGTHS[1] ** 2 / 3 + TIP_MASSES[1] * LENGTHS[1] ** 2
+B12 = LENGTHS[0] * _MOMENT[1]
+
+
+def np_derivative(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    theta, theta_dot, phi, phi_dot = x[0:2], x[2:4], x[4:6], x[6:8]
+    c2, s2 = math.cos(theta[1]), math.sin(theta[1])
+    m = np.array([[B11 + B22 + 2 * B12 * c2, B22 + B12 * c2], [B22 + B12 * c2, B22]])
+    w1, w2 = theta_dot
+    bias = B12 * s2 * np.array([-(2 * w1 * w2 + w2 * w2), w1 * w1])
+    spring = STIFFNESS * (theta - phi) + DAMPING * (theta_dot - phi_dot)
+    theta_ddot = np.linalg.solve(m, -(bias + spring))
+    phi_ddot = (u + spring) / MOTOR_INERTIAS
+    return np.concatenate([theta_dot, theta_ddot, phi_dot, phi_ddot])
+
+
+def np_rk4(x: np.ndarray, u: np.ndarray, h: float = H) -> np.ndarray:
+    k1 = np_derivative(x, u)
+    k2 = np_derivative(x + 0.5 * h * k1, u)
+    k3 = np_derivative(x + 0.5 * h * k2, u)
+    k4 = np_derivative(x + h * k3, u)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def np_simulate(x0: np.ndarray, torques: np.ndarray) -> np.ndarray:
+    out = np.empty((len(torques) + 1, 8))
+    out[0] = x = x0
+    for k, u in enumerate(torques):
+        x = np_rk4(x, u)
+        out[k + 1] = x
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The same arm in MuJoCo: links in the horizontal plane, rotors on their own hinges (Spong's
+# assumption: a rotor's kinetic energy is that of its own spin), coupled by fixed tendons
+# L_i = θ_i − φ_i with stiffness K_i and damping D_i.
+
+
+def _link_inertial(i: int) -> str:
+    m, mt, l = LINK_MASSES[i], TIP_MASSES[i], LENGTHS[i]
+    mass = m + mt
+    com = (m * l / 2 + mt * l) / mass
+    izz_joint = m * l * l / 3 + mt * l * l
+    izz = izz_joint - mass * com * com
+    return f'<inertial pos="{_f(com)} 0 0" mass="{_f(mass)}" diaginertia="{_f(izz)} {_f(izz)} {_f(izz)}"/>'
+
+
+def mujoco_model() -> str:
+    rotors = "".join(
+        f'<body name="rotor{i}"><joint name="phi{i}" type="hinge" axis="0 0 1"/>'
+        f'<inertial pos="0 0 0" mass="1" diaginertia="{_f(MOTOR_INERTIAS[i])} {_f(MOTOR_INERTIAS[i])} '
+        f'{_f(MOTOR_INERTIAS[i])}"/></body>'
+        for i in range(2)
+    )
+    tendons = "".join(
+        f'<fixed name="spring{i}" stiffness="{_f(STIFFNESS[i])}" damping="{_f(DAMPING[i])}" springlength="0">'
+        f'<joint joint="theta{i}" coef="1"/><joint joint="phi{i}" coef="-1"/></fixed>'
+        for i in range(2)
+    )
+    return f"""
+<mujoco model="spong-elastic-two-link">
+  <option timestep="{_f(H)}" integrator="RK4" gravity="0 0 0">
+    <flag contact="disable" constraint="disable"/>
+  </option>
+  <worldbody>
+    <body name="link0"><joint name="theta0" type="hinge" axis="0 0 1"/>{_link_inertial(0)}
+      <body name="link1" pos="{_f(LENGTHS[0])} 0 0"><joint name="theta1" type="hinge" axis="0 0 1"/>{_link_inertial(1)}</body>
+    </body>
+    {rotors}
+  </worldbody>
+  <tendon>{tendons}</tendon>
+</mujoco>"""
+
+
+class MujocoArm:
+    def __init__(self, mujoco):
+        self.mj = mujoco
+        self.model = mujoco.MjModel.from_xml_string(mujoco_model())
+        self.data = mujoco.MjData(self.model)
+        j = [self.model.joint(n) for n in ("theta0", "theta1", "phi0", "phi1")]
+        self.qpos = np.array([x.qposadr[0] for x in j])
+        self.dof = np.array([x.dofadr[0] for x in j])
+
+    def reset(self, x0: np.ndarray) -> None:
+        d = self.data
+        self.mj.mj_resetData(self.model, d)
+        d.qpos[self.qpos] = np.concatenate([x0[0:2], x0[4:6]])
+        d.qvel[self.dof] = np.concatenate([x0[2:4], x0[6:8]])
+
+    def state(self) -> np.ndarray:
+        q, v = self.data.qpos[self.qpos], self.data.qvel[self.dof]
+        return np.array([q[0], q[1], v[0], v[1], q[2], q[3], v[2], v[3]])
+
+    def simulate(self, x0: np.ndarray, torques: np.ndarray) -> np.ndarray:
+        self.reset(x0)
+        out = np.empty((len(torques) + 1, 8))
+        out[0] = self.state()
+        f = self.data.qfrc_applied
+        for k, u in enumerate(torques):
+            f[self.dof[2]], f[self.dof[3]] = u
+            self.mj.mj_step(self.model, self.data)
+            out[k + 1] = self.state()
+        return out
+
+    def run(self, torques: np.ndarray) -> None:
+        """Timing loop: mj_step only (state read-out left out)."""
+        f, d2, d3, m, d, step = self.data.qfrc_applied, self.dof[2], self.dof[3], self.model, self.data, self.mj.mj_step
+        for u0, u1 in torques:
+            f[d2] = u0
+            f[d3] = u1
+            step(m, d)
+
+
+# --------------------------------------------------------------------------------------------
+# The scheme-E control step in NumPy (controller/elastic.rs, network/).
+
+
+class NpCram:
+    """CRAM network: 25 layers with uniform offsets j/L, spline cells (95) times an RBF over
+    the state (96), normalised; cells stored sparsely in a dict keyed by (layer, coords)."""
+
+    def __init__(self, state_dim: int, cell_sizes, layers: int = 25, sigma: float = 0.1, outputs: int = 2):
+        self.cell_sizes = np.asarray(cell_sizes, dtype=float)
+        self.layers = layers
+        self.offsets = np.repeat((np.arange(layers) / layers)[:, None], len(cell_sizes), axis=1)
+        self.inv_two_sigma2 = 1.0 / (2 * sigma * sigma)
+        self.keys: dict[tuple, int] = {}
+        self.weights = np.zeros((4096, outputs))
+        self.centres = np.zeros((4096, state_dim))
+
+    def new_site(self) -> dict:
+        return {"previous": np.full(self.layers, -1), "cells": np.zeros(self.layers, dtype=int), "basis": None}
+
+    def _cell(self, layer: int, coords: np.ndarray, state: np.ndarray) -> int:
+        key = (layer, *coords.tolist())
+        cell = self.keys.get(key)
+        if cell is None:
+            cell = self.keys[key] = len(self.keys)
+            if cell == len(self.weights):
+                self.weights = np.concatenate([self.weights, np.zeros_like(self.weights)])
+                self.centres = np.concatenate([self.centres, np.zeros_like(self.centres)])
+        return cell
+
+    def evaluate(self, site: dict, index: np.ndarray, state: np.ndarray) -> None:
+        s = index / self.cell_sizes + self.offsets
+        k = np.floor(s)
+        h = s - k
+        spline = np.prod((h * (1 - h)) ** 2, axis=1)
+        coords = k.astype(np.int64)
+        cells = site["cells"]
+        for j in range(self.layers):
+            cells[j] = self._cell(j, coords[j], state)
+        entered = cells != site["previous"]
+        self.centres[cells[entered]] = state  # a cell entered at this site moves its centre
+        d2 = np.sum((state - self.centres[cells]) ** 2, axis=1)
+        live = spline > 0
+        basis = None
+        if live.any():
+            f = spline * np.exp(-np.maximum((d2 - d2[live].min()) * self.inv_two_sigma2, 0.0))
+            if f.sum() > 0:
+                basis = f / f.sum()
+        if basis is None:
+            total = spline.sum()
+            basis = spline / total if total > 0 else np.full(self.layers, 1.0 / self.layers)
+        site["previous"] = cells.copy()
+        site["basis"] = basis
+
+    def output(self, site: dict) -> np.ndarray:
+        return site["basis"] @ self.weights[site["cells"]]
+
+    def update(self, site: dict, gradient: np.ndarray, leak: float, dt: float) -> None:
+        cells = site["cells"]
+        w = self.weights[cells]
+        alpha = w.mean(axis=0) if leak != 0 else 0.0
+        self.weights[cells] = w + dt * (site["basis"][:, None] * gradient - leak * (w - alpha))
+
+
+def optimal_factor(zy: float, gamma: float) -> float:
+    return 1.0 if zy > 0 else (zy / gamma + 1.0 if zy > -gamma else 0.0)
+
+
+def robust(r_norm: float, z: np.ndarray, eps: float = 0.01) -> np.ndarray:
+    return z * (r_norm / (np.linalg.norm(z) + eps))
+
+
+class NpSchemeE:
+    """Backstepping (85)–(88) with all four modifications (scheme E), Γ1, Γ2, Γ3 indexed by
+    the desired (θ_d, θ̇_d, θ̈_d), Γ'1, Γ'3 by the actual (x1, x2, ẋ2)."""
+
+    def __init__(self):
+        sizes = [3.0, 3.0, 0.2, 0.2, 1.0, 1.0]
+        self.nets = [NpCram(4, sizes), NpCram(6, sizes), NpCram(8, sizes)]
+        self.sites = [n.new_site() for n in self.nets]
+        self.actual_sites = [self.nets[0].new_site(), None, self.nets[2].new_site()]
+        self.lam = self.g1 = self.g2 = self.g3 = 2.0
+        self.beta, self.nu, self.eta, self.gamma = 1.0, 1.0, 1.0, 1e-6
+        self.prev = None
+
+    def control(self, x: np.ndarray, theta_d, theta_dot_d, theta_ddot_d, h: float = H) -> np.ndarray:
+        theta, theta_dot, phi, phi_dot = x[0:2], x[2:4], x[4:6], x[6:8]
+        index = np.concatenate([theta_d, theta_dot_d, theta_ddot_d])
+        n1, n2, n3 = self.nets
+        prev = self.prev
+        r_prev = prev["r_norm"] if prev else [0.0, 0.0, 0.0]
+        z1 = self.lam * (theta - theta_d) + (theta_dot - theta_dot_d)
+        n1.evaluate(self.sites[0], index, x[:4])
+        y1 = n1.output(self.sites[0])
+        x3s = -y1 * optimal_factor(z1 @ y1, self.gamma) - robust(r_prev[0], z1) + theta - self.g1 * z1
+        z2 = phi - x3s
+        n2.evaluate(self.sites[1], index, x[:6])
+        y2 = n2.output(self.sites[1])
+        x4s = -y2 * optimal_factor(z2 @ y2, self.gamma) - robust(r_prev[1], z2) + theta_dot - z1 - self.g2 * z2
+        z3 = phi_dot - x4s
+        n3.evaluate(self.sites[2], index, x)
+        y3 = n3.output(self.sites[2])
+        u = -y3 * optimal_factor(z3 @ y3, self.gamma) - robust(r_prev[2], z3) - z2 - self.g3 * z3
+        r = [np.zeros(2)] * 3
+        if prev:
+            actual = np.concatenate([theta, theta_dot, (theta_dot - prev["theta_dot"]) / h])
+            n1.evaluate(self.actual_sites[0], actual, x[:4])
+            r[0] = (theta - phi) - n1.output(self.actual_sites[0])
+            r[1] = (theta_dot - (x3s - prev["x3s"]) / h) - y2
+            n3.evaluate(self.actual_sites[2], actual, x)
+            r[2] = -prev["u"] - n3.output(self.actual_sites[2])
+        for i, z in enumerate((z1, z2, z3)):
+            zn = np.linalg.norm(z)
+            leak, online = self.beta * self.nu * zn, self.beta * self.eta * zn
+            gradient = z * self.beta
+            if prev and i == 1:
+                gradient = gradient + r[1] * online
+            self.nets[i].update(self.sites[i], gradient, leak, h)
+            if prev and i != 1:
+                self.nets[i].update(self.actual_sites[i], r[i] * online, leak, h)
+        self.prev = {"theta_dot": theta_dot.copy(), "x3s": x3s, "u": u, "r_norm": [np.linalg.norm(v) for v in r]}
+        return u
+
+
+def np_closed_loop(steps: int) -> tuple[float, float]:
+    """NumPy scheme E tracking a smooth trajectory from rest: seconds per step, final error."""
+    ctrl = NpSchemeE()
+    x = np.zeros(8)
+    x[1] = x[5] = 1.2
+    t0 = time.perf_counter()
+    for k in range(steps):
+        t = k * H
+        a = 1 - math.cos(t)  # starts at rest
+        theta_d = np.array([0.3 * a, 1.2 + 0.2 * a])
+        theta_dot_d = np.array([0.3 * math.sin(t), 0.2 * math.sin(t)])
+        theta_ddot_d = np.array([0.3 * math.cos(t), 0.2 * math.cos(t)])
+        u = ctrl.control(x, theta_d, theta_dot_d, theta_ddot_d)
+        x = np_rk4(x, u)
+    elapsed = (time.perf_counter() - t0) / steps
+    return elapsed, float(np.abs(x[0:2] - theta_d).max())
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = ap.parse_args()
+    reps = 3 if args.quick else 7
+
+    arm = cram.ElasticArm()
+    steps = 2000  # 2 s at 1 ms
+    t = np.arange(steps) * H
+    torques = np.stack([1.5 * np.sin(3 * t) + 0.5, 0.8 * np.cos(2 * t)], axis=1)
+    x0 = np.array([0.1, 1.2, 0.0, 0.0, 0.1, 1.2, 0.0, 0.0])
+
+    ref = np.asarray(arm.simulate(x0, torques, H))
+    npy = np_simulate(x0, torques)
+    err_np = float(np.abs(npy - ref).max())
+    print(f"plant, 2 s open loop: |NumPy - cram| max = {err_np:.2e}")
+    if not err_np <= 1e-9:
+        print("NumPy plant disagrees with cram: no timing", file=sys.stderr)
+        return 1
+
+    mj = None
+    try:
+        import mujoco
+
+        mj = MujocoArm(mujoco)
+        err_mj = float(np.abs(mj.simulate(x0, torques) - ref).max())
+        print(f"plant, 2 s open loop: |MuJoCo {mujoco.__version__} - cram| max = {err_mj:.2e}")
+        if not err_mj <= 1e-9:
+            print("MuJoCo plant disagrees with cram: MuJoCo not timed", file=sys.stderr)
+            mj = None
+    except ImportError as e:
+        print(f"MuJoCo not available ({e}): skipped")
+
+    # Plant step.
+    t_cram = median_time(lambda: arm.simulate(x0, torques, H), reps * 5) / steps
+    t_np = median_time(lambda: np_simulate(x0, torques), reps) / steps
+    print()
+    print(f"plant RK4 step (h = 1 ms), medians of {reps}+ runs of {steps} steps")
+    print(f"  cram ElasticArm.simulate     {t_cram * 1e9:10.1f} ns/step")
+    print(f"  NumPy                        {t_np * 1e9:10.1f} ns/step   ({t_np / t_cram:8.1f} x cram)")
+    if mj is not None:
+        def run_mj():
+            mj.reset(x0)
+            mj.run(torques)
+
+        t_mj = median_time(run_mj, reps) / steps
+        print(f"  MuJoCo mj_step (Python loop) {t_mj * 1e9:10.1f} ns/step   ({t_mj / t_cram:8.1f} x cram)")
+        try:
+            from mujoco import rollout
+
+            state0 = np.empty(mujoco.mj_stateSize(mj.model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+            mj.reset(x0)
+            mujoco.mj_getState(mj.model, mj.data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            qfrc = np.zeros((steps, mj.model.nv))
+            qfrc[:, mj.dof[2]], qfrc[:, mj.dof[3]] = torques[:, 0], torques[:, 1]
+            spec = mujoco.mjtState.mjSTATE_QFRC_APPLIED
+
+            def run_rollout():
+                rollout.rollout(mj.model, mj.data, state0, qfrc, control_spec=spec)
+
+            run_rollout()
+            t_ro = median_time(run_rollout, reps) / steps
+            print(f"  MuJoCo rollout (C++ loop)    {t_ro * 1e9:10.1f} ns/step   ({t_ro / t_cram:8.1f} x cram)")
+        except (ImportError, AttributeError, TypeError) as e:
+            print(f"  MuJoCo rollout unavailable ({e})")
+
+    # Control step: cram's whole trial / steps; NumPy closed loop.
+    learner = cram.ExperimentConfig.paper("E").learner()
+    learner.run_trial()  # first trial creates the cells
+    trial_steps = learner.run_trial()[0]["steps"]
+    t_trial = median_time(learner.run_trial, reps) / trial_steps
+    np_steps = 300 if args.quick else 1000
+    np_times = [np_closed_loop(np_steps) for _ in range(max(1, reps // 2))]
+    t_npc = statistics.median(tt for tt, _ in np_times)
+    print()
+    print("scheme-E control step (5 CRAM evaluations, 5 updates, RK4), controller + plant")
+    print(f"  cram paper trial / steps     {t_trial * 1e9:10.1f} ns/step   ({trial_steps} steps a trial)")
+    print(f"  NumPy closed loop            {t_npc * 1e9:10.1f} ns/step   ({t_npc / t_trial:8.1f} x cram)")
+    print(f"  (NumPy loop tracking error after {np_steps} steps: {np_times[0][1]:.2e} rad)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
