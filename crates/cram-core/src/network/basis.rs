@@ -55,6 +55,11 @@ pub(crate) fn blocked(j: usize, i: usize, d: usize) -> usize {
 /// `h = s − k` (written to `spline`, the product taken in increasing `i`, as
 /// [`spline_factor`] does). The padding lanes compute values that nobody reads.
 pub(crate) fn positions(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { positions_avx2(scaled, offsets, floors, spline) };
+    }
     positions_impl(scaled, offsets, floors, spline)
 }
 
@@ -99,6 +104,22 @@ fn positions_impl(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &
 /// [`positions`]): exactly 0 if and only if layer `j`'s cell coordinates equal `previous`
 /// (integers, so no cancellation).
 pub(crate) fn changed(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { changed_avx2(d, floors, previous, changed) };
+    }
+    changed_impl(d, floors, previous, changed)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn changed_avx2(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64]) {
+    changed_impl(d, floors, previous, changed)
+}
+
+#[inline(always)]
+fn changed_impl(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64]) {
     let block = d * LANES;
     let blocks = floors.chunks_exact(block).zip(previous.chunks_exact(block)).zip(changed.chunks_exact_mut(LANES));
     for ((fl, prev), changed) in blocks {
@@ -142,6 +163,25 @@ pub(crate) fn squared_distance(x: &[f64], c: &[f64]) -> f64 {
     }
     for (x, c) in xs.remainder().iter().zip(cs.remainder()) {
         let d = x - c;
+        a0 += d * d;
+    }
+    a0 + a1
+}
+
+/// [`squared_distance`] for a state of `N` components known at compile time (fully unrolled;
+/// the same operations in the same order, so the same bits).
+#[inline(always)]
+pub(crate) fn squared_distance_n<const N: usize>(x: &[f64; N], c: &[f64; N]) -> f64 {
+    let (mut a0, mut a1) = (0.0, 0.0);
+    let mut i = 0;
+    while i + 1 < N {
+        let (d0, d1) = (x[i] - c[i], x[i + 1] - c[i + 1]);
+        a0 += d0 * d0;
+        a1 += d1 * d1;
+        i += 2;
+    }
+    if i < N {
+        let d = x[i] - c[i];
         a0 += d * d;
     }
     a0 + a1
@@ -230,6 +270,11 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 /// used; if that sum is not normal either, the basis is uniform `1 / L`. So the result is
 /// always finite, in `[0, 1]`, and sums to 1 up to rounding.
 pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { normalise_cram_avx2(spline, d2, inv_two_sigma2, out) };
+    }
     normalise_cram_impl(spline, d2, inv_two_sigma2, out)
 }
 

@@ -77,7 +77,7 @@ pub use config::{
 };
 pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
-use basis::{blocked, changed, normalise_cram, normalise_spline, padded, squared_distance, LANES};
+use basis::{blocked, changed, normalise_cram, normalise_spline, padded, squared_distance, squared_distance_n, LANES};
 use memory::Memory;
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
@@ -500,6 +500,7 @@ impl Cram {
         let rbf = *rbf;
         // Which layers' coordinates differ from the site's previous cells.
         changed(d, &positions.floors, &site.floors, &mut scratch.changed);
+        let any_changed = scratch.changed.iter().any(|&c| c != 0.0);
         // 2. The active cell of each layer: the site's previous one if its coordinates are
         //    unchanged, else looked up or created; an entered cell's centre moves to the state.
         for (j, ((cell, &previous), &changed)) in
@@ -521,8 +522,21 @@ impl Cram {
         }
         // 3. Squared state distances (exactly 0 for entered cells, whose centre is the state).
         if rbf {
-            for (d2, &id) in scratch.d2.iter_mut().zip(&site.cells) {
-                *d2 = squared_distance(state, mem.centre(id));
+            fn fixed<const N: usize>(mem: &Memory, cells: &[u32], state: &[f64], d2: &mut [f64]) {
+                let x: &[f64; N] = state.try_into().expect("state_dim");
+                for (d2, &id) in d2.iter_mut().zip(cells) {
+                    *d2 = squared_distance_n::<N>(x, mem.centre(id).try_into().expect("state_dim"));
+                }
+            }
+            match state.len() {
+                4 => fixed::<4>(mem, &site.cells, state, &mut scratch.d2),
+                6 => fixed::<6>(mem, &site.cells, state, &mut scratch.d2),
+                8 => fixed::<8>(mem, &site.cells, state, &mut scratch.d2),
+                _ => {
+                    for (d2, &id) in scratch.d2.iter_mut().zip(&site.cells) {
+                        *d2 = squared_distance(state, mem.centre(id));
+                    }
+                }
             }
         }
         // 4. Guarded normalisation.
@@ -534,7 +548,9 @@ impl Cram {
             normalise_spline(&positions.spline[..l], &mut site.basis);
         }
         site.previous.copy_from_slice(&site.cells);
-        site.floors.copy_from_slice(&positions.floors);
+        if any_changed {
+            site.floors.copy_from_slice(&positions.floors);
+        }
         site.valid = true;
         Ok(())
     }
