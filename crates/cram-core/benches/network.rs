@@ -114,6 +114,22 @@ fn bench_parts(c: &mut Criterion) {
     c.bench_function("evaluate/fixed point", |b| {
         b.iter(|| net.evaluate(&mut site, black_box(&v), black_box(&x)).unwrap())
     });
+    // The part that three networks of one geometry share (Cram::positions), and the rest of
+    // an evaluation at a site given those positions (Cram::evaluate_at).
+    let mut positions = net.new_positions();
+    let mut i = 0;
+    c.bench_function("positions/path (shared part)", |b| {
+        b.iter(|| {
+            let (v, _) = &points[i];
+            i = if i + 1 == STEPS { 0 } else { i + 1 };
+            net.positions(&mut positions, black_box(v)).unwrap();
+            black_box(positions.spline()[0])
+        })
+    });
+    net.positions(&mut positions, &v).unwrap();
+    c.bench_function("evaluate_at/fixed point (given positions)", |b| {
+        b.iter(|| net.evaluate_at(&mut site, black_box(&positions), black_box(&x)).unwrap())
+    });
     c.bench_function("key_hash (6 coords)", |b| {
         b.iter(|| Cram::key_hash(black_box(17), black_box(&[3, -1, 0, 2, -5, 1])))
     });

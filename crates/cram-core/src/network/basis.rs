@@ -286,10 +286,25 @@ unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, o
 
 #[inline(always)]
 fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
-    let mut d_min = f64::INFINITY;
-    for (&f, &d) in spline.iter().zip(d2) {
-        if f > 0.0 && d < d_min {
-            d_min = d;
+    // The minimum in four lanes (vectorizes): a minimum does not depend on the order, a NaN
+    // distance never enters (the comparison is false), and distances are never −0.
+    let mut lanes = [f64::INFINITY; 4];
+    let (mut fs, mut ds) = (spline.chunks_exact(4), d2.chunks_exact(4));
+    for (f, d) in (&mut fs).zip(&mut ds) {
+        for k in 0..4 {
+            let cand = if f[k] > 0.0 { d[k] } else { f64::INFINITY };
+            lanes[k] = if cand < lanes[k] { cand } else { lanes[k] };
+        }
+    }
+    for (&f, &d) in fs.remainder().iter().zip(ds.remainder()) {
+        if f > 0.0 && d < lanes[0] {
+            lanes[0] = d;
+        }
+    }
+    let mut d_min = lanes[0];
+    for &m in &lanes[1..] {
+        if m < d_min {
+            d_min = m;
         }
     }
     if d_min.is_finite() {
