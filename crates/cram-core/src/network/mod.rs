@@ -59,6 +59,12 @@
 //! unchanged cell needs no hash lookup), the state distances, the exponentials and the
 //! normalisation. Only layers that entered another cell touch the hash table. Nothing is
 //! allocated unless a cell is created beyond [`CramConfig::reserve_cells`].
+//!
+//! The first step depends only on the index and the geometry (layers, offsets, cell sizes):
+//! [`Cram::positions`] computes it once into a [`Positions`] that [`Cram::evaluate_at`] of
+//! several networks of that geometry consume (bitwise the same as [`Cram::evaluate`]). On
+//! x86-64 the vector loops also exist compiled for AVX2 and are chosen at run time; the
+//! operations and their order are the same (no FMA), so are the bits.
 
 mod basis;
 mod config;
