@@ -72,7 +72,7 @@ class Cram:
         cell_sizes: _Vec,
         layers: int = 25,
         offsets: str = "uniform",
-        basis: str = "cram",
+        basis: str = "cram",  # "cram", "cmac" or "binary"
         sigma: float = 0.1,
         max_cells: int = ...,
         reserve_cells: int = 4096,

@@ -30,7 +30,8 @@ fn parse_basis(s: &str) -> PyResult<BasisKind> {
     match s {
         "cram" => Ok(BasisKind::Cram),
         "cmac" => Ok(BasisKind::Cmac),
-        other => Err(PyValueError::new_err(format!("`basis` must be 'cram' or 'cmac', got {other:?}"))),
+        "binary" => Ok(BasisKind::Binary),
+        other => Err(PyValueError::new_err(format!("`basis` must be 'cram', 'cmac' or 'binary', got {other:?}"))),
     }
 }
 
