@@ -375,6 +375,26 @@ impl Cram {
         self.offsets[blocked(layer, input, self.config.index_dim)]
     }
 
+    /// The checks `evaluate` and `evaluate_at` share: the state's length and finiteness, and a
+    /// site of this network's shape.
+    fn check_site_and_state(&self, site: &Site, state: &[f64]) -> Result<(), NetworkError> {
+        let (l, d, n) = (self.config.layers, self.config.index_dim, self.config.state_dim);
+        if state.len() != n {
+            return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
+        }
+        for (len, expected) in
+            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), padded(l) * d)]
+        {
+            if len != expected {
+                return Err(NetworkError::Dimension { field: "site", expected, actual: len });
+            }
+        }
+        if !state.iter().all(|x| x.is_finite()) {
+            return Err(NetworkError::NonFinite { field: "state" });
+        }
+        Ok(())
+    }
+
     /// Find (or create) the active cell of every layer for `index`, move the centres of the
     /// cells entered at this site to `state`, and write the cells and the normalised basis into
     /// `site`.
@@ -389,26 +409,13 @@ impl Cram {
     ///
     /// No allocation once the active cells exist (creating a cell beyond `reserve_cells` may).
     pub fn evaluate(&mut self, site: &mut Site, index: &[f64], state: &[f64]) -> Result<(), NetworkError> {
-        let (l, d, n) = (self.config.layers, self.config.index_dim, self.config.state_dim);
-        let lp = padded(l);
+        let d = self.config.index_dim;
         if index.len() != d {
             return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
         }
-        if state.len() != n {
-            return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
-        }
-        for (len, expected) in
-            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), lp * d)]
-        {
-            if len != expected {
-                return Err(NetworkError::Dimension { field: "site", expected, actual: len });
-            }
-        }
+        self.check_site_and_state(site, state)?;
         if !index.iter().all(|x| x.is_finite()) {
             return Err(NetworkError::NonFinite { field: "index" });
-        }
-        if !state.iter().all(|x| x.is_finite()) {
-            return Err(NetworkError::NonFinite { field: "state" });
         }
         let mut own = std::mem::take(&mut self.scratch.own);
         let result = self.positions(&mut own, index).and_then(|()| self.evaluate_unchecked(site, &own, state));
@@ -468,21 +475,7 @@ impl Cram {
     /// ([`NetworkError::Config`] with field `"positions"`), and as `evaluate` for the state and
     /// the site.
     pub fn evaluate_at(&mut self, site: &mut Site, positions: &Positions, state: &[f64]) -> Result<(), NetworkError> {
-        let (l, d, n) = (self.config.layers, self.config.index_dim, self.config.state_dim);
-        let lp = padded(l);
-        if state.len() != n {
-            return Err(NetworkError::Dimension { field: "state", expected: n, actual: state.len() });
-        }
-        for (len, expected) in
-            [(site.previous.len(), l), (site.cells.len(), l), (site.basis.len(), l), (site.floors.len(), lp * d)]
-        {
-            if len != expected {
-                return Err(NetworkError::Dimension { field: "site", expected, actual: len });
-            }
-        }
-        if !state.iter().all(|x| x.is_finite()) {
-            return Err(NetworkError::NonFinite { field: "state" });
-        }
+        self.check_site_and_state(site, state)?;
         if !positions.valid || !positions.fits(&self.config) {
             return Err(NetworkError::Config {
                 field: "positions",
