@@ -10,17 +10,20 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ContainerError {
     /// The file does not start with the expected magic bytes.
-    #[error("not a {expected} file (bad magic bytes)")]
+    #[error("bad magic bytes: not a {expected} file")]
     Magic { expected: &'static str },
-    /// The file was written by a newer format version.
-    #[error("{kind} format version {found} is not supported (this build reads up to {supported})")]
+    /// The file was written by another (newer) format version.
+    #[error("{kind}: unsupported format version {found} (this build reads versions 1 to {supported})")]
     Version { kind: &'static str, found: u32, supported: u32 },
     /// The file is shorter than its header says.
     #[error("{kind} file is truncated: expected {expected} bytes, found {found}")]
     Truncated { kind: &'static str, expected: usize, found: usize },
+    /// Bytes follow the checksum.
+    #[error("{kind} file has {extra} trailing bytes after the payload and checksum")]
+    Trailing { kind: &'static str, extra: usize },
     /// The payload does not match its checksum.
-    #[error("{kind} file is corrupted: checksum mismatch")]
-    Checksum { kind: &'static str },
+    #[error("{kind} file is corrupted: checksum mismatch (stored {stored:#018x}, computed {computed:#018x})")]
+    Checksum { kind: &'static str, stored: u64, computed: u64 },
     /// The payload did not decode.
     #[error("{kind} payload does not decode: {reason}")]
     Decode { kind: &'static str, reason: String },
@@ -34,11 +37,14 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-const HEADER: usize = 8 + 4 + 8;
+/// Bytes before the payload: magic, version, payload length.
+pub const HEADER_LEN: usize = 8 + 4 + 8;
+/// Bytes after the payload: the checksum.
+pub const TRAILER_LEN: usize = 8;
 
 /// Frame `payload` with `magic` and `version`.
 pub fn frame(magic: &[u8; 8], version: u32, payload: &[u8]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(HEADER + payload.len() + 8);
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + TRAILER_LEN);
     out.extend_from_slice(magic);
     out.extend_from_slice(&version.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
@@ -47,55 +53,73 @@ pub fn frame(magic: &[u8; 8], version: u32, payload: &[u8]) -> Vec<u8> {
     out
 }
 
-/// Check the frame and return `(version, payload)`.
+/// Check the frame — magic, version (1 to `supported`), length, checksum, in that order,
+/// naming the first problem — and return `(version, payload)`.
 pub fn unframe<'a>(
     kind: &'static str,
     magic: &[u8; 8],
     supported: u32,
     bytes: &'a [u8],
 ) -> Result<(u32, &'a [u8]), ContainerError> {
-    if bytes.len() < 8 || &bytes[..8] != magic {
+    if bytes.len() < magic.len() {
+        return Err(ContainerError::Truncated { kind, expected: HEADER_LEN, found: bytes.len() });
+    }
+    if &bytes[..8] != magic {
         return Err(ContainerError::Magic { expected: kind });
     }
-    if bytes.len() < HEADER {
-        return Err(ContainerError::Truncated { kind, expected: HEADER, found: bytes.len() });
+    if bytes.len() < HEADER_LEN {
+        return Err(ContainerError::Truncated { kind, expected: HEADER_LEN, found: bytes.len() });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
     if version == 0 || version > supported {
         return Err(ContainerError::Version { kind, found: version, supported });
     }
-    let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
-    let expected = usize::try_from(len).ok().and_then(|l| l.checked_add(HEADER + 8)).unwrap_or(usize::MAX);
-    if bytes.len() < expected {
-        return Err(ContainerError::Truncated { kind, expected, found: bytes.len() });
+    let declared = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+    let expected = usize::try_from(declared).ok().and_then(|l| l.checked_add(HEADER_LEN + TRAILER_LEN));
+    let Some(expected) = expected.filter(|&e| e <= bytes.len()) else {
+        return Err(ContainerError::Truncated { kind, expected: expected.unwrap_or(usize::MAX), found: bytes.len() });
+    };
+    if bytes.len() > expected {
+        return Err(ContainerError::Trailing { kind, extra: bytes.len() - expected });
     }
-    let payload = &bytes[HEADER..expected - 8];
-    let checksum = u64::from_le_bytes(bytes[expected - 8..expected].try_into().expect("8 bytes"));
-    if bytes.len() != expected || checksum != fnv1a64(payload) {
-        return Err(ContainerError::Checksum { kind });
+    let payload = &bytes[HEADER_LEN..expected - TRAILER_LEN];
+    let stored = u64::from_le_bytes(bytes[expected - TRAILER_LEN..].try_into().expect("8 bytes"));
+    let computed = fnv1a64(payload);
+    if stored != computed {
+        return Err(ContainerError::Checksum { kind, stored, computed });
     }
     Ok((version, payload))
 }
 
-/// Write `bytes` to `path` atomically: temporary file beside it, fsync, rename.
+/// Write `bytes` to `path` atomically: a temporary file beside it (unique per process and per
+/// write, so concurrent saves never share one), fsync, rename, then a best-effort sync of the
+/// directory. A crash leaves either the old file or the new one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ContainerError> {
-    let io = |e: std::io::Error| ContainerError::Io { path: path.display().to_string(), reason: e.to_string() };
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| io(std::io::Error::other("not a file path")))?;
-    // Unique per process and per write, so concurrent saves to one path never share a file.
     static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let io = |what: &str, p: &Path, e: std::io::Error| ContainerError::Io {
+        path: p.display().to_string(),
+        reason: format!("{what}: {e}"),
+    };
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| io("not a file path", path, std::io::Error::other("no file name")))?;
     let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(format!(".{}.tmp-{}-{n}", name.to_string_lossy(), std::process::id()));
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        let mut f = std::fs::File::create(&tmp).map_err(|e| io("cannot create", &tmp, e))?;
+        f.write_all(bytes).map_err(|e| io("cannot write", &tmp, e))?;
+        f.sync_all().map_err(|e| io("cannot sync", &tmp, e))?;
+        drop(f);
+        std::fs::rename(&tmp, path).map_err(|e| io("cannot rename the temporary file over it", path, e))
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
+        return result;
     }
-    result.map_err(io)
+    // Make the rename durable; not every platform can open a directory, so best effort.
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
 }
 
 /// Read a whole file, naming the path in the error.

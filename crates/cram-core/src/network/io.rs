@@ -27,32 +27,19 @@
 //! trailing bytes), the checksum, then the payload's contents, and names the first problem in
 //! a [`NetworkError::Format`].
 
-use std::fs;
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::memory::Memory;
 use super::{Cram, CramConfig, NetworkError};
+use crate::container;
 
 /// The file magic.
 pub const MAGIC: [u8; 8] = *b"CRAMNET\0";
 /// The file format version written by this build (and the only one it reads).
 pub const FORMAT_VERSION: u32 = 1;
-/// Bytes before the payload: magic, version, payload length.
-pub const HEADER_LEN: usize = 8 + 4 + 8;
-/// Bytes after the payload: the checksum.
-pub const TRAILER_LEN: usize = 8;
-
-const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
-
-/// FNV-1a 64-bit hash of `bytes` (the file checksum).
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(FNV_OFFSET, |h, &b| (h ^ u64::from(b)).wrapping_mul(FNV_PRIME))
-}
+pub use crate::container::{fnv1a64, HEADER_LEN, TRAILER_LEN};
 
 /// The stored fields, borrowed for serializing.
 #[derive(Serialize)]
@@ -130,109 +117,33 @@ impl Cram {
     /// The network as a version-1 file image (see the [module docs](self)).
     pub fn to_bytes(&self) -> Vec<u8> {
         let payload = postcard::to_stdvec(&self.raw()).expect("postcard encoding into a Vec cannot fail");
-        let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len() + TRAILER_LEN);
-        bytes.extend_from_slice(&MAGIC);
-        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        bytes.extend_from_slice(&payload);
-        bytes.extend_from_slice(&fnv1a64(&payload).to_le_bytes());
-        bytes
+        container::frame(&MAGIC, FORMAT_VERSION, &payload)
     }
 
     /// Decode a file image written by [`to_bytes`](Self::to_bytes). Any problem (bad magic,
     /// unsupported version, truncated or over-long data, checksum mismatch, invalid contents)
     /// is a [`NetworkError::Format`] naming it.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, NetworkError> {
-        let format = |msg: String| Err(NetworkError::Format(msg));
-        if bytes.len() < MAGIC.len() {
-            return format(format!("truncated: {} bytes, shorter than the {}-byte magic", bytes.len(), MAGIC.len()));
-        }
-        if bytes[..8] != MAGIC {
-            return format(format!("bad magic {:?}: not a CRAM network file", &bytes[..8]));
-        }
-        if bytes.len() < HEADER_LEN {
-            return format(format!("truncated: {} bytes, shorter than the {HEADER_LEN}-byte header", bytes.len()));
-        }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-        if version != FORMAT_VERSION {
-            return format(format!("unsupported format version {version} (this build reads version {FORMAT_VERSION})"));
-        }
-        let declared = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
-        let available = (bytes.len() - HEADER_LEN) as u64;
-        let needed = declared.checked_add(TRAILER_LEN as u64);
-        match needed {
-            Some(needed) if needed == available => {}
-            Some(needed) if needed > available => {
-                return format(format!(
-                    "truncated: header declares a {declared}-byte payload plus {TRAILER_LEN}-byte checksum, \
-                     only {available} bytes follow"
-                ))
-            }
-            Some(needed) => {
-                return format(format!(
-                    "{} trailing bytes after the {declared}-byte payload and checksum",
-                    available - needed
-                ))
-            }
-            None => return format(format!("truncated: header declares an impossible payload of {declared} bytes")),
-        }
-        let payload = &bytes[HEADER_LEN..HEADER_LEN + declared as usize];
-        let stored = u64::from_le_bytes(bytes[HEADER_LEN + payload.len()..].try_into().expect("8 bytes"));
-        let computed = fnv1a64(payload);
-        if stored != computed {
-            return format(format!(
-                "checksum mismatch: stored {stored:#018x}, computed {computed:#018x} (corrupted file)"
-            ));
-        }
-        let raw: Raw = match postcard::from_bytes(payload) {
-            Ok(raw) => raw,
-            Err(e) => return format(format!("payload does not decode: {e}")),
-        };
+        let (_, payload) = container::unframe("CRAM network", &MAGIC, FORMAT_VERSION, bytes)
+            .map_err(|e| NetworkError::Format(e.to_string()))?;
+        let raw: Raw =
+            postcard::from_bytes(payload).map_err(|e| NetworkError::Format(format!("payload does not decode: {e}")))?;
         Cram::from_raw(raw).map_err(|e| match e {
             NetworkError::Format(m) => NetworkError::Format(format!("invalid network data: {m}")),
             e => NetworkError::Format(format!("invalid network data: {e}")),
         })
     }
 
-    /// Write the network to `path` atomically: the image is written to a temporary file in
-    /// the same directory, flushed to disk (`fsync`), then renamed over `path` (and the
-    /// directory synced, best effort). A crash leaves either the old file or the new one.
+    /// Write the network to `path` atomically ([`container::write_atomic`]): a crash leaves
+    /// either the old file or the new one.
     pub fn save(&self, path: &Path) -> Result<(), NetworkError> {
-        static COUNTER: AtomicU64 = AtomicU64::new(0);
-        let io = |what: &str, p: &Path, e: std::io::Error| NetworkError::Io(format!("{what} {}: {e}", p.display()));
-        let name = path
-            .file_name()
-            .ok_or_else(|| NetworkError::Io(format!("{} has no file name", path.display())))?
-            .to_string_lossy()
-            .into_owned();
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let tmp = dir.join(format!(".{name}.tmp-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
-        let bytes = self.to_bytes();
-        let write = || -> Result<(), NetworkError> {
-            let mut file = fs::File::create(&tmp).map_err(|e| io("cannot create", &tmp, e))?;
-            file.write_all(&bytes).map_err(|e| io("cannot write", &tmp, e))?;
-            file.sync_all().map_err(|e| io("cannot sync", &tmp, e))?;
-            drop(file);
-            fs::rename(&tmp, path).map_err(|e| io("cannot rename temporary file to", path, e))
-        };
-        if let Err(e) = write() {
-            let _ = fs::remove_file(&tmp);
-            return Err(e);
-        }
-        // Make the rename durable; not all platforms can open a directory, so best effort.
-        if let Ok(d) = fs::File::open(&dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
+        container::write_atomic(path, &self.to_bytes()).map_err(|e| NetworkError::Io(e.to_string()))
     }
 
     /// Read a network written by [`save`](Self::save) (or any [`to_bytes`](Self::to_bytes)
     /// image). I/O failures are [`NetworkError::Io`], bad contents [`NetworkError::Format`].
     pub fn load(path: &Path) -> Result<Self, NetworkError> {
-        let bytes = fs::read(path).map_err(|e| NetworkError::Io(format!("cannot read {}: {e}", path.display())))?;
+        let bytes = container::read(path).map_err(|e| NetworkError::Io(format!("cannot read {e}")))?;
         Self::from_bytes(&bytes)
     }
 }
