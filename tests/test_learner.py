@@ -360,3 +360,17 @@ def test_bad_override_is_a_config_error():
         paper_learner(cram.ElasticController.paper("E", beta=-1.0))
     with pytest.raises(cram.ConfigError):
         paper_learner(cram.ElasticController.paper("E", no_such_field=1.0))
+
+
+def test_overriding_a_tagged_section_replaces_it_whole():
+    # Switching `robust` from saturation to the modelling-error term must drop `d_max`
+    # (a field-by-field merge would leave it behind and the config would be rejected).
+    ctl = cram.RigidController(robust={"kind": "saturation", "d_max": 1.0})
+    switched = ctl.with_overrides(robust={"kind": "modelling_error"})
+    assert switched.config["robust"] == {"kind": "modelling_error"}
+    learner = cram.Learner(cram.RigidArm.paper(), cram.CatchingTask.paper(), switched)
+    assert learner.run(trials=1, keep=()).status == ["completed"]
+    # A plain nested dict still merges field by field.
+    tuned = cram.ElasticController.paper("E", modifications={"robust_term": False})
+    assert tuned.config["modifications"]["optimal_factor"] is True
+    assert tuned.config["modifications"]["robust_term"] is False

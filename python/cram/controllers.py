@@ -7,22 +7,12 @@ built inside a :class:`cram.Learner`, so a config file reproduces it exactly.
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 from . import _cram
+from ._config import merge
 
 SCHEMES = ("A", "B", "C", "D", "E")
-
-
-def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(base)
-    for key, value in overrides.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
 
 
 class Controller:
@@ -36,7 +26,7 @@ class Controller:
 
     def with_overrides(self, **overrides: Any) -> Controller:
         """A copy with some fields replaced (nested dicts merge)."""
-        return type(self)(_merge(self.config, overrides), self.name)
+        return type(self)(merge(self.config, overrides), self.name)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r}, kind={self.config.get('kind')!r})"
@@ -58,7 +48,7 @@ class ElasticController(Controller):
         if label not in SCHEMES:
             raise ValueError(f"`scheme` must be one of A, B, C, D, E, got {scheme!r}")
         base = _preset_controller(label)
-        return cls(_merge(base, overrides), label)
+        return cls(merge(base, overrides), label)
 
 
 class ModelBased(Controller):
@@ -66,14 +56,14 @@ class ModelBased(Controller):
     network would give."""
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "model-based", **overrides: Any):
-        super().__init__(_merge(config or _preset_controller("model_based"), overrides), name)
+        super().__init__(merge(config or _preset_controller("model_based"), overrides), name)
 
 
 class MotorPD(Controller):
     """PD on the motor angles: the industrial baseline."""
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "PD", **overrides: Any):
-        super().__init__(_merge(config or _preset_controller("pd"), overrides), name)
+        super().__init__(merge(config or _preset_controller("pd"), overrides), name)
 
 
 class RigidController(Controller):
@@ -83,7 +73,7 @@ class RigidController(Controller):
     arm_kind = "rigid"
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "rigid", **overrides: Any):
-        super().__init__(_merge(config or _preset_controller("rigid"), overrides), name)
+        super().__init__(merge(config or _preset_controller("rigid"), overrides), name)
 
 
 class JointPD(Controller):
@@ -92,7 +82,7 @@ class JointPD(Controller):
     arm_kind = "rigid"
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "rigid PD", **overrides: Any):
-        super().__init__(_merge(config or _preset_controller("rigid_pd"), overrides), name)
+        super().__init__(merge(config or _preset_controller("rigid_pd"), overrides), name)
 
 
 __all__ = [

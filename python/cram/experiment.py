@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _cram
+from ._config import merge
 from .errors import ConfigError
 from .learner import Learner
 from .progress import Progress
@@ -26,16 +27,6 @@ from .results import Results
 PAPER_SCHEMES = ("A", "B", "C", "D", "E")
 #: The baselines: model-based backstepping (a perfect model) and PD on the motors.
 BASELINES = ("model_based", "pd")
-
-
-def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(base)
-    for key, value in overrides.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict) and "kind" not in value:
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
 
 
 class ExperimentConfig:
@@ -50,7 +41,7 @@ class ExperimentConfig:
         ``"model_based"``, ``"pd"``, ``"rigid"`` or ``"rigid_pd"``. Keyword arguments override
         top-level sections or fields (nested dicts merge): ``trials=10``,
         ``controller={"beta": 0.5}``."""
-        return cls(_merge(_cram.default_config(preset), overrides))
+        return cls(merge(_cram.default_config(preset), overrides))
 
     @classmethod
     def from_toml(cls, source: str | Path) -> ExperimentConfig:
@@ -68,7 +59,7 @@ class ExperimentConfig:
 
     def replace(self, **overrides: Any) -> ExperimentConfig:
         """A copy with sections or fields replaced (nested dicts merge)."""
-        return ExperimentConfig(_merge(self._data, overrides))
+        return ExperimentConfig(merge(self._data, overrides))
 
     def to_dict(self) -> dict[str, Any]:
         return copy.deepcopy(self._data)

@@ -6,7 +6,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use super::{optimal_factor, robust_term, Controller, ControllerError, Modifications, Scheme, Signals};
+use super::{check_period, optimal_factor, robust_term, Controller, ControllerError, Modifications, Scheme, Signals};
 use crate::network::{BasisKind, Cram, CramConfig, LeakTarget, OffsetScheme, Positions, Site};
 use crate::plant::ElasticState;
 use crate::trajectory::{Desired, Trajectory};
@@ -320,9 +320,7 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
         _trajectory: &T,
         h: f64,
     ) -> Result<SVector<f64, N>, ControllerError> {
-        if !(h > 0.0 && h.is_finite()) {
-            return Err(ControllerError::Period(h));
-        }
+        check_period(h)?;
         let c = &self.config;
         let m = c.modifications;
         let prev = self.previous;

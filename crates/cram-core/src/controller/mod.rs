@@ -84,6 +84,16 @@ pub trait Controller<const N: usize> {
     }
 }
 
+/// The control period every learning law integrates over must be finite and > 0.
+#[inline]
+pub(crate) fn check_period(h: f64) -> Result<(), ControllerError> {
+    if h > 0.0 && h.is_finite() {
+        Ok(())
+    } else {
+        Err(ControllerError::Period(h))
+    }
+}
+
 /// The optimal control factor `s` of (33)/(84): 1 when `zᵀΓŵ > 0` (the network term opposes
 /// the Lyapunov decrease, so it must be cancelled), `zᵀΓŵ/γ + 1` on the smooth ramp
 /// `−γ < zᵀΓŵ ≤ 0`, and 0 below it (the term already helps).

@@ -11,7 +11,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use super::{Controller, ControllerError, Signals};
+use super::{check_period, Controller, ControllerError, Signals};
 use crate::integrator::{Dynamics, StateSpace};
 use crate::plant::{ElasticArm, ElasticState};
 use crate::trajectory::{Desired, Trajectory};
@@ -136,9 +136,7 @@ impl<const N: usize> Controller<N> for ModelBasedElastic<N> {
         trajectory: &T,
         h: f64,
     ) -> Result<SVector<f64, N>, ControllerError> {
-        if !(h > 0.0 && h.is_finite()) {
-            return Err(ControllerError::Period(h));
-        }
+        check_period(h)?;
         let p = self.model.params();
         let z1 = self.z1(x, desired);
         let z2 = x.phi - self.x3_star(t, x, trajectory);

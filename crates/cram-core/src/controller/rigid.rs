@@ -5,7 +5,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use super::{optimal_factor, robust_term, Controller, ControllerError, NetworkParams, Signals};
+use super::{check_period, optimal_factor, robust_term, Controller, ControllerError, NetworkParams, Signals};
 use crate::network::{Cram, LeakTarget, Site};
 use crate::plant::RigidState;
 use crate::trajectory::{Desired, Trajectory};
@@ -192,9 +192,7 @@ impl<const N: usize> Controller<N> for NeuroadaptiveRigid<N> {
         _trajectory: &T,
         h: f64,
     ) -> Result<SVector<f64, N>, ControllerError> {
-        if !(h > 0.0 && h.is_finite()) {
-            return Err(ControllerError::Period(h));
-        }
+        check_period(h)?;
         let c = &self.config;
         let prev = self.previous;
         let net_err = |source| ControllerError::Network { network: "gamma", source };
