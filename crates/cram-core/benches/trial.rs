@@ -46,14 +46,20 @@ fn trials(c: &mut Criterion) {
     ];
     for (name, config) in configs {
         let mut learner = config.build().unwrap();
-        // Warm up: the first trial creates the cells the trajectory visits.
+        // Warm up: the first trial creates the cells the trajectory visits (and the learner
+        // tabulates the trajectory).
         learner.run_trial(None);
         let AnyLearner::Elastic(l) = &mut learner else { unreachable!() };
         let steps = l.new_log().capacity() as u64;
         group.throughput(Throughput::Elements(steps));
-        group.bench_function(name, |b| {
-            b.iter(|| black_box(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None)))
-        });
+        // As the learner runs its trials (trajectory tabulated once).
+        group.bench_function(name, |b| b.iter(|| black_box(l.run_trial(None).rms_tip_error)));
+        if name == "scheme_e" {
+            // The same trial evaluating the trajectory and its kinematics at every period.
+            group.bench_function("scheme_e (trajectory evaluated)", |b| {
+                b.iter(|| black_box(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None)))
+            });
+        }
     }
     group.finish();
 }

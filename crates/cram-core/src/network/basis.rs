@@ -60,7 +60,7 @@ pub(crate) fn positions(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spl
         // SAFETY: the CPU supports AVX2 (checked at run time).
         return unsafe { positions_avx2(scaled, offsets, floors, spline) };
     }
-    positions_impl(scaled, offsets, floors, spline)
+    positions_impl::<false>(scaled, offsets, floors, spline)
 }
 
 /// Whether the CPU has AVX2. The hot loops are compiled twice, for the baseline target and
@@ -76,11 +76,14 @@ pub(crate) fn avx2() -> bool {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn positions_avx2(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
-    positions_impl(scaled, offsets, floors, spline)
+    // With AVX (so SSE4.1) `floor` is one rounding instruction; both floors are exact.
+    positions_impl::<true>(scaled, offsets, floors, spline)
 }
 
+/// `HW_FLOOR`: use `f64::floor` (a single instruction where SSE4.1 is enabled, a libm call on
+/// baseline x86-64) rather than [`floor_small`]; the same value either way.
 #[inline(always)]
-fn positions_impl(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
+fn positions_impl<const HW_FLOOR: bool>(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
     let block = scaled.len() * LANES;
     let blocks = offsets.chunks_exact(block).zip(floors.chunks_exact_mut(block)).zip(spline.chunks_exact_mut(LANES));
     for ((off, fl), spline) in blocks {
@@ -89,7 +92,7 @@ fn positions_impl(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &
         for ((off, fl), &sc) in inputs.zip(scaled) {
             for k in 0..LANES {
                 let s = sc + off[k];
-                let kf = floor_small(s);
+                let kf = if HW_FLOOR { s.floor() } else { floor_small(s) };
                 let h = s - kf;
                 let g = h * (1.0 - h);
                 fl[k] = kf;
@@ -151,40 +154,77 @@ pub(crate) fn sum(v: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
-/// `‖x − c‖²` with two interleaved partial sums (vectorizes to one 2-lane chain; deterministic).
-#[inline]
+/// `‖x − c‖²` with the squares summed in four interleaved partial sums, component `k` into sum
+/// `k mod 4`, then `(s0 + s2) + (s1 + s3)`: one 4-lane vector chain for the controllers' state
+/// sizes (4, 6, 8). Deterministic; every distance of the network uses this order.
+#[inline(always)]
 pub(crate) fn squared_distance(x: &[f64], c: &[f64]) -> f64 {
-    let (mut a0, mut a1) = (0.0, 0.0);
-    let (mut xs, mut cs) = (x.chunks_exact(2), c.chunks_exact(2));
-    for (x, c) in (&mut xs).zip(&mut cs) {
-        let (d0, d1) = (x[0] - c[0], x[1] - c[1]);
-        a0 += d0 * d0;
-        a1 += d1 * d1;
-    }
-    for (x, c) in xs.remainder().iter().zip(cs.remainder()) {
+    let mut acc = [0.0; 4];
+    for (k, (x, c)) in x.iter().zip(c).enumerate() {
         let d = x - c;
-        a0 += d * d;
+        // The first four squares initialise the sums (adding them to 0.0 would cost an add).
+        acc[k % 4] = if k < 4 { d * d } else { acc[k % 4] + d * d };
     }
-    a0 + a1
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
-/// [`squared_distance`] for a state of `N` components known at compile time (fully unrolled;
-/// the same operations in the same order, so the same bits).
+/// [`squared_distance`] for `N` components known at compile time (fully unrolled; the same
+/// operations in the same order, so the same bits).
 #[inline(always)]
-pub(crate) fn squared_distance_n<const N: usize>(x: &[f64; N], c: &[f64; N]) -> f64 {
-    let (mut a0, mut a1) = (0.0, 0.0);
-    let mut i = 0;
-    while i + 1 < N {
-        let (d0, d1) = (x[i] - c[i], x[i + 1] - c[i + 1]);
-        a0 += d0 * d0;
-        a1 += d1 * d1;
-        i += 2;
+fn squared_distance_n<const N: usize>(x: &[f64; N], c: &[f64; N]) -> f64 {
+    let mut acc = [0.0; 4];
+    for k in 0..N.min(4) {
+        let d = x[k] - c[k];
+        acc[k] = d * d;
     }
-    if i < N {
-        let d = x[i] - c[i];
-        a0 += d * d;
+    for k in 4..N {
+        let d = x[k] - c[k];
+        acc[k % 4] += d * d;
     }
-    a0 + a1
+    (acc[0] + acc[2]) + (acc[1] + acc[3])
+}
+
+/// `d2[j] = ‖x − c_{cells[j]}‖²` for every layer, `centres` holding `x.len()` components per
+/// cell. State sizes 4, 6 and 8 (the controllers' networks) are unrolled and, on x86-64 with
+/// AVX2, compiled for it; all paths give the bits of [`squared_distance`].
+///
+/// # Panics
+/// If a cell id is out of range of `centres`.
+pub(crate) fn distances(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2() {
+        // SAFETY: the CPU supports AVX2 (checked at run time).
+        return unsafe { distances_avx2(centres, cells, x, d2) };
+    }
+    distances_impl(centres, cells, x, d2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn distances_avx2(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
+    distances_impl(centres, cells, x, d2)
+}
+
+#[inline(always)]
+fn distances_impl(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
+    #[inline(always)]
+    fn fixed<const N: usize>(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
+        let x: &[f64; N] = x.try_into().expect("state of N components");
+        let centres = centres.as_chunks::<N>().0;
+        for (d2, &id) in d2.iter_mut().zip(cells) {
+            *d2 = squared_distance_n::<N>(x, &centres[id as usize]);
+        }
+    }
+    match x.len() {
+        4 => fixed::<4>(centres, cells, x, d2),
+        6 => fixed::<6>(centres, cells, x, d2),
+        8 => fixed::<8>(centres, cells, x, d2),
+        n => {
+            for (d2, &id) in d2.iter_mut().zip(cells) {
+                *d2 = squared_distance(x, &centres[id as usize * n..][..n]);
+            }
+        }
+    }
 }
 
 /// `ln 2` split for Cody–Waite range reduction (fdlibm's `ln2HI`, `ln2LO`): `n · LN2_HI` is
@@ -269,34 +309,41 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 /// sum is still zero or not normal, the spline-only normalisation [`normalise_spline`] is
 /// used; if that sum is not normal either, the basis is uniform `1 / L`. So the result is
 /// always finite, in `[0, 1]`, and sums to 1 up to rounding.
-pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
+///
+/// The last `padding` entries of the three slices are padding lanes (zero spline factors, so
+/// they change no bit of the others; vector loops without a remainder): they get 0, or
+/// nothing meaningful in a fallback; the fallbacks normalise the other entries alone.
+pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], padding: usize) {
+    debug_assert!(spline[spline.len() - padding..].iter().all(|&f| f == 0.0), "padding lanes have f = 0");
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { normalise_cram_avx2(spline, d2, inv_two_sigma2, out) };
+        return unsafe { normalise_cram_avx2(spline, d2, inv_two_sigma2, out, padding) };
     }
-    normalise_cram_impl(spline, d2, inv_two_sigma2, out)
+    normalise_cram_impl(spline, d2, inv_two_sigma2, out, padding)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
-    normalise_cram_impl(spline, d2, inv_two_sigma2, out)
+unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], padding: usize) {
+    normalise_cram_impl(spline, d2, inv_two_sigma2, out, padding)
 }
 
 #[inline(always)]
-fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64]) {
+fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], padding: usize) {
     // The minimum in four lanes (vectorizes): a minimum does not depend on the order, a NaN
     // distance never enters (the comparison is false), and distances are never −0.
     let mut lanes = [f64::INFINITY; 4];
-    let (mut fs, mut ds) = (spline.chunks_exact(4), d2.chunks_exact(4));
-    for (f, d) in (&mut fs).zip(&mut ds) {
+    let ((fs, f_rest), (ds, d_rest)) = (spline.as_chunks::<4>(), d2.as_chunks::<4>());
+    for (f, d) in fs.iter().zip(ds) {
         for k in 0..4 {
-            let cand = if f[k] > 0.0 { d[k] } else { f64::INFINITY };
+            // A cell with a zero spline factor offers +∞ (`d + ∞`: `d` is never NaN), written
+            // as an add of a selected constant so that it stays branch-free.
+            let cand = d[k] + if f[k] > 0.0 { 0.0 } else { f64::INFINITY };
             lanes[k] = if cand < lanes[k] { cand } else { lanes[k] };
         }
     }
-    for (&f, &d) in fs.remainder().iter().zip(ds.remainder()) {
+    for (&f, &d) in f_rest.iter().zip(d_rest) {
         if f > 0.0 && d < lanes[0] {
             lanes[0] = d;
         }
@@ -319,7 +366,8 @@ fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mu
             return;
         }
     }
-    normalise_spline(spline, out);
+    let layers = out.len() - padding;
+    normalise_spline(&spline[..layers], &mut out[..layers]);
 }
 
 #[cfg(test)]
@@ -352,6 +400,24 @@ mod tests {
         ] {
             assert_eq!(floor_small(s), s.floor(), "s = {s}");
         }
+    }
+
+    #[test]
+    fn both_floors_give_the_same_positions() {
+        let scaled = [0.25, -3.5, 1e6 + 0.75, -0.0, 7.999_999_999_999_999, -1e-300];
+        let offsets: Vec<f64> = (0..8 * scaled.len()).map(|k| (k % 8) as f64 / 8.0).collect();
+        let (mut fa, mut sa) = (vec![0.0; offsets.len()], vec![0.0; 8]);
+        let (mut fb, mut sb) = (fa.clone(), sa.clone());
+        positions_impl::<true>(&scaled, &offsets, &mut fa, &mut sa);
+        positions_impl::<false>(&scaled, &offsets, &mut fb, &mut sb);
+        assert_eq!(
+            fa.iter().map(|f| f.to_bits()).collect::<Vec<_>>(),
+            fb.iter().map(|f| f.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            sa.iter().map(|f| f.to_bits()).collect::<Vec<_>>(),
+            sb.iter().map(|f| f.to_bits()).collect::<Vec<_>>()
+        );
     }
 
     #[test]
@@ -388,6 +454,23 @@ mod tests {
         assert_eq!(sum(&[]), 0.0);
         assert_eq!(squared_distance(&[1.0, 2.0, 3.0], &[0.0, 0.0, 1.0]), 9.0);
         assert_eq!(squared_distance(&[], &[]), 0.0);
+        // Every path of `distances` gives the bits of `squared_distance`.
+        for n in [1, 3, 4, 6, 8, 9, 13] {
+            let x: Vec<f64> = (0..n).map(|k| 0.1 + (k as f64 * 0.77).sin()).collect();
+            let centres: Vec<f64> = (0..3 * n).map(|k| (k as f64 * 1.31).cos() * 1e-3 + 0.2).collect();
+            let cells = [2, 0, 1, 2];
+            let mut d2 = [0.0; 4];
+            distances(&centres, &cells, &x, &mut d2);
+            let mut plain = [0.0; 4];
+            distances_impl(&centres, &cells, &x, &mut plain);
+            for (j, &id) in cells.iter().enumerate() {
+                let expected = squared_distance(&x, &centres[id as usize * n..][..n]);
+                assert_eq!(d2[j].to_bits(), expected.to_bits(), "n = {n}");
+                assert_eq!(plain[j].to_bits(), expected.to_bits(), "n = {n}");
+                let naive: f64 = x.iter().zip(&centres[id as usize * n..]).map(|(a, b)| (a - b) * (a - b)).sum();
+                assert!((d2[j] - naive).abs() <= 1e-15 * naive, "n = {n}");
+            }
+        }
     }
 
     #[test]
@@ -395,7 +478,7 @@ mod tests {
         let spline = [0.5, 0.25, 0.0];
         let d2 = [1e12, 1e12 + 1.0, 0.0];
         let mut out = [0.0; 3];
-        normalise_cram(&spline, &d2, 1.0 / (2.0 * 0.01), &mut out);
+        normalise_cram(&spline, &d2, 1.0 / (2.0 * 0.01), &mut out, 0);
         assert!(out[0] > 0.99 && out[2] == 0.0, "{out:?}");
         assert!((out.iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }
@@ -403,7 +486,16 @@ mod tests {
     #[test]
     fn all_zero_spline_gives_uniform() {
         let mut out = [0.0; 4];
-        normalise_cram(&[0.0; 4], &[1.0; 4], 1.0, &mut out);
+        normalise_cram(&[0.0; 4], &[1.0; 4], 1.0, &mut out, 0);
         assert_eq!(out, [0.25; 4]);
+        // Padding lanes change nothing, also in the fallbacks.
+        let mut padded = [0.0; 7];
+        normalise_cram(&[0.0; 7], &[1.0; 7], 1.0, &mut padded, 3);
+        assert_eq!(padded[..4], [0.25; 4]);
+        let (spline, d2) = ([0.5, 0.25, 0.125, 0.0, 0.0], [0.3, 1e-3, 0.0, 0.0, 0.0]);
+        let mut plain = [0.0; 3];
+        normalise_cram(&spline[..3], &d2[..3], 50.0, &mut plain, 0);
+        normalise_cram(&spline, &d2, 50.0, &mut padded[..5], 2);
+        assert_eq!(plain.map(f64::to_bits), [0, 1, 2].map(|j| padded[j].to_bits()));
     }
 }

@@ -148,6 +148,20 @@ impl Memory {
         &self.weights[id as usize * o..][..o]
     }
 
+    /// All weights as one `[f64; O]` per cell (`O` must be `outputs`).
+    #[inline]
+    pub(crate) fn weights_n<const O: usize>(&self) -> &[[f64; O]] {
+        debug_assert_eq!(O, self.outputs);
+        self.weights.as_chunks::<O>().0
+    }
+
+    /// All weights as one `[f64; O]` per cell, mutable (`O` must be `outputs`).
+    #[inline]
+    pub(crate) fn weights_n_mut<const O: usize>(&mut self) -> &mut [[f64; O]] {
+        debug_assert_eq!(O, self.outputs);
+        self.weights.as_chunks_mut::<O>().0
+    }
+
     /// Weights of cell `id`, mutable.
     #[inline]
     pub(crate) fn weights_mut(&mut self, id: u32) -> &mut [f64] {

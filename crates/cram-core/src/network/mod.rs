@@ -83,7 +83,7 @@ pub use config::{
 };
 pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
-use basis::{blocked, changed, normalise_cram, normalise_spline, padded, squared_distance, squared_distance_n, LANES};
+use basis::{blocked, changed, distances, normalise_cram, normalise_spline, padded, LANES};
 use memory::Memory;
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
@@ -216,8 +216,10 @@ struct Scratch {
     coords: Vec<i64>,
     /// Per layer, 0 if the cell coordinates equal the site's previous ones.
     changed: Vec<f64>,
-    /// Squared state distance per layer.
+    /// Squared state distance per layer (padded layers: 0).
     d2: Vec<f64>,
+    /// Normalised basis per layer, padded.
+    basis: Vec<f64>,
     /// Leak target per output.
     alpha: Vec<f64>,
     /// Output, then gradient, for `learn`.
@@ -273,7 +275,11 @@ impl Positions {
     }
 
     fn fits(&self, config: &CramConfig) -> bool {
-        self.layers == config.layers && self.offset_scheme == config.offsets && self.cell_sizes == config.cell_sizes
+        // An element loop: slice `==` calls `memcmp`, which costs more than the six compares.
+        self.layers == config.layers
+            && self.offset_scheme == config.offsets
+            && self.cell_sizes.len() == config.cell_sizes.len()
+            && self.cell_sizes.iter().zip(&config.cell_sizes).fold(true, |eq, (a, b)| eq & (a == b))
     }
 }
 
@@ -335,7 +341,8 @@ impl Cram {
             own: Positions::for_config(&config),
             coords: vec![0; d],
             changed: vec![0.0; lp],
-            d2: vec![0.0; l],
+            d2: vec![0.0; lp],
+            basis: vec![0.0; lp],
             alpha: vec![0.0; config.outputs],
             out: vec![0.0; config.outputs],
         };
@@ -463,6 +470,8 @@ impl Cram {
             }
         }
         basis::positions(&positions.scaled, &self.offsets, &mut positions.floors, &mut positions.spline);
+        // Padding layers get a zero spline factor, so that they drop out of the basis.
+        positions.spline[l..].fill(0.0);
         positions.valid = true;
         Ok(())
     }
@@ -499,55 +508,49 @@ impl Cram {
         let rbf = *rbf;
         // Which layers' coordinates differ from the site's previous cells.
         changed(d, &positions.floors, &site.floors, &mut scratch.changed);
-        let any_changed = scratch.changed.iter().any(|&c| c != 0.0);
         // 2. The active cell of each layer: the site's previous one if its coordinates are
-        //    unchanged, else looked up or created; an entered cell's centre moves to the state.
+        //    unchanged (the common case, checked for all layers in one branch-light pass), else
+        //    looked up or created; an entered cell's centre moves to the state.
+        let mut all_kept = true;
         for (j, ((cell, &previous), &changed)) in
             site.cells.iter_mut().zip(&site.previous).zip(&scratch.changed).enumerate()
         {
-            if changed == 0.0 && mem.is_in_layer(previous, j) {
-                *cell = previous;
-                continue;
+            *cell = previous;
+            all_kept &= changed == 0.0 && mem.is_in_layer(previous, j);
+        }
+        if !all_kept {
+            for (j, (cell, &changed)) in site.cells.iter_mut().zip(&scratch.changed).enumerate() {
+                if changed == 0.0 && mem.is_in_layer(*cell, j) {
+                    continue;
+                }
+                let first = blocked(j, 0, d);
+                for (k, &f) in scratch.coords.iter_mut().zip(positions.floors[first..].iter().step_by(LANES)) {
+                    *k = f as i64;
+                }
+                let (id, created) = mem.find_or_insert(j, &scratch.coords, state)?;
+                if !created {
+                    mem.centre_mut(id).copy_from_slice(state);
+                }
+                *cell = id;
             }
-            let first = blocked(j, 0, d);
-            for (k, &f) in scratch.coords.iter_mut().zip(positions.floors[first..].iter().step_by(LANES)) {
-                *k = f as i64;
-            }
-            let (id, created) = mem.find_or_insert(j, &scratch.coords, state)?;
-            if !created {
-                mem.centre_mut(id).copy_from_slice(state);
-            }
-            *cell = id;
         }
         // 3. Squared state distances (exactly 0 for entered cells, whose centre is the state).
         if rbf {
-            fn fixed<const N: usize>(mem: &Memory, cells: &[u32], state: &[f64], d2: &mut [f64]) {
-                let x: &[f64; N] = state.try_into().expect("state_dim");
-                for (d2, &id) in d2.iter_mut().zip(cells) {
-                    *d2 = squared_distance_n::<N>(x, mem.centre(id).try_into().expect("state_dim"));
-                }
-            }
-            match state.len() {
-                4 => fixed::<4>(mem, &site.cells, state, &mut scratch.d2),
-                6 => fixed::<6>(mem, &site.cells, state, &mut scratch.d2),
-                8 => fixed::<8>(mem, &site.cells, state, &mut scratch.d2),
-                _ => {
-                    for (d2, &id) in scratch.d2.iter_mut().zip(&site.cells) {
-                        *d2 = squared_distance(state, mem.centre(id));
-                    }
-                }
-            }
+            distances(&mem.centres, &site.cells, state, &mut scratch.d2[..l]);
         }
         // 4. Guarded normalisation.
         if rbf {
-            normalise_cram(&positions.spline[..l], &scratch.d2, *inv_two_sigma2, &mut site.basis);
+            // Over the padded layers (zero spline factors there), then the real ones kept.
+            let lp = scratch.d2.len();
+            normalise_cram(&positions.spline, &scratch.d2, *inv_two_sigma2, &mut scratch.basis, lp - l);
+            site.basis.copy_from_slice(&scratch.basis[..l]);
         } else if *binary {
             site.basis.fill(1.0 / l as f64);
         } else {
             normalise_spline(&positions.spline[..l], &mut site.basis);
         }
         site.previous.copy_from_slice(&site.cells);
-        if any_changed {
+        if !all_kept {
             site.floors.copy_from_slice(&positions.floors);
         }
         site.valid = true;
@@ -719,21 +722,22 @@ fn split_sum(cells: &[u32], basis: &[f64], term: impl Fn(u32, f64) -> f64) -> f6
     even + odd
 }
 
-/// [`output_into`] for `O` outputs, accumulating in registers, in the order of [`split_sum`].
+/// [`output_into`] for `O` outputs, accumulating in registers, in the order of [`split_sum`]
+/// (a cell's `O` weights are one small array, so the products and sums are packed vector ops).
 #[inline(always)]
 fn output_n<const O: usize>(mem: &Memory, site: &Site, out: &mut [f64]) {
     let (mut even, mut odd) = ([0.0; O], [0.0; O]);
-    let w = |id: u32| -> &[f64; O] { mem.weights(id).try_into().expect("O outputs") };
+    let weights = mem.weights_n::<O>();
     let (mut c, mut b) = (site.cells.chunks_exact(2), site.basis.chunks_exact(2));
     for (c, b) in (&mut c).zip(&mut b) {
-        let (w0, w1) = (w(c[0]), w(c[1]));
+        let (w0, w1) = (&weights[c[0] as usize], &weights[c[1] as usize]);
         for k in 0..O {
             even[k] += b[0] * w0[k];
             odd[k] += b[1] * w1[k];
         }
     }
     if let (&[c], &[b]) = (c.remainder(), b.remainder()) {
-        let w0 = w(c);
+        let w0 = &weights[c as usize];
         for k in 0..O {
             even[k] += b * w0[k];
         }
@@ -779,24 +783,25 @@ fn update_cells(
 }
 
 /// [`update_cells`] for `O` outputs with the leak target in registers (same operations and
-/// order as the general path, so the same bits).
+/// order as the general path, so the same bits). Branch-free per weight, so a cell's `O`
+/// weights update as one packed vector.
 #[inline(always)]
 fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
     let g: &[f64; O] = gradient.try_into().expect("O outputs");
     let mut alpha = [0.0; O];
     if mean {
+        let weights = mem.weights_n::<O>();
         let (mut even, mut odd) = ([0.0; O], [0.0; O]);
-        let w = |id: u32| -> &[f64; O] { mem.weights(id).try_into().expect("O outputs") };
         let mut c = site.cells.chunks_exact(2);
         for c in &mut c {
-            let (w0, w1) = (w(c[0]), w(c[1]));
+            let (w0, w1) = (&weights[c[0] as usize], &weights[c[1] as usize]);
             for k in 0..O {
                 even[k] += w0[k];
                 odd[k] += w1[k];
             }
         }
         if let &[c] = c.remainder() {
-            let w0 = w(c);
+            let w0 = &weights[c as usize];
             for k in 0..O {
                 even[k] += w0[k];
             }
@@ -806,14 +811,16 @@ fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], lea
             alpha[k] = (even[k] + odd[k]) * inv;
         }
     }
+    let weights = mem.weights_n_mut::<O>();
     for (&id, &b) in site.cells.iter().zip(&site.basis) {
-        let w: &mut [f64; O] = mem.weights_mut(id).try_into().expect("O outputs");
+        let w = &mut weights[id as usize];
+        let mut next = [0.0; O];
+        for k in 0..O {
+            next[k] = w[k] + dt * (b * g[k] - leak * (w[k] - alpha[k]));
+        }
         for k in 0..O {
             // An update that would overflow leaves the weight as it was: never a non-finite weight.
-            let next = w[k] + dt * (b * g[k] - leak * (w[k] - alpha[k]));
-            if next.is_finite() {
-                w[k] = next;
-            }
+            w[k] = if next[k].is_finite() { next[k] } else { w[k] };
         }
     }
 }

@@ -1,13 +1,14 @@
 //! One trial, and the learner that runs trials back to back.
 
-use nalgebra::SVector;
+use nalgebra::{SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
 use super::log::Row;
 use super::metrics::Accumulator;
 use super::{Arm, Bounds, TrialConfig, TrialLog, TrialMetrics, TrialStatus};
 use crate::controller::Controller;
-use crate::trajectory::Trajectory;
+use crate::plant::SerialChain;
+use crate::trajectory::{Desired, Trajectory};
 
 /// Number of control periods in a trial over `trajectory` at period `h`.
 pub fn trial_steps<const N: usize, T: Trajectory<N>>(trajectory: &T, h: f64) -> usize {
@@ -57,7 +58,40 @@ pub fn run_trial<const N: usize, A, C, T>(
     controller: &mut C,
     trajectory: &T,
     config: &TrialConfig,
+    log: Option<&mut TrialLog>,
+) -> TrialMetrics
+where
+    A: Arm<N>,
+    C: Controller<N, State = A::State>,
+    T: Trajectory<N>,
+{
+    run_trial_with(arm, controller, trajectory, config, log, None)
+}
+
+/// The desired samples of one control period: what the trajectory asks for and the tip
+/// position and velocity it implies (for the metrics).
+#[inline(always)]
+fn desired_at<const N: usize, T: Trajectory<N>>(
+    trajectory: &T,
+    chain: &SerialChain<N>,
+    t: f64,
+) -> (Desired<N>, Vector2<f64>, Vector2<f64>) {
+    let d = trajectory.sample(t);
+    let tip_d = chain.tip(&d.theta);
+    let velocity_d = chain.jacobian(&d.theta) * d.theta_dot;
+    (d, tip_d, velocity_d)
+}
+
+/// [`run_trial`], taking the desired samples from `table` (if it holds them for this trial)
+/// instead of evaluating the trajectory and its kinematics at every period: bitwise the same
+/// metrics and log.
+fn run_trial_with<const N: usize, A, C, T>(
+    arm: &A,
+    controller: &mut C,
+    trajectory: &T,
+    config: &TrialConfig,
     mut log: Option<&mut TrialLog>,
+    table: Option<&DesiredTable<T>>,
 ) -> TrialMetrics
 where
     A: Arm<N>,
@@ -78,7 +112,10 @@ where
     let mut status = TrialStatus::Completed;
     for k in 0..steps {
         let t = k as f64 * h;
-        let d = trajectory.sample(t);
+        let (d, tip_d, velocity_d) = match table {
+            Some(table) => table.row(k),
+            None => desired_at(trajectory, chain, t),
+        };
         let (theta, theta_dot) = A::links(&x);
         let u = match controller.control(t, &x, &d, trajectory, h) {
             Ok(u) => u,
@@ -102,9 +139,7 @@ where
             break;
         }
         let tip = chain.tip(&theta);
-        let tip_d = chain.tip(&d.theta);
         let velocity = chain.jacobian(&theta) * theta_dot;
-        let velocity_d = chain.jacobian(&d.theta) * d.theta_dot;
         acc.add(t >= hold_start, &tip, &tip_d, &velocity, &velocity_d, &u, &u_prev);
         if let Some(log) = log.as_deref_mut() {
             log.record(&Row {
@@ -132,8 +167,82 @@ where
     acc.finish(status, controller.stored_cells(), controller.weight_norm())
 }
 
+/// Trials longer than this many control periods are not tabulated (the table would take
+/// 80 bytes a period for the paper's arm); they evaluate the trajectory as they go.
+const MAX_TABLE_STEPS: usize = 1 << 18;
+
+/// The desired samples of every control period of a trial, `(θ_d, θ̇_d, θ̈_d, tip_d,
+/// tip velocity_d)` row by row, computed once and reused by every trial of a learner: all
+/// its trials follow the same trajectory at the same period. Remembers what it was computed
+/// from, so a changed trajectory, period or arm is noticed and the table rebuilt.
+#[derive(Debug, Clone)]
+struct DesiredTable<T> {
+    /// Joints of the rows.
+    joints: usize,
+    /// The period (its bits), trajectory and link lengths it was computed for (`None`:
+    /// nothing tabulated).
+    key: Option<(u64, T, Vec<f64>)>,
+    /// `3 N + 4` values a row.
+    rows: Vec<f64>,
+}
+
+impl<T> Default for DesiredTable<T> {
+    fn default() -> Self {
+        Self { joints: 0, key: None, rows: Vec::new() }
+    }
+}
+
+impl<T> DesiredTable<T> {
+    /// Row `k` as the samples of [`desired_at`].
+    #[inline(always)]
+    fn row<const N: usize>(&self, k: usize) -> (Desired<N>, Vector2<f64>, Vector2<f64>) {
+        let r = &self.rows[k * (3 * N + 4)..][..3 * N + 4];
+        let v = |i: usize| SVector::<f64, N>::from_fn(|j, _| r[i * N + j]);
+        let d = Desired { theta: v(0), theta_dot: v(1), theta_ddot: v(2) };
+        (d, Vector2::new(r[3 * N], r[3 * N + 1]), Vector2::new(r[3 * N + 2], r[3 * N + 3]))
+    }
+}
+
+impl<T: Clone + PartialEq> DesiredTable<T> {
+    /// Make the table hold `trajectory` at `period` for `chain`, unless the trial is too long
+    /// for it; whether it now does. Allocates only when (re)building.
+    fn prepare<const N: usize>(&mut self, trajectory: &T, chain: &SerialChain<N>, period: f64) -> bool
+    where
+        T: Trajectory<N>,
+    {
+        let lengths = chain.lengths().as_slice();
+        if let Some((p, t, l)) = &self.key {
+            if self.joints == N && *p == period.to_bits() && t == trajectory && l.as_slice() == lengths {
+                return true;
+            }
+        }
+        let steps = trial_steps(trajectory, period);
+        self.key = None;
+        self.rows.clear();
+        if steps > MAX_TABLE_STEPS {
+            self.rows.shrink_to_fit();
+            return false;
+        }
+        self.rows.reserve_exact(steps * (3 * N + 4));
+        for k in 0..steps {
+            let (d, tip_d, velocity_d) = desired_at(trajectory, chain, k as f64 * period);
+            for v in [&d.theta, &d.theta_dot, &d.theta_ddot] {
+                self.rows.extend_from_slice(v.as_slice());
+            }
+            self.rows.extend_from_slice(&[tip_d.x, tip_d.y, velocity_d.x, velocity_d.y]);
+        }
+        self.joints = N;
+        self.key = Some((period.to_bits(), trajectory.clone(), lengths.to_vec()));
+        true
+    }
+}
+
 /// Runs trials back to back: the plant is reset each time, the controller's learning carries
 /// over, and every trial's metrics are kept.
+///
+/// The trajectory's samples are tabulated at the first trial and reused by the next ones
+/// (bitwise what evaluating them again would give); changing `trajectory`, `config.period`
+/// or the arm between trials rebuilds the table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Learner<A, C, T> {
     /// The plant.
@@ -146,12 +255,21 @@ pub struct Learner<A, C, T> {
     pub config: TrialConfig,
     /// Metrics of every trial run so far, in order.
     pub history: Vec<TrialMetrics>,
+    /// The trajectory tabulated for the trials (derived data: not saved, not compared).
+    #[serde(skip)]
+    table: DesiredTable<T>,
+}
+
+impl<T> PartialEq for DesiredTable<T> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl<A, C, T> Learner<A, C, T> {
     /// A learner that has run no trial yet.
     pub fn new(arm: A, controller: C, trajectory: T, config: TrialConfig) -> Self {
-        Self { arm, controller, trajectory, config, history: Vec::new() }
+        Self { arm, controller, trajectory, config, history: Vec::new(), table: DesiredTable::default() }
     }
 
     /// Trials run so far.
@@ -164,9 +282,11 @@ impl<A, C, T> Learner<A, C, T> {
     where
         A: Arm<N>,
         C: Controller<N, State = A::State>,
-        T: Trajectory<N>,
+        T: Trajectory<N> + Clone + PartialEq,
     {
-        let metrics = run_trial(&self.arm, &mut self.controller, &self.trajectory, &self.config, log);
+        let tabulated = self.table.prepare(&self.trajectory, self.arm.chain(), self.config.period);
+        let table = tabulated.then_some(&self.table);
+        let metrics = run_trial_with(&self.arm, &mut self.controller, &self.trajectory, &self.config, log, table);
         self.history.push(metrics);
         self.history.last().expect("just pushed")
     }

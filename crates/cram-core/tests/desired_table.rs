@@ -1,0 +1,59 @@
+//! A learner tabulates its trajectory once and reuses it in every trial: bitwise what
+//! evaluating the trajectory at every period gives, and rebuilt when the trajectory changes.
+
+use cram_core::controller::Scheme;
+use cram_core::trajectory::{AnyTrajectory, CatchingTask, CatchingTaskParams};
+use cram_core::trial::{run_trial, AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig, TrialMetrics};
+
+/// Two trials through the learner (tabulated) and the same two through `run_trial` on a
+/// copy of it (evaluated as they go), with logs: identical metrics, bits and logs.
+fn tabulated_matches_evaluated(config: ExperimentConfig) {
+    let mut learner = config.build().unwrap();
+    let mut reference = config.build().unwrap();
+    for _ in 0..2 {
+        let mut log_a = learner.new_log();
+        let mut log_b = reference.new_log();
+        let a = learner.run_trial(Some(&mut log_a));
+        let b: TrialMetrics = match &mut reference {
+            AnyLearner::Elastic(l) => run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log_b)),
+            AnyLearner::Rigid(l) => run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log_b)),
+        };
+        assert_eq!(a, b, "{}", config.name);
+        assert_eq!(a.rms_tip_error.to_bits(), b.rms_tip_error.to_bits());
+        assert_eq!(a.rms_tip_velocity_error.to_bits(), b.rms_tip_velocity_error.to_bits());
+        assert_eq!(log_a, log_b, "{}", config.name);
+    }
+}
+
+#[test]
+fn tabulated_trials_are_the_evaluated_ones() {
+    tabulated_matches_evaluated(ExperimentConfig::scheme(Scheme::E));
+    tabulated_matches_evaluated(ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(Default::default())));
+    tabulated_matches_evaluated(ExperimentConfig {
+        arm: ArmConfig::Rigid(Default::default()),
+        ..ExperimentConfig::with_controller("rigid", ControllerConfig::RigidNeuroadaptive(Default::default()))
+    });
+}
+
+#[test]
+fn a_changed_trajectory_is_noticed() {
+    let AnyLearner::Elastic(mut learner) = ExperimentConfig::scheme(Scheme::E).build().unwrap() else {
+        panic!("elastic")
+    };
+    let mut reference = learner.clone();
+    learner.run_trial(None);
+    run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);
+    // A faster catch: a different desired path, so stale rows would give other metrics.
+    let faster = CatchingTask::new(CatchingTaskParams { speed: 0.6, ..Default::default() }).unwrap();
+    learner.trajectory = AnyTrajectory::Catching(faster.clone());
+    reference.trajectory = AnyTrajectory::Catching(faster);
+    let a = learner.run_trial(None).clone();
+    let b = run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);
+    assert_eq!(a, b);
+    // And a changed period.
+    learner.config.period = 2e-3;
+    reference.config.period = 2e-3;
+    let a = learner.run_trial(None).clone();
+    let b = run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);
+    assert_eq!(a, b);
+}
