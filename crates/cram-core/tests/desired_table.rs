@@ -45,7 +45,7 @@ fn a_changed_trajectory_is_noticed() {
     run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);
     // A faster catch: a different desired path, so stale rows would give other metrics.
     let faster = CatchingTask::new(CatchingTaskParams { speed: 0.6, ..Default::default() }).unwrap();
-    learner.trajectory = AnyTrajectory::Catching(faster.clone());
+    learner.trajectory = AnyTrajectory::Catching(faster);
     reference.trajectory = AnyTrajectory::Catching(faster);
     let a = learner.run_trial(None).clone();
     let b = run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);

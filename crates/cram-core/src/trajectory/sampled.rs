@@ -71,7 +71,7 @@ pub struct Sampled<const N: usize> {
 
 /// Split a flat row-major `T × N` array into rows.
 fn rows<const N: usize>(field: &'static str, flat: &[f64]) -> Result<Vec<SVector<f64, N>>, TrajectoryError> {
-    if N == 0 || flat.len() % N != 0 {
+    if N == 0 || !flat.len().is_multiple_of(N) {
         return Err(TrajectoryError::NotRows { field, len: flat.len(), joints: N });
     }
     Ok(flat.chunks_exact(N).map(SVector::from_column_slice).collect())
