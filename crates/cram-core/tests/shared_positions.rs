@@ -126,3 +126,48 @@ fn binary_basis_is_uniform_over_the_layers() {
     assert!(p.basis.iter().all(|&b| b == 1.0 / 25.0));
     assert!((y[0] - z[0]).abs() < 1e-12 && (y[1] - z[1]).abs() < 1e-12, "{y:?} {z:?}");
 }
+
+/// A site evaluated at consecutive generations of one `Positions` takes the layers that
+/// changed cell from the positions; any other history compares floors. Both give the same
+/// cells, basis and learning: checked against fresh positions (always compared) for sites
+/// evaluated every step, every third step, and reset now and then.
+#[test]
+fn changed_cells_from_positions_equal_compared_ones() {
+    let cfg = config(8, BasisKind::Cram, OffsetScheme::Uniform);
+    let mut tracked = Cram::new(cfg.clone()).unwrap();
+    let mut compared = Cram::new(cfg).unwrap();
+    let mut tracked_sites = [tracked.new_site(), tracked.new_site(), tracked.new_site()];
+    let mut compared_sites = [compared.new_site(), compared.new_site(), compared.new_site()];
+    let mut positions = tracked.new_positions();
+    for n in 0..6000 {
+        let (v, x) = sample(n);
+        tracked.positions(&mut positions, &v).unwrap();
+        let mut fresh = compared.new_positions();
+        compared.positions(&mut fresh, &v).unwrap();
+        for k in 0..3 {
+            if k == 1 && n % 3 != 0 {
+                continue;
+            }
+            if k == 2 && n % 7 == 0 {
+                tracked_sites[k].reset();
+                compared_sites[k].reset();
+            }
+            tracked.evaluate_at(&mut tracked_sites[k], &positions, &x).unwrap();
+            compared.evaluate_at(&mut compared_sites[k], &fresh, &x).unwrap();
+            assert_eq!(tracked_sites[k].cells(), compared_sites[k].cells(), "site {k} step {n}");
+            assert_eq!(bits(tracked_sites[k].basis()), bits(compared_sites[k].basis()), "site {k} step {n}");
+            let g = [v[4] * 0.1, -v[5] * 0.1];
+            tracked.update(&tracked_sites[k], &g, 0.01, LeakTarget::ActiveMean, 1e-3);
+            compared.update(&compared_sites[k], &g, 0.01, LeakTarget::ActiveMean, 1e-3);
+        }
+        if n == 3000 {
+            // A copy of the positions is not the positions: a site of the original compares.
+            let copy = positions.clone();
+            tracked.evaluate_at(&mut tracked_sites[0], &copy, &x).unwrap();
+            compared.evaluate_at(&mut compared_sites[0], &fresh, &x).unwrap();
+            assert_eq!(bits(tracked_sites[0].basis()), bits(compared_sites[0].basis()));
+        }
+    }
+    assert_eq!(tracked, compared);
+    assert!(tracked.stored_cells() > 100, "the path crossed many cells: {}", tracked.stored_cells());
+}

@@ -169,6 +169,20 @@ pub struct Site {
     floors: Vec<f64>,
     /// Whether the last evaluation succeeded (otherwise output is zero and update a no-op).
     valid: bool,
+    /// The [`Positions`] (id, generation) of the last successful evaluation, if any: at the
+    /// next generation of the same positions, the layers that changed cell are known.
+    #[serde(skip)]
+    seen: Seen,
+}
+
+/// Where a [`Site`] was last evaluated (derived, never saved, not part of its value).
+#[derive(Debug, Clone, Copy, Default)]
+struct Seen(Option<(u64, u64)>);
+
+impl PartialEq for Seen {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl Site {
@@ -179,6 +193,7 @@ impl Site {
             basis: vec![0.0; layers],
             floors: vec![0.0; padded(layers) * index_dim],
             valid: false,
+            seen: Seen::default(),
         }
     }
 
@@ -204,6 +219,7 @@ impl Site {
     /// cells and basis stay usable for output and update.
     pub fn reset(&mut self) {
         self.previous.fill(NO_CELL);
+        self.seen = Seen::default();
     }
 }
 
@@ -235,8 +251,20 @@ struct Scratch {
 /// `(θ_d, θ̇_d, θ̈_d)`) can share one computation: `evaluate_at` with shared positions gives
 /// bitwise the same result as `evaluate` with the index. A `Positions` remembers the geometry
 /// it was computed for, and `evaluate_at` refuses positions of another geometry.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Debug)]
 pub struct Positions {
+    /// Unique among all `Positions` of the process (a clone gets a new one), so a site can
+    /// tell whether it was last evaluated at the previous generation of these positions.
+    id: u64,
+    /// Successful [`Cram::positions`] calls so far.
+    generation: u64,
+    /// Per layer (padded), 0 if its cell coordinates equal those of the previous generation;
+    /// meaningful if `moved_valid`.
+    moved: Vec<f64>,
+    /// Whether the previous call succeeded too, with the same geometry, so `moved` holds.
+    moved_valid: bool,
+    /// The floors of the previous generation.
+    previous_floors: Vec<f64>,
     layers: usize,
     offset_scheme: OffsetScheme,
     cell_sizes: Vec<f64>,
@@ -248,6 +276,65 @@ pub struct Positions {
     spline: Vec<f64>,
     /// Whether the last [`Cram::positions`] call succeeded.
     valid: bool,
+}
+
+/// A process-wide unique id for a new [`Positions`].
+fn fresh_positions_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
+impl Default for Positions {
+    fn default() -> Self {
+        Self {
+            id: fresh_positions_id(),
+            generation: 0,
+            moved: Vec::new(),
+            moved_valid: false,
+            previous_floors: Vec::new(),
+            layers: 0,
+            offset_scheme: OffsetScheme::default(),
+            cell_sizes: Vec::new(),
+            scaled: Vec::new(),
+            floors: Vec::new(),
+            spline: Vec::new(),
+            valid: false,
+        }
+    }
+}
+
+impl Clone for Positions {
+    /// A copy with its own identity: sites evaluated at the original do not count as
+    /// evaluated at the copy.
+    fn clone(&self) -> Self {
+        Self {
+            id: fresh_positions_id(),
+            generation: self.generation,
+            moved: self.moved.clone(),
+            moved_valid: false,
+            previous_floors: self.previous_floors.clone(),
+            layers: self.layers,
+            offset_scheme: self.offset_scheme,
+            cell_sizes: self.cell_sizes.clone(),
+            scaled: self.scaled.clone(),
+            floors: self.floors.clone(),
+            spline: self.spline.clone(),
+            valid: self.valid,
+        }
+    }
+}
+
+impl PartialEq for Positions {
+    /// The same geometry and computed positions (identity and history aside).
+    fn eq(&self, other: &Self) -> bool {
+        self.layers == other.layers
+            && self.offset_scheme == other.offset_scheme
+            && self.cell_sizes == other.cell_sizes
+            && self.scaled == other.scaled
+            && self.floors == other.floors
+            && self.spline == other.spline
+            && self.valid == other.valid
+    }
 }
 
 impl Positions {
@@ -264,13 +351,15 @@ impl Positions {
     fn for_config(config: &CramConfig) -> Self {
         let lp = padded(config.layers);
         Self {
+            moved: vec![0.0; lp],
+            previous_floors: vec![0.0; lp * config.index_dim],
             layers: config.layers,
             offset_scheme: config.offsets,
             cell_sizes: config.cell_sizes.clone(),
             scaled: vec![0.0; config.index_dim],
             floors: vec![0.0; lp * config.index_dim],
             spline: vec![0.0; lp],
-            valid: false,
+            ..Self::default()
         }
     }
 
@@ -442,7 +531,10 @@ impl Cram {
         let config = &self.config;
         let (l, d) = (config.layers, config.index_dim);
         let lp = padded(l);
+        // Whether this call's floors can be compared with the previous call's.
+        let continues = positions.valid && positions.fits(config);
         positions.valid = false;
+        positions.moved_valid = false;
         if index.len() != d {
             return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
         }
@@ -453,10 +545,14 @@ impl Cram {
             positions.layers = l;
             positions.offset_scheme = config.offsets;
             positions.cell_sizes.clone_from(&config.cell_sizes);
+            // Another geometry: no site evaluated before may take these for the next generation.
+            positions.id = fresh_positions_id();
         }
         positions.scaled.resize(d, 0.0);
         positions.floors.resize(lp * d, 0.0);
+        positions.previous_floors.resize(lp * d, 0.0);
         positions.spline.resize(lp, 0.0);
+        positions.moved.resize(lp, 0.0);
         for (i, ((s, &v), &c)) in positions.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
             // `s` is never NaN (finite / finite positive); an infinity fails the test.
@@ -469,9 +565,16 @@ impl Cram {
                 });
             }
         }
+        std::mem::swap(&mut positions.floors, &mut positions.previous_floors);
         basis::positions(&positions.scaled, &self.offsets, &mut positions.floors, &mut positions.spline);
         // Padding layers get a zero spline factor, so that they drop out of the basis.
         positions.spline[l..].fill(0.0);
+        if continues {
+            // Once here for every site that was evaluated at the previous generation.
+            changed(d, &positions.floors, &positions.previous_floors, &mut positions.moved);
+            positions.moved_valid = true;
+        }
+        positions.generation += 1;
         positions.valid = true;
         Ok(())
     }
@@ -506,20 +609,29 @@ impl Cram {
         let Self { inv_two_sigma2, rbf, mem, scratch, .. } = self;
         site.valid = false;
         let rbf = *rbf;
-        // Which layers' coordinates differ from the site's previous cells.
-        changed(d, &positions.floors, &site.floors, &mut scratch.changed);
+        // Which layers' coordinates differ from the site's previous cells: known from the
+        // positions if the site was last evaluated at their previous generation (then the
+        // site's floors are that generation's), else compared.
+        let follows = positions.moved_valid && site.seen.0 == Some((positions.id, positions.generation - 1));
+        site.seen = Seen::default();
+        let changed_layers = if follows {
+            &positions.moved
+        } else {
+            changed(d, &positions.floors, &site.floors, &mut scratch.changed);
+            &scratch.changed
+        };
         // 2. The active cell of each layer: the site's previous one if its coordinates are
         //    unchanged (the common case, checked for all layers in one branch-light pass), else
         //    looked up or created; an entered cell's centre moves to the state.
         let mut all_kept = true;
         for (j, ((cell, &previous), &changed)) in
-            site.cells.iter_mut().zip(&site.previous).zip(&scratch.changed).enumerate()
+            site.cells.iter_mut().zip(&site.previous).zip(changed_layers).enumerate()
         {
             *cell = previous;
             all_kept &= changed == 0.0 && mem.is_in_layer(previous, j);
         }
         if !all_kept {
-            for (j, (cell, &changed)) in site.cells.iter_mut().zip(&scratch.changed).enumerate() {
+            for (j, (cell, &changed)) in site.cells.iter_mut().zip(changed_layers).enumerate() {
                 if changed == 0.0 && mem.is_in_layer(*cell, j) {
                     continue;
                 }
@@ -554,6 +666,7 @@ impl Cram {
             site.floors.copy_from_slice(&positions.floors);
         }
         site.valid = true;
+        site.seen = Seen(Some((positions.id, positions.generation)));
         Ok(())
     }
 
@@ -811,6 +924,8 @@ fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], lea
             alpha[k] = (even[k] + odd[k]) * inv;
         }
     }
+    // In registers: the compiler cannot tell that `gradient` does not alias the weights.
+    let g = *g;
     let weights = mem.weights_n_mut::<O>();
     for (&id, &b) in site.cells.iter().zip(&site.basis) {
         let w = &mut weights[id as usize];
@@ -819,8 +934,9 @@ fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], lea
             next[k] = w[k] + dt * (b * g[k] - leak * (w[k] - alpha[k]));
         }
         for k in 0..O {
-            // An update that would overflow leaves the weight as it was: never a non-finite weight.
-            w[k] = if next[k].is_finite() { next[k] } else { w[k] };
+            // An update that would overflow leaves the weight as it was: never a non-finite
+            // weight (`x − x` is 0 exactly when `x` is finite: two vector ops, no branch).
+            w[k] = if next[k] - next[k] == 0.0 { next[k] } else { w[k] };
         }
     }
 }
