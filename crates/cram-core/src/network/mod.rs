@@ -936,7 +936,9 @@ fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], lea
         for k in 0..O {
             // An update that would overflow leaves the weight as it was: never a non-finite
             // weight (`x − x` is 0 exactly when `x` is finite: two vector ops, no branch).
-            w[k] = if next[k] - next[k] == 0.0 { next[k] } else { w[k] };
+            #[allow(clippy::eq_op)] // `x − x` on purpose: NaN for ±∞ and NaN, else 0
+            let finite = next[k] - next[k] == 0.0;
+            w[k] = if finite { next[k] } else { w[k] };
         }
     }
 }
