@@ -7,6 +7,7 @@
 use std::hint::black_box;
 
 use cram_core::controller::Scheme;
+use cram_core::integrator::rk4_step;
 use cram_core::plant::{ElasticArm, ElasticState, RigidArm, RigidState};
 use cram_core::trial::{run_trial, AnyLearner, ControllerConfig, ExperimentConfig};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -26,11 +27,24 @@ fn plant(c: &mut Criterion) {
             arm.step(black_box(&mut x), black_box(&u), 1e-3);
         })
     });
+    // The same step by the generic RK4 (what `step` was before its two-link closed form).
+    let mut xg = x;
+    c.bench_function("plant/elastic_rk4_generic", |b| {
+        b.iter(|| {
+            rk4_step(&arm, black_box(&mut xg), black_box(&u), 1e-3);
+        })
+    });
     let rigid = RigidArm::paper();
     let mut xr = RigidState { theta: Vector2::new(-0.9, 1.8), theta_dot: Vector2::new(0.1, -0.1) };
     c.bench_function("plant/rigid_rk4_step", |b| {
         b.iter(|| {
             rigid.step(black_box(&mut xr), black_box(&u), 1e-3);
+        })
+    });
+    let mut xrg = xr;
+    c.bench_function("plant/rigid_rk4_generic", |b| {
+        b.iter(|| {
+            rk4_step(&rigid, black_box(&mut xrg), black_box(&u), 1e-3);
         })
     });
 }

@@ -15,6 +15,16 @@ pub trait Dynamics {
     type Input;
     /// `f(x, u)`.
     fn derivative(&self, state: &Self::State, input: &Self::Input) -> Self::State;
+
+    /// One classical RK4 step of length `h`, in place: [`rk4_step`], unless the system has a
+    /// faster formulation of it (agreeing to rounding, not bitwise).
+    #[inline]
+    fn rk4(&self, state: &mut Self::State, input: &Self::Input, h: f64)
+    where
+        Self: Sized,
+    {
+        rk4_step(self, state, input, h);
+    }
 }
 
 /// One classical RK4 step of length `h`, in place. Allocates nothing.
@@ -29,12 +39,13 @@ pub fn rk4_step<D: Dynamics>(system: &D, state: &mut D::State, input: &D::Input,
     *state = x.add_scaled(sixth, &k1).add_scaled(2.0 * sixth, &k2).add_scaled(2.0 * sixth, &k3).add_scaled(sixth, &k4);
 }
 
-/// Advance `state` over one control period `h` in `substeps` equal RK4 steps, the input held.
+/// Advance `state` over one control period `h` in `substeps` equal RK4 steps ([`Dynamics::rk4`]),
+/// the input held.
 #[inline]
 pub fn rk4_hold<D: Dynamics>(system: &D, state: &mut D::State, input: &D::Input, h: f64, substeps: usize) {
     let n = substeps.max(1);
     let dt = h / n as f64;
     for _ in 0..n {
-        rk4_step(system, state, input, dt);
+        system.rk4(state, input, dt);
     }
 }

@@ -145,12 +145,118 @@ fn rk4_is_fourth_order() {
     assert!((13.0..19.0).contains(&ratio), "error ratio {ratio} ({e1:e} / {e2:e})");
 }
 
+/// Worst deviations of the arm's step from the generic `rk4_step` over `steps` steps from `x`, each
+/// component relative to `max(|generic|, 1)`: of one step from the same state (along the generic
+/// trajectory), and of the two trajectories.
+fn deviation_from_generic<D: Dynamics, const W: usize>(
+    arm: &D,
+    step: impl Fn(&mut D::State),
+    flat: impl Fn(&D::State) -> [f64; W],
+    x: D::State,
+    steps: usize,
+    h: f64,
+    u: &D::Input,
+) -> (f64, f64) {
+    let dev = |a: &D::State, b: &D::State| {
+        flat(a).iter().zip(flat(b)).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max)
+    };
+    let (mut generic, mut fast) = (x, x);
+    let (mut local, mut trajectory): (f64, f64) = (0.0, 0.0);
+    for _ in 0..steps {
+        let mut one = generic;
+        step(&mut one);
+        step(&mut fast);
+        rk4_step(arm, &mut generic, u, h);
+        assert!(flat(&generic).iter().all(|v| v.is_finite()), "the generic step diverged");
+        local = local.max(dev(&one, &generic));
+        trajectory = trajectory.max(dev(&fast, &generic));
+    }
+    (local, trajectory)
+}
+
+/// Link rates from slow to fast enough (h·θ̇2 > 0.125) that some stages leave the angle-addition
+/// series for `sin_cos`, and step lengths from a substep to ten control periods; with how far the
+/// trajectories may drift apart in 200 steps (at 150 rad/s, or over 2 s, the dynamics amplify the
+/// ulp-level differences of each step to ~1e-13, as they would any reordering of the arithmetic).
+const RATES: [((f64, f64), f64, f64); 6] = [
+    ((0.3, -0.5), 1e-3, 1e-14),
+    ((3.0, -8.0), 1e-3, 1e-14),
+    ((-20.0, 40.0), 1e-3, 1e-14),
+    ((5.0, 150.0), 1e-3, 1e-11),
+    ((1.0, 9.0), 1e-2, 1e-11),
+    ((-2.0, 4.0), 2.5e-4, 1e-14),
+];
+
 #[test]
-fn step_is_the_generic_rk4() {
+fn step_agrees_with_the_generic_rk4() {
+    // The two-link step is RK4 written out (one sin_cos per step, the later stages by angle
+    // addition): `rk4_step` to rounding, not bitwise. A wrong term is off by far more than 1e-14.
     let arm = ElasticArm::paper();
     let u = Vector2::new(0.1, 0.2);
-    let mut a = excited();
-    let mut b = excited();
+    for ((w1, w2), h, drift) in RATES {
+        let x =
+            ElasticState { theta_dot: Vector2::new(w1, w2), phi_dot: Vector2::new(-0.8 * w1, 0.9 * w2), ..excited() };
+        let flat = |x: &ElasticState<2>| {
+            let mut v = [0.0; 8];
+            x.write_flat(&mut v).unwrap();
+            v
+        };
+        let (local, trajectory) = deviation_from_generic(&arm, |x| arm.step(x, &u, h), flat, x, 200, h, &u);
+        assert!(local < 1e-14, "rates ({w1}, {w2}), h {h}: one step off by {local:e}");
+        assert!(trajectory < drift, "rates ({w1}, {w2}), h {h}: trajectory off by {trajectory:e}");
+    }
+}
+
+#[test]
+fn rigid_step_agrees_with_the_generic_rk4() {
+    let arm = RigidArm::paper();
+    let u = Vector2::new(0.3, -0.2);
+    for ((w1, w2), h, drift) in RATES {
+        let x = RigidState { theta: Vector2::new(0.3, 1.0), theta_dot: Vector2::new(w1, w2) };
+        let flat = |x: &RigidState<2>| {
+            let mut v = [0.0; 4];
+            x.write_flat(&mut v).unwrap();
+            v
+        };
+        let (local, trajectory) = deviation_from_generic(&arm, |x| arm.step(x, &u, h), flat, x, 200, h, &u);
+        assert!(local < 1e-14, "rates ({w1}, {w2}), h {h}: one step off by {local:e}");
+        assert!(trajectory < drift, "rates ({w1}, {w2}), h {h}: trajectory off by {trajectory:e}");
+    }
+}
+
+#[test]
+fn step_keeps_non_finite_states_non_finite() {
+    let arm = ElasticArm::paper();
+    let rigid = RigidArm::paper();
+    for bad in [f64::NAN, f64::INFINITY, 1e300] {
+        for i in 0..8 {
+            let mut v = excited().to_vec();
+            v[i] = bad;
+            let mut x = ElasticState::from_flat(&v).unwrap();
+            let mut y = x;
+            arm.step(&mut x, &Vector2::zeros(), 1e-3);
+            rk4_step(&arm, &mut y, &Vector2::zeros(), 1e-3);
+            assert_eq!(x.is_finite(), y.is_finite(), "component {i} = {bad}: {x:?} vs {y:?}");
+            if !bad.is_finite() {
+                assert!(!x.is_finite(), "component {i} = {bad}: {x:?}");
+            }
+            if i < 4 {
+                let mut r = RigidState::from_flat(&v[..4]).unwrap();
+                let mut s = r;
+                rigid.step(&mut r, &Vector2::zeros(), 1e-3);
+                rk4_step(&rigid, &mut s, &Vector2::zeros(), 1e-3);
+                assert_eq!(r.is_finite(), s.is_finite(), "rigid component {i} = {bad}: {r:?} vs {s:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn step_without_the_closed_form_is_the_generic_rk4() {
+    // With gravity the arm takes the generic path, bitwise.
+    let arm = ElasticArm::new(ElasticArmParams { gravity: 9.81, ..Default::default() }).unwrap();
+    let u = Vector2::new(0.1, 0.2);
+    let (mut a, mut b) = (excited(), excited());
     for _ in 0..100 {
         arm.step(&mut a, &u, 1e-3);
         rk4_step(&arm, &mut b, &u, 1e-3);

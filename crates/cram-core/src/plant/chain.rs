@@ -227,6 +227,25 @@ impl<const N: usize> SerialChain<N> {
         (m, f)
     }
 
+    /// The closed form of the RK4 hot loop, when it applies: two links in the horizontal plane.
+    /// `motor_inertias` is added to the diagonal of `M` (the rigid arm's (1); zero for (58)).
+    pub(crate) fn two_link(&self, motor_inertias: &SVector<f64, N>) -> Option<TwoLink> {
+        if N != 2 || self.gravity != 0.0 {
+            return None;
+        }
+        let (b11, b12, b22) = (self.beta[(0, 0)], self.beta[(0, 1)], self.beta[(1, 1)]);
+        let (j1, j2) = (motor_inertias[0], motor_inertias[1]);
+        Some(TwoLink {
+            b12,
+            m11: b11 + b22 + j1,
+            off: b22,
+            m22: b22 + j2,
+            // m11·m22 − off², rearranged so as not to cancel.
+            det0: (b11 + j1) * (b22 + j2) + b22 * j2,
+            det1: 2.0 * j2,
+        })
+    }
+
     /// Gravity torques `∂V/∂θ` alone.
     pub fn gravity_torque(&self, theta: &SVector<f64, N>) -> SVector<f64, N> {
         let q = Self::absolute(theta);
@@ -295,5 +314,72 @@ impl<const N: usize> SerialChain<N> {
     /// Link lengths.
     pub fn lengths(&self) -> &SVector<f64, N> {
         &self.lengths
+    }
+}
+
+/// [`SerialChain::mass_and_bias`] and the solve for θ̈ fused, for two links in the horizontal plane:
+/// `M = [[m11 + 2β12 c2, off + β12 c2], [off + β12 c2, m22]]`, `det M = det0 + β12 c2 (det1 − β12 c2)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TwoLink {
+    b12: f64,
+    m11: f64,
+    off: f64,
+    m22: f64,
+    det0: f64,
+    det1: f64,
+}
+
+impl TwoLink {
+    /// θ̈ from `M(θ)θ̈ + f(θ, θ̇) = τ`, given `(sin θ2, cos θ2)`; one division.
+    #[inline(always)]
+    pub(crate) fn acceleration(&self, (s2, c2): (f64, f64), w: [f64; 2], tau: [f64; 2]) -> [f64; 2] {
+        let g = self.b12 * s2;
+        // τ − f, with f = β12 s2 (−(2θ̇1θ̇2 + θ̇2²), θ̇1²).
+        let r1 = tau[0] + g * (w[1] * (2.0 * w[0] + w[1]));
+        let r2 = tau[1] - g * (w[0] * w[0]);
+        let mc = self.b12 * c2;
+        let (m11, off) = (self.m11 + 2.0 * mc, self.off + mc);
+        let inv_det = 1.0 / (self.det0 + mc * (self.det1 - mc));
+        [(self.m22 * r1 - off * r2) * inv_det, (m11 * r2 - off * r1) * inv_det]
+    }
+}
+
+/// Largest offset [`sin_cos_shifted`] takes by series; the truncation error is then below 3e-18.
+const SHIFT_SERIES_BOUND: f64 = 0.125;
+
+/// `(θ + δ).sin_cos()` from `(sin θ, cos θ)` by angle addition, for the small offsets of θ2 in the
+/// later RK4 stages: a series for `sin δ` and `cos δ − 1` (to δ⁹, δ¹⁰), else `sin_cos` itself
+/// (large or non-finite δ).
+#[inline(always)]
+pub(crate) fn sin_cos_shifted(theta: f64, (s, c): (f64, f64), delta: f64) -> (f64, f64) {
+    if delta.abs() <= SHIFT_SERIES_BOUND {
+        let z = delta * delta;
+        let sin_d = delta + delta * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362880.0))));
+        let cos_d_m1 =
+            z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0 + z * (-1.0 / 3628800.0)))));
+        (s + (s * cos_d_m1 + c * sin_d), c + (c * cos_d_m1 - s * sin_d))
+    } else {
+        (theta + delta).sin_cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shifted_sin_cos_is_within_an_ulp_or_two() {
+        // Across the series' whole range and beyond (where it is `sin_cos` itself).
+        for k in 0..4000 {
+            let theta = -7.0 + k as f64 * 0.0035;
+            let delta = SHIFT_SERIES_BOUND * 1.1 * ((k as f64 * 0.7).sin());
+            let (s, c) = sin_cos_shifted(theta, theta.sin_cos(), delta);
+            let (s0, c0) = (theta + delta).sin_cos();
+            // The argument θ + δ itself is rounded: allow that and 2 ulps of 1.
+            let tol = 4.5e-16 + (theta + delta).abs() * f64::EPSILON;
+            assert!((s - s0).abs() <= tol && (c - c0).abs() <= tol, "θ {theta}, δ {delta}: {s} {c} vs {s0} {c0}");
+        }
+        assert!(sin_cos_shifted(1.0, 1.0f64.sin_cos(), f64::NAN).0.is_nan());
+        assert!(sin_cos_shifted(f64::INFINITY, f64::INFINITY.sin_cos(), 0.0).1.is_nan());
     }
 }

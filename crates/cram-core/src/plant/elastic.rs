@@ -6,8 +6,8 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use super::chain::per_joint;
-use super::{ElasticState, LinkParams, PlantError, SerialChain};
-use crate::integrator::{rk4_hold, Dynamics};
+use super::{sin_cos_shifted, ElasticState, LinkParams, PlantError, SerialChain, TwoLink};
+use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
 
 /// Physical parameters of the elastic-joint arm. `Default` is Table I of the paper (extra links copy link 2) with
@@ -92,6 +92,8 @@ pub struct ElasticArm<const N: usize> {
     params: ElasticArmParams<N>,
     chain: SerialChain<N>,
     inv_motor_inertia: SVector<f64, N>,
+    /// The closed form of [`Dynamics::rk4`] for two links in the horizontal plane.
+    two_link: Option<TwoLink>,
 }
 
 impl ElasticArm<2> {
@@ -105,8 +107,10 @@ impl<const N: usize> ElasticArm<N> {
     /// Build an arm; fails with the offending parameter named.
     pub fn new(params: ElasticArmParams<N>) -> Result<Self, PlantError> {
         params.validate()?;
+        let chain = SerialChain::new(&params.links())?;
         Ok(Self {
-            chain: SerialChain::new(&params.links())?,
+            two_link: chain.two_link(&SVector::zeros()),
+            chain,
             inv_motor_inertia: params.motor_inertias.map(|j| 1.0 / j),
             params,
         })
@@ -146,6 +150,41 @@ impl<const N: usize> ElasticArm<N> {
     #[inline]
     pub fn step(&self, x: &mut ElasticState<N>, u: &SVector<f64, N>, h: f64) {
         rk4_hold(self, x, u, h, 1);
+    }
+
+    /// [`rk4_step`] of (58)–(59) written out for two links in the horizontal plane, the hot loop:
+    /// one `sin_cos` per step (later stages rotate it by their offset of θ2), one division per
+    /// stage, and the spring deflection `θ − φ` carried through the stages instead of θ and φ.
+    #[inline(always)]
+    fn rk4_two_link(&self, tl: &TwoLink, x: &mut ElasticState<N>, u: &SVector<f64, N>, h: f64) {
+        let (k, d, inv_j) = (&self.params.stiffness, &self.params.damping, &self.inv_motor_inertia);
+        // A stage's derivative from θ̇ = w, φ̇ = v, θ − φ = e: (θ̈, φ̈, θ̇ − φ̇).
+        let stage = |trig: (f64, f64), w: [f64; 2], v: [f64; 2], e: [f64; 2]| {
+            let r = [w[0] - v[0], w[1] - v[1]];
+            let spring = [k[0] * e[0] + d[0] * r[0], k[1] * e[1] + d[1] * r[1]];
+            let link = tl.acceleration(trig, w, [-spring[0], -spring[1]]);
+            let motor = [(u[0] + spring[0]) * inv_j[0], (u[1] + spring[1]) * inv_j[1]];
+            (link, motor, r)
+        };
+        let (t2, half) = (x.theta[1], 0.5 * h);
+        let w1 = [x.theta_dot[0], x.theta_dot[1]];
+        let v1 = [x.phi_dot[0], x.phi_dot[1]];
+        let e = [x.theta[0] - x.phi[0], x.theta[1] - x.phi[1]];
+        let trig = t2.sin_cos();
+        let (a1, m1, r1) = stage(trig, w1, v1, e);
+        let (w2, v2) = (axpy(w1, half, a1), axpy(v1, half, m1));
+        let (a2, m2, r2) = stage(sin_cos_shifted(t2, trig, half * w1[1]), w2, v2, axpy(e, half, r1));
+        let (w3, v3) = (axpy(w1, half, a2), axpy(v1, half, m2));
+        let (a3, m3, r3) = stage(sin_cos_shifted(t2, trig, half * w2[1]), w3, v3, axpy(e, half, r2));
+        let (w4, v4) = (axpy(w1, h, a3), axpy(v1, h, m3));
+        let (a4, m4, _) = stage(sin_cos_shifted(t2, trig, h * w3[1]), w4, v4, axpy(e, h, r3));
+        let sixth = h / 6.0;
+        for i in 0..2 {
+            x.theta[i] += sixth * (w1[i] + w4[i] + 2.0 * (w2[i] + w3[i]));
+            x.theta_dot[i] += sixth * (a1[i] + a4[i] + 2.0 * (a2[i] + a3[i]));
+            x.phi[i] += sixth * (v1[i] + v4[i] + 2.0 * (v2[i] + v3[i]));
+            x.phi_dot[i] += sixth * (m1[i] + m4[i] + 2.0 * (m2[i] + m3[i]));
+        }
     }
 
     /// Total energy: kinetic (links and motors), spring and gravity.
@@ -226,6 +265,20 @@ impl<const N: usize> Dynamics for ElasticArm<N> {
             phi_dot: (u + spring).component_mul(&self.inv_motor_inertia),
         }
     }
+
+    #[inline]
+    fn rk4(&self, x: &mut ElasticState<N>, u: &SVector<f64, N>, h: f64) {
+        match &self.two_link {
+            Some(tl) => self.rk4_two_link(tl, x, u, h),
+            None => rk4_step(self, x, u, h),
+        }
+    }
+}
+
+/// `x + a·y` for two components.
+#[inline(always)]
+pub(crate) fn axpy(x: [f64; 2], a: f64, y: [f64; 2]) -> [f64; 2] {
+    [x[0] + a * y[0], x[1] + a * y[1]]
 }
 
 /// Solve `m · y = b` for a symmetric positive-definite `m`; NaN if `m` is not (so that a

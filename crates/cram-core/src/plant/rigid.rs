@@ -4,9 +4,9 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use super::chain::per_joint;
-use super::elastic::solve_spd;
-use super::{LinkParams, PlantError, RigidState, SerialChain};
-use crate::integrator::{rk4_hold, Dynamics};
+use super::elastic::{axpy, solve_spd};
+use super::{sin_cos_shifted, LinkParams, PlantError, RigidState, SerialChain, TwoLink};
+use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
 
 /// Physical parameters of the rigid arm. `Default` is Table I with stiff joints.
@@ -71,6 +71,8 @@ pub struct RigidArm<const N: usize> {
     params: RigidArmParams<N>,
     chain: SerialChain<N>,
     motor_inertia: SMatrix<f64, N, N>,
+    /// The closed form of [`Dynamics::rk4`] for two links in the horizontal plane.
+    two_link: Option<TwoLink>,
 }
 
 impl RigidArm<2> {
@@ -84,8 +86,10 @@ impl<const N: usize> RigidArm<N> {
     /// Build an arm; fails with the offending parameter named.
     pub fn new(params: RigidArmParams<N>) -> Result<Self, PlantError> {
         params.validate()?;
+        let chain = SerialChain::new(&params.links())?;
         Ok(Self {
-            chain: SerialChain::new(&params.links())?,
+            two_link: chain.two_link(&params.motor_inertias),
+            chain,
             motor_inertia: SMatrix::from_diagonal(&params.motor_inertias),
             params,
         })
@@ -112,6 +116,28 @@ impl<const N: usize> RigidArm<N> {
         rk4_hold(self, x, u, h, 1);
     }
 
+    /// [`rk4_step`] of (1) written out for two links in the horizontal plane, the hot loop: one
+    /// `sin_cos` per step (later stages rotate it by their offset of θ2), one division per stage.
+    #[inline(always)]
+    fn rk4_two_link(&self, tl: &TwoLink, x: &mut RigidState<N>, u: &SVector<f64, N>, h: f64) {
+        let u = [u[0], u[1]];
+        let (t2, half) = (x.theta[1], 0.5 * h);
+        let w1 = [x.theta_dot[0], x.theta_dot[1]];
+        let trig = t2.sin_cos();
+        let a1 = tl.acceleration(trig, w1, u);
+        let w2 = axpy(w1, half, a1);
+        let a2 = tl.acceleration(sin_cos_shifted(t2, trig, half * w1[1]), w2, u);
+        let w3 = axpy(w1, half, a2);
+        let a3 = tl.acceleration(sin_cos_shifted(t2, trig, half * w2[1]), w3, u);
+        let w4 = axpy(w1, h, a3);
+        let a4 = tl.acceleration(sin_cos_shifted(t2, trig, h * w3[1]), w4, u);
+        let sixth = h / 6.0;
+        for i in 0..2 {
+            x.theta[i] += sixth * (w1[i] + w4[i] + 2.0 * (w2[i] + w3[i]));
+            x.theta_dot[i] += sixth * (a1[i] + a4[i] + 2.0 * (a2[i] + a3[i]));
+        }
+    }
+
     /// Total energy: kinetic (links and motors) and gravity.
     pub fn energy(&self, x: &RigidState<N>) -> f64 {
         0.5 * x.theta_dot.dot(&(self.mass_matrix(&x.theta) * x.theta_dot)) + self.chain.potential_energy(&x.theta)
@@ -126,6 +152,14 @@ impl<const N: usize> Dynamics for RigidArm<N> {
     fn derivative(&self, x: &RigidState<N>, u: &SVector<f64, N>) -> RigidState<N> {
         let (m, f) = self.chain.mass_and_bias(&x.theta, &x.theta_dot);
         RigidState { theta: x.theta_dot, theta_dot: solve_spd(m + self.motor_inertia, u - f) }
+    }
+
+    #[inline]
+    fn rk4(&self, x: &mut RigidState<N>, u: &SVector<f64, N>, h: f64) {
+        match &self.two_link {
+            Some(tl) => self.rk4_two_link(tl, x, u, h),
+            None => rk4_step(self, x, u, h),
+        }
     }
 }
 
