@@ -138,7 +138,7 @@ fn changed_impl(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64])
 
 /// `Σ v` with four interleaved partial sums (shorter dependency chain than a sequential sum;
 /// deterministic). Every partial sum, hence the total, is `>=` each (non-negative) term, so
-/// `v_j / sum <= 1` holds in floating point.
+/// each share `v_j / sum` is at most 1 (see [`unit_share`]).
 #[inline(always)]
 pub(crate) fn sum(v: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
@@ -282,14 +282,28 @@ pub(crate) fn exp_neg(a: f64) -> f64 {
     }
 }
 
+/// `v / total` as `v · (1 / total)`, given `inv = 1 / total` for a normal `total ≥ v ≥ 0`: one
+/// division per normalisation instead of one per layer. The product can round a hair above 1
+/// when `v = total`; it is clamped, so a share never exceeds 1.
+#[inline(always)]
+fn unit_share(v: f64, inv: f64) -> f64 {
+    let p = v * inv;
+    if p > 1.0 {
+        1.0
+    } else {
+        p
+    }
+}
+
 /// Normalise the spline factors alone: `F̄_j = f_j / Σ f_k`; if that sum is zero or not a
 /// normal number, every layer gets `1 / L`.
 #[inline(always)]
 pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
     let total = sum(spline);
     if total.is_normal() {
+        let inv = 1.0 / total;
         for (o, &f) in out.iter_mut().zip(spline) {
-            *o = f / total;
+            *o = unit_share(f, inv);
         }
     } else {
         out.fill(1.0 / out.len() as f64);
@@ -360,8 +374,9 @@ fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mu
         }
         let total = sum(out);
         if total.is_normal() {
+            let inv = 1.0 / total;
             for o in out.iter_mut() {
-                *o /= total;
+                *o = unit_share(*o, inv);
             }
             return;
         }
