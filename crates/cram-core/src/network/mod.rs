@@ -62,7 +62,9 @@
 //!
 //! The first step depends only on the index and the geometry (layers, offsets, cell sizes):
 //! [`Cram::positions`] computes it once into a [`Positions`] that [`Cram::evaluate_at`] of
-//! several networks of that geometry consume (bitwise the same as [`Cram::evaluate`]). On
+//! several networks of that geometry consume (bitwise the same as [`Cram::evaluate`]). The
+//! positions also record which layers changed cell since their previous computation, so a
+//! site evaluated at every computation needs no comparison of its own. On
 //! x86-64 the vector loops also exist compiled for AVX2 and are chosen at run time; the
 //! operations and their order are the same (no FMA), so are the bits.
 
