@@ -97,6 +97,14 @@ def test_save_all_writes_every_figure(study, tmp_path):
     assert imread(paths[0]).shape[:2] == (540, 840)
 
 
+def test_save_all_in_worker_processes_writes_the_same_files(study, tmp_path):
+    serial = plot.save_all(study, tmp_path / "serial", processes=1)
+    forked = plot.save_all(study, tmp_path / "forked", processes=3)
+    assert [p.name for p in forked] == [p.name for p in serial] == list(FIGURES)
+    for a, b in zip(serial, forked):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
 def test_save_all_skips_figures_without_logs(tmp_path):
     results = {"A": fake("A", logs=(1,)), "PD": fake("PD", kind="motor_pd", logs=())}
     paths = plot.save_all(results, tmp_path)

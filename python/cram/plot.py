@@ -456,14 +456,55 @@ def weight_norms(results: ResultsLike, ax: Any = None) -> Any:
 
 
 # -- everything -------------------------------------------------------------------------------
+#: The figures of the running :func:`save_all`, for its forked worker processes to draw.
+_PENDING: list[tuple[str, Any]] = []
+
+
+def _ignore_interrupts() -> None:
+    """Worker initialiser: Ctrl-C is the parent's to handle (it stops the pool)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _save_one(index: int, out: str, dpi: int) -> str | None:
+    """Draw figure ``index`` of :data:`_PENDING` and write it; ``None`` if no log is kept."""
+    filename, make = _PENDING[index]
+    try:
+        fig = make()
+    except MissingLogError:
+        return None
+    path = Path(out) / filename
+    fig.savefig(path, dpi=dpi)
+    return str(path)
+
+
+def _default_processes() -> int:
+    import os
+
+    return os.cpu_count() or 1
+
+
 def save_all(
-    results: ResultsLike, out_dir: str | Path, first: int = 1, last: int | None = None, dpi: int = 120
+    results: ResultsLike,
+    out_dir: str | Path,
+    first: int = 1,
+    last: int | None = None,
+    dpi: int = 120,
+    processes: int | None = None,
 ) -> list[Path]:
     """Write every figure as PNG into ``out_dir`` (created if needed): fig6_learning_curve,
     fig7_task_space_first (trial ``first``), fig8_task_space_last (trial ``last``, default
     each experiment's last), fig9_cartesian_last, fig10_errors_last, torques_last and
     weights. A figure whose trial no experiment kept a log of is skipped. Returns the paths
-    written."""
+    written, in that order.
+
+    The figures are drawn by up to ``processes`` forked worker processes at once (default:
+    the number of CPUs; matplotlib's layout and rasterising are Python- and GIL-bound, so
+    threads would not help). Where ``fork`` is unavailable, or with ``processes=1``, they
+    are drawn one after the other in this process; the files are the same either way."""
+    import multiprocessing
+
     results = _as_dict(results)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -477,16 +518,27 @@ def save_all(
         ("torques_last.png", lambda: torques(results, last_trial)),
         ("weights.png", lambda: weight_norms(results)),
     ]
-    written: list[Path] = []
-    for filename, make in jobs:
-        try:
-            fig = make()
-        except MissingLogError:
-            continue
-        path = out / filename
-        fig.savefig(path, dpi=dpi)
-        written.append(path)
-    return written
+    workers = min(processes or _default_processes(), len(jobs))
+    _PENDING[:] = jobs
+    try:
+        if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+            from concurrent.futures import ProcessPoolExecutor
+
+            # The two task-space figures take longest: start them first.
+            order = [1, 2] + [i for i in range(len(jobs)) if i not in (1, 2)]
+            context = multiprocessing.get_context("fork")
+            with ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupts) as pool:
+                futures = {i: pool.submit(_save_one, i, str(out), dpi) for i in order}
+                try:
+                    done = [futures[i].result() for i in range(len(jobs))]
+                except BaseException:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise
+        else:
+            done = [_save_one(i, str(out), dpi) for i in range(len(jobs))]
+    finally:
+        _PENDING.clear()
+    return [Path(p) for p in done if p is not None]
 
 
 __all__ = [
