@@ -171,3 +171,25 @@ fn changed_cells_from_positions_equal_compared_ones() {
     assert_eq!(tracked, compared);
     assert!(tracked.stored_cells() > 100, "the path crossed many cells: {}", tracked.stored_cells());
 }
+
+/// `predict` computes the basis `evaluate` would (same positions, distances and
+/// normalisation): at the point just evaluated, bitwise.
+#[test]
+fn predict_sees_the_basis_evaluate_computed() {
+    let mut net = Cram::new(config(8, BasisKind::Cram, OffsetScheme::Uniform)).unwrap();
+    let mut site = net.new_site();
+    for n in 0..3000 {
+        let (v, x) = sample(n);
+        net.evaluate(&mut site, &v, &x).unwrap();
+        net.learn(&site, &[v[4], v[5]], 0.1);
+        if n % 97 == 0 {
+            // A nearby state, so the RBF factors are not all 1.
+            let x2: Vec<f64> = x.iter().enumerate().map(|(k, c)| c + 0.01 * (k as f64 + 1.0)).collect();
+            net.evaluate(&mut site, &v, &x2).unwrap();
+            let mut z = [0.0; 2];
+            let p = net.predict(&v, &x2, &mut z).unwrap();
+            assert_eq!(p.cells, site.cells(), "step {n}");
+            assert_eq!(bits(&p.basis), bits(site.basis()), "step {n}");
+        }
+    }
+}

@@ -287,9 +287,11 @@ fn fresh_positions_id() -> u64 {
 }
 
 impl Default for Positions {
+    /// Empty and invalid, with no identity yet (id 0): it gets one when first computed for a
+    /// geometry, so `std::mem::take` of a scratch `Positions` costs nothing.
     fn default() -> Self {
         Self {
-            id: fresh_positions_id(),
+            id: 0,
             generation: 0,
             moved: Vec::new(),
             moved_valid: false,
@@ -353,6 +355,7 @@ impl Positions {
     fn for_config(config: &CramConfig) -> Self {
         let lp = padded(config.layers);
         Self {
+            id: fresh_positions_id(),
             moved: vec![0.0; lp],
             previous_floors: vec![0.0; lp * config.index_dim],
             layers: config.layers,
@@ -547,14 +550,15 @@ impl Cram {
             positions.layers = l;
             positions.offset_scheme = config.offsets;
             positions.cell_sizes.clone_from(&config.cell_sizes);
+            // The buffers follow the geometry (only here: it is what sized them).
+            positions.scaled.resize(d, 0.0);
+            positions.floors.resize(lp * d, 0.0);
+            positions.previous_floors.resize(lp * d, 0.0);
+            positions.spline.resize(lp, 0.0);
+            positions.moved.resize(lp, 0.0);
             // Another geometry: no site evaluated before may take these for the next generation.
             positions.id = fresh_positions_id();
         }
-        positions.scaled.resize(d, 0.0);
-        positions.floors.resize(lp * d, 0.0);
-        positions.previous_floors.resize(lp * d, 0.0);
-        positions.spline.resize(lp, 0.0);
-        positions.moved.resize(lp, 0.0);
         for (i, ((s, &v), &c)) in positions.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
             // `s` is never NaN (finite / finite positive); an infinity fails the test.

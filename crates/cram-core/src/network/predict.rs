@@ -1,7 +1,7 @@
 //! Read-only evaluation: the output and basis a query would see, without creating cells or
 //! moving centres (for inspection and for predicting with a trained network).
 
-use super::basis::{normalise_cram, normalise_spline};
+use super::basis::{normalise_cram, normalise_spline, squared_distance};
 use super::{BasisKind, Cram, NetworkError, INDEX_LIMIT, NO_CELL};
 
 /// Active cells (`NO_CELL` where not stored yet) and normalised basis of a read-only query.
@@ -62,7 +62,7 @@ impl Cram {
             spline[j] = f;
             if let Some(id) = self.find_cell(j, &coords) {
                 cells[j] = id;
-                d2[j] = state.iter().zip(self.cell_centre(id)).map(|(x, c)| (x - c) * (x - c)).sum();
+                d2[j] = squared_distance(state, self.cell_centre(id));
             }
         }
         let mut basis = vec![0.0; l];

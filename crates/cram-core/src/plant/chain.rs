@@ -344,6 +344,21 @@ impl TwoLink {
     }
 }
 
+/// `x + a·y` for two components (the stage states of the two-link RK4).
+#[inline(always)]
+pub(crate) fn axpy(x: [f64; 2], a: f64, y: [f64; 2]) -> [f64; 2] {
+    [x[0] + a * y[0], x[1] + a * y[1]]
+}
+
+/// The classical RK4 update of two components, `x += h/6 · (k1 + k4 + 2(k2 + k3))`.
+#[inline(always)]
+pub(crate) fn rk4_combine<const N: usize>(x: &mut SVector<f64, N>, h: f64, [k1, k2, k3, k4]: [[f64; 2]; 4]) {
+    let sixth = h / 6.0;
+    for i in 0..2 {
+        x[i] += sixth * (k1[i] + k4[i] + 2.0 * (k2[i] + k3[i]));
+    }
+}
+
 /// Largest offset [`sin_cos_shifted`] takes by series; the truncation error is then below 3e-18.
 const SHIFT_SERIES_BOUND: f64 = 0.125;
 

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use super::chain::per_joint;
-use super::{sin_cos_shifted, ElasticState, LinkParams, PlantError, SerialChain, TwoLink};
+use super::{axpy, rk4_combine, sin_cos_shifted, ElasticState, LinkParams, PlantError, SerialChain, TwoLink};
 use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
 
@@ -178,13 +178,10 @@ impl<const N: usize> ElasticArm<N> {
         let (a3, m3, r3) = stage(sin_cos_shifted(t2, trig, half * w2[1]), w3, v3, axpy(e, half, r2));
         let (w4, v4) = (axpy(w1, h, a3), axpy(v1, h, m3));
         let (a4, m4, _) = stage(sin_cos_shifted(t2, trig, h * w3[1]), w4, v4, axpy(e, h, r3));
-        let sixth = h / 6.0;
-        for i in 0..2 {
-            x.theta[i] += sixth * (w1[i] + w4[i] + 2.0 * (w2[i] + w3[i]));
-            x.theta_dot[i] += sixth * (a1[i] + a4[i] + 2.0 * (a2[i] + a3[i]));
-            x.phi[i] += sixth * (v1[i] + v4[i] + 2.0 * (v2[i] + v3[i]));
-            x.phi_dot[i] += sixth * (m1[i] + m4[i] + 2.0 * (m2[i] + m3[i]));
-        }
+        rk4_combine(&mut x.theta, h, [w1, w2, w3, w4]);
+        rk4_combine(&mut x.theta_dot, h, [a1, a2, a3, a4]);
+        rk4_combine(&mut x.phi, h, [v1, v2, v3, v4]);
+        rk4_combine(&mut x.phi_dot, h, [m1, m2, m3, m4]);
     }
 
     /// Total energy: kinetic (links and motors), spring and gravity.
@@ -273,12 +270,6 @@ impl<const N: usize> Dynamics for ElasticArm<N> {
             None => rk4_step(self, x, u, h),
         }
     }
-}
-
-/// `x + a·y` for two components.
-#[inline(always)]
-pub(crate) fn axpy(x: [f64; 2], a: f64, y: [f64; 2]) -> [f64; 2] {
-    [x[0] + a * y[0], x[1] + a * y[1]]
 }
 
 /// Solve `m · y = b` for a symmetric positive-definite `m`; NaN if `m` is not (so that a

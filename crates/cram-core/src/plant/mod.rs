@@ -6,7 +6,7 @@ mod elastic;
 mod rigid;
 mod state;
 
-pub(crate) use chain::{per_joint, sin_cos_shifted, TwoLink};
+pub(crate) use chain::{axpy, per_joint, rk4_combine, sin_cos_shifted, TwoLink};
 pub use chain::{LinkParams, SerialChain};
 pub use elastic::{ElasticArm, ElasticArmParams, Mode};
 pub use rigid::{RigidArm, RigidArmParams};

@@ -4,8 +4,8 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use super::chain::per_joint;
-use super::elastic::{axpy, solve_spd};
-use super::{sin_cos_shifted, LinkParams, PlantError, RigidState, SerialChain, TwoLink};
+use super::elastic::solve_spd;
+use super::{axpy, rk4_combine, sin_cos_shifted, LinkParams, PlantError, RigidState, SerialChain, TwoLink};
 use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
 
@@ -131,11 +131,8 @@ impl<const N: usize> RigidArm<N> {
         let a3 = tl.acceleration(sin_cos_shifted(t2, trig, half * w2[1]), w3, u);
         let w4 = axpy(w1, h, a3);
         let a4 = tl.acceleration(sin_cos_shifted(t2, trig, h * w3[1]), w4, u);
-        let sixth = h / 6.0;
-        for i in 0..2 {
-            x.theta[i] += sixth * (w1[i] + w4[i] + 2.0 * (w2[i] + w3[i]));
-            x.theta_dot[i] += sixth * (a1[i] + a4[i] + 2.0 * (a2[i] + a3[i]));
-        }
+        rk4_combine(&mut x.theta, h, [w1, w2, w3, w4]);
+        rk4_combine(&mut x.theta_dot, h, [a1, a2, a3, a4]);
     }
 
     /// Total energy: kinetic (links and motors) and gravity.
