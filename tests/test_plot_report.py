@@ -105,6 +105,31 @@ def test_save_all_in_worker_processes_writes_the_same_files(study, tmp_path):
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
+def test_save_all_from_two_threads_at_once(study, tmp_path):
+    # Each call draws its own figures, though the workers' list is module-wide: two different
+    # studies saved at once give the files each gives alone.
+    import threading
+
+    first = next(iter(study))
+    studies = {"a": study, "b": {first: study[first]}}
+    alone = {n: plot.save_all(r, tmp_path / f"{n}-alone", processes=1) for n, r in studies.items()}
+    paths: dict[str, list] = {}
+
+    def save(name):
+        paths[name] = plot.save_all(studies[name], tmp_path / name, processes=2)
+
+    threads = [threading.Thread(target=save, args=(n,)) for n in studies]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for name in studies:
+        assert [p.name for p in paths[name]] == [p.name for p in alone[name]]
+        for p, q in zip(paths[name], alone[name]):
+            assert p.read_bytes() == q.read_bytes(), (name, p.name)
+    assert (tmp_path / "a" / FIGURES[0]).read_bytes() != (tmp_path / "b" / FIGURES[0]).read_bytes()
+
+
 def test_save_all_skips_figures_without_logs(tmp_path):
     results = {"A": fake("A", logs=(1,)), "PD": fake("PD", kind="motor_pd", logs=())}
     paths = plot.save_all(results, tmp_path)

@@ -13,6 +13,7 @@ Lengths are shown in mm, velocities in mm/s.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Union
@@ -456,8 +457,11 @@ def weight_norms(results: ResultsLike, ax: Any = None) -> Any:
 
 
 # -- everything -------------------------------------------------------------------------------
-#: The figures of the running :func:`save_all`, for its forked worker processes to draw.
+#: The figures of the running :func:`save_all`, for its forked worker processes to draw
+#: (closures do not pickle; forked workers see this list as it was at the fork).
 _PENDING: list[tuple[str, Any]] = []
+#: One parallel :func:`save_all` at a time may own :data:`_PENDING`.
+_PENDING_LOCK = threading.Lock()
 
 
 def _ignore_interrupts() -> None:
@@ -467,9 +471,14 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _save_one(index: int, out: str, dpi: int) -> str | None:
-    """Draw figure ``index`` of :data:`_PENDING` and write it; ``None`` if no log is kept."""
-    filename, make = _PENDING[index]
+def _save_pending(index: int, out: str, dpi: int) -> str | None:
+    """In a worker: :func:`_save_one` of figure ``index`` of :data:`_PENDING`."""
+    return _save_one(_PENDING[index], out, dpi)
+
+
+def _save_one(job: tuple[str, Any], out: str, dpi: int) -> str | None:
+    """Draw the figure of ``job`` (file name, maker) and write it; ``None`` if no log is kept."""
+    filename, make = job
     try:
         fig = make()
     except MissingLogError:
@@ -519,25 +528,26 @@ def save_all(
         ("weights.png", lambda: weight_norms(results)),
     ]
     workers = min(processes or _default_processes(), len(jobs))
-    _PENDING[:] = jobs
-    try:
-        if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
-            from concurrent.futures import ProcessPoolExecutor
+    if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+        from concurrent.futures import ProcessPoolExecutor
 
-            # The two task-space figures take longest: start them first.
-            order = [1, 2] + [i for i in range(len(jobs)) if i not in (1, 2)]
-            context = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupts) as pool:
-                futures = {i: pool.submit(_save_one, i, str(out), dpi) for i in order}
-                try:
-                    done = [futures[i].result() for i in range(len(jobs))]
-                except BaseException:
-                    pool.shutdown(wait=True, cancel_futures=True)
-                    raise
-        else:
-            done = [_save_one(i, str(out), dpi) for i in range(len(jobs))]
-    finally:
-        _PENDING.clear()
+        # The two task-space figures take longest: start them first.
+        order = [1, 2] + [i for i in range(len(jobs)) if i not in (1, 2)]
+        context = multiprocessing.get_context("fork")
+        with _PENDING_LOCK:
+            _PENDING[:] = jobs
+            try:
+                with ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_interrupts) as pool:
+                    futures = {i: pool.submit(_save_pending, i, str(out), dpi) for i in order}
+                    try:
+                        done = [futures[i].result() for i in range(len(jobs))]
+                    except BaseException:
+                        pool.shutdown(wait=True, cancel_futures=True)
+                        raise
+            finally:
+                _PENDING.clear()
+    else:
+        done = [_save_one(job, str(out), dpi) for job in jobs]
     return [Path(p) for p in done if p is not None]
 
 
