@@ -159,69 +159,121 @@ pub(crate) fn sum(v: &[f64]) -> f64 {
 /// sizes (4, 6, 8). Deterministic; every distance of the network uses this order.
 #[inline(always)]
 pub(crate) fn squared_distance(x: &[f64], c: &[f64]) -> f64 {
+    squared_distance_by(&x[..x.len().min(c.len())], |k| c[k])
+}
+
+/// [`squared_distance`] with the centre's component `k` given by `centre(k)`.
+#[inline(always)]
+fn squared_distance_by(x: &[f64], centre: impl Fn(usize) -> f64) -> f64 {
     let mut acc = [0.0; 4];
-    for (k, (x, c)) in x.iter().zip(c).enumerate() {
-        let d = x - c;
+    for (k, x) in x.iter().enumerate() {
+        let d = x - centre(k);
         // The first four squares initialise the sums (adding them to 0.0 would cost an add).
         acc[k % 4] = if k < 4 { d * d } else { acc[k % 4] + d * d };
     }
     (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
-/// [`squared_distance`] for `N` components known at compile time (fully unrolled; the same
-/// operations in the same order, so the same bits).
-#[inline(always)]
-fn squared_distance_n<const N: usize>(x: &[f64; N], c: &[f64; N]) -> f64 {
-    let mut acc = [0.0; 4];
-    for k in 0..N.min(4) {
-        let d = x[k] - c[k];
-        acc[k] = d * d;
-    }
-    for k in 4..N {
-        let d = x[k] - c[k];
-        acc[k % 4] += d * d;
-    }
-    (acc[0] + acc[2]) + (acc[1] + acc[3])
-}
-
-/// `d2[j] = ‖x − c_{cells[j]}‖²` for every layer, `centres` holding `x.len()` components per
-/// cell. State sizes 4, 6 and 8 (the controllers' networks) are unrolled and, on x86-64 with
-/// AVX2, compiled for it; all paths give the bits of [`squared_distance`].
+/// Copy the centres of `cells` (layer `j`'s cell is `cells[j]`; `x.len() = n` components per
+/// centre in `centres`) into `blocked` in the [`blocked`] layout over `n` components (layers
+/// padded to a multiple of [`LANES`]; padding lanes are left as they are), the layout
+/// [`distances_blocked`] reads.
 ///
 /// # Panics
 /// If a cell id is out of range of `centres`.
-pub(crate) fn distances(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
+pub(crate) fn gather_centres(centres: &[f64], cells: &[u32], n: usize, blocked_centres: &mut [f64]) {
+    for (j, &id) in cells.iter().enumerate() {
+        let c = &centres[id as usize * n..][..n];
+        let first = blocked(j, 0, n);
+        for (k, &v) in c.iter().enumerate() {
+            blocked_centres[first + k * LANES] = v;
+        }
+    }
+}
+
+/// `d2[j] = ‖x − c_j‖²` for every (padded) layer, the centres `c_j` in the [`blocked`] layout
+/// over `x.len()` components (as [`gather_centres`] writes them): a block of [`LANES`] layers is
+/// one vector per component, so the work is vertical. Bitwise the order of
+/// [`squared_distance`] (component `k` into partial sum `k mod 4`, then `(s0 + s2) + (s1 + s3)`).
+pub(crate) fn distances_blocked(centres: &[f64], x: &[f64], d2: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { distances_avx2(centres, cells, x, d2) };
+        return unsafe { distances_blocked_avx2(centres, x, d2) };
     }
-    distances_impl(centres, cells, x, d2)
+    distances_blocked_impl(centres, x, d2)
 }
 
+/// The AVX2 [`distances_blocked`], written with intrinsics: left to itself the compiler
+/// vectorizes across blocks (gathering every lane) instead of down the lanes of a block.
+/// The same IEEE operations in the same order as [`distances_blocked_impl`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn distances_avx2(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
-    distances_impl(centres, cells, x, d2)
-}
-
-#[inline(always)]
-fn distances_impl(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
+unsafe fn distances_blocked_avx2(centres: &[f64], x: &[f64], d2: &mut [f64]) {
     #[inline(always)]
-    fn fixed<const N: usize>(centres: &[f64], cells: &[u32], x: &[f64], d2: &mut [f64]) {
+    fn fixed<const N: usize>(centres: &[f64], x: &[f64], d2: &mut [f64]) {
+        use std::arch::x86_64::{
+            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd,
+        };
         let x: &[f64; N] = x.try_into().expect("state of N components");
-        let centres = centres.as_chunks::<N>().0;
-        for (d2, &id) in d2.iter_mut().zip(cells) {
-            *d2 = squared_distance_n::<N>(x, &centres[id as usize]);
+        let rows = centres.as_chunks::<LANES>().0;
+        for (c, out) in rows.chunks_exact(N).zip(d2.as_chunks_mut::<LANES>().0) {
+            // SAFETY (all intrinsics): AVX2 is enabled in the caller; every load and store is
+            // of a whole `[f64; 4]`.
+            unsafe {
+                let square = |k: usize| {
+                    let d = _mm256_sub_pd(_mm256_set1_pd(x[k]), _mm256_loadu_pd(c[k].as_ptr()));
+                    _mm256_mul_pd(d, d)
+                };
+                let zero = _mm256_set1_pd(0.0);
+                let mut acc = [zero; 4];
+                for (k, a) in acc.iter_mut().enumerate().take(N) {
+                    *a = square(k);
+                }
+                for k in 4..N {
+                    acc[k % 4] = _mm256_add_pd(acc[k % 4], square(k));
+                }
+                let total = _mm256_add_pd(_mm256_add_pd(acc[0], acc[2]), _mm256_add_pd(acc[1], acc[3]));
+                _mm256_storeu_pd(out.as_mut_ptr(), total);
+            }
         }
     }
     match x.len() {
-        4 => fixed::<4>(centres, cells, x, d2),
-        6 => fixed::<6>(centres, cells, x, d2),
-        8 => fixed::<8>(centres, cells, x, d2),
+        4 => fixed::<4>(centres, x, d2),
+        6 => fixed::<6>(centres, x, d2),
+        8 => fixed::<8>(centres, x, d2),
+        _ => distances_blocked_impl(centres, x, d2),
+    }
+}
+
+#[inline(always)]
+fn distances_blocked_impl(centres: &[f64], x: &[f64], d2: &mut [f64]) {
+    #[inline(always)]
+    fn fixed<const N: usize>(centres: &[f64], x: &[f64], d2: &mut [f64]) {
+        let x: &[f64; N] = x.try_into().expect("state of N components");
+        for (c, d2) in centres.chunks_exact(N * LANES).zip(d2.chunks_exact_mut(LANES)) {
+            let mut acc = [[0.0; LANES]; 4];
+            for k in 0..N {
+                let c = &c[k * LANES..][..LANES];
+                for lane in 0..LANES {
+                    let d = x[k] - c[lane];
+                    // The first four squares initialise the sums, as in `squared_distance`.
+                    acc[k % 4][lane] = if k < 4 { d * d } else { acc[k % 4][lane] + d * d };
+                }
+            }
+            for lane in 0..LANES {
+                d2[lane] = (acc[0][lane] + acc[2][lane]) + (acc[1][lane] + acc[3][lane]);
+            }
+        }
+    }
+    match x.len() {
+        4 => fixed::<4>(centres, x, d2),
+        6 => fixed::<6>(centres, x, d2),
+        8 => fixed::<8>(centres, x, d2),
         n => {
-            for (d2, &id) in d2.iter_mut().zip(cells) {
-                *d2 = squared_distance(x, &centres[id as usize * n..][..n]);
+            for (j, d2) in d2.iter_mut().enumerate() {
+                let first = blocked(j, 0, n);
+                *d2 = squared_distance_by(x, |k| centres[first + k * LANES]);
             }
         }
     }
@@ -469,15 +521,16 @@ mod tests {
         assert_eq!(sum(&[]), 0.0);
         assert_eq!(squared_distance(&[1.0, 2.0, 3.0], &[0.0, 0.0, 1.0]), 9.0);
         assert_eq!(squared_distance(&[], &[]), 0.0);
-        // Every path of `distances` gives the bits of `squared_distance`.
+        // Every path of `distances_blocked` gives the bits of `squared_distance`, padding aside.
         for n in [1, 3, 4, 6, 8, 9, 13] {
             let x: Vec<f64> = (0..n).map(|k| 0.1 + (k as f64 * 0.77).sin()).collect();
             let centres: Vec<f64> = (0..3 * n).map(|k| (k as f64 * 1.31).cos() * 1e-3 + 0.2).collect();
-            let cells = [2, 0, 1, 2];
-            let mut d2 = [0.0; 4];
-            distances(&centres, &cells, &x, &mut d2);
-            let mut plain = [0.0; 4];
-            distances_impl(&centres, &cells, &x, &mut plain);
+            let cells = [2, 0, 1, 2, 1];
+            let mut blocked_centres = vec![f64::NAN; padded(cells.len()) * n];
+            gather_centres(&centres, &cells, n, &mut blocked_centres);
+            let (mut d2, mut plain) = (vec![0.0; padded(cells.len())], vec![0.0; padded(cells.len())]);
+            distances_blocked(&blocked_centres, &x, &mut d2);
+            distances_blocked_impl(&blocked_centres, &x, &mut plain);
             for (j, &id) in cells.iter().enumerate() {
                 let expected = squared_distance(&x, &centres[id as usize * n..][..n]);
                 assert_eq!(d2[j].to_bits(), expected.to_bits(), "n = {n}");

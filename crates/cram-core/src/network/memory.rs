@@ -69,8 +69,13 @@ enum Probe {
 }
 
 /// Flat cell storage and its hash index.
-#[derive(Clone)]
 pub(crate) struct Memory {
+    /// Unique among the memories of the process (a clone or reload gets a new one), so that a
+    /// site can tell that the cells it remembers are cells of this memory.
+    token: u64,
+    /// Centre moves so far (cells are only ever added, and only a move changes a stored
+    /// centre), so that a site's copy of its active centres is known to be current.
+    centre_moves: u64,
     index_dim: usize,
     state_dim: usize,
     outputs: usize,
@@ -80,6 +85,31 @@ pub(crate) struct Memory {
     pub(crate) weights: Vec<f64>,
     pub(crate) centres: Vec<f64>,
     slots: Vec<u64>,
+}
+
+/// A process-wide unique [`Memory`] token.
+fn fresh_token() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
+impl Clone for Memory {
+    /// A copy with its own token: a site evaluated on the original re-checks its cells on the copy.
+    fn clone(&self) -> Self {
+        Self {
+            token: fresh_token(),
+            centre_moves: self.centre_moves,
+            index_dim: self.index_dim,
+            state_dim: self.state_dim,
+            outputs: self.outputs,
+            max_cells: self.max_cells,
+            layers: self.layers.clone(),
+            coords: self.coords.clone(),
+            weights: self.weights.clone(),
+            centres: self.centres.clone(),
+            slots: self.slots.clone(),
+        }
+    }
 }
 
 impl PartialEq for Memory {
@@ -100,6 +130,8 @@ impl Memory {
     /// An empty memory with room for `reserve` cells allocated up front.
     pub(crate) fn new(index_dim: usize, state_dim: usize, outputs: usize, max_cells: usize, reserve: usize) -> Self {
         Self {
+            token: fresh_token(),
+            centre_moves: 0,
             index_dim,
             state_dim,
             outputs,
@@ -176,9 +208,23 @@ impl Memory {
         &self.centres[id as usize * n..][..n]
     }
 
-    /// RBF centre of cell `id`, mutable.
+    /// This memory's identity (see the field).
+    #[inline]
+    pub(crate) fn token(&self) -> u64 {
+        self.token
+    }
+
+    /// Centre moves so far: a stored centre differs from what it was when this last had the
+    /// same value only if it was created since.
+    #[inline]
+    pub(crate) fn centre_moves(&self) -> u64 {
+        self.centre_moves
+    }
+
+    /// RBF centre of cell `id`, mutable (counts as a centre move).
     #[inline]
     pub(crate) fn centre_mut(&mut self, id: u32) -> &mut [f64] {
+        self.centre_moves += 1;
         let n = self.state_dim;
         &mut self.centres[id as usize * n..][..n]
     }

@@ -85,7 +85,7 @@ pub use config::{
 };
 pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
-use basis::{blocked, changed, distances, normalise_cram, normalise_spline, padded, LANES};
+use basis::{blocked, changed, distances_blocked, gather_centres, normalise_cram, normalise_spline, padded, LANES};
 use memory::Memory;
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
@@ -175,6 +175,28 @@ pub struct Site {
     /// next generation of the same positions, the layers that changed cell are known.
     #[serde(skip)]
     seen: Seen,
+    /// The active cells' centres, and which memory state they are a copy of.
+    #[serde(skip)]
+    cache: SiteCache,
+}
+
+/// A site's copy of its active cells' centres in the [`blocked`] layout over the state
+/// components, so that the distances of a block of layers are vertical vector work. Derived,
+/// never saved, not part of the site's value.
+#[derive(Debug, Clone, Default)]
+struct SiteCache {
+    /// `(memory token, centre moves)` at the last successful evaluation, if any: then that
+    /// evaluation's cells (which `previous` and `cells` hold) are cells of that memory in their
+    /// layers, and `centres` holds their centres as they were at that many centre moves.
+    memory: Option<(u64, u64)>,
+    /// Centre component `k` of layer `j`'s cell at `blocked(j, k, state_dim)`, layers padded.
+    centres: Vec<f64>,
+}
+
+impl PartialEq for SiteCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// Where a [`Site`] was last evaluated (derived, never saved, not part of its value).
@@ -188,7 +210,7 @@ impl PartialEq for Seen {
 }
 
 impl Site {
-    fn new(layers: usize, index_dim: usize) -> Self {
+    fn new(layers: usize, index_dim: usize, state_dim: usize) -> Self {
         Self {
             previous: vec![NO_CELL; layers],
             cells: vec![NO_CELL; layers],
@@ -196,6 +218,7 @@ impl Site {
             floors: vec![0.0; padded(layers) * index_dim],
             valid: false,
             seen: Seen::default(),
+            cache: SiteCache { memory: None, centres: vec![0.0; padded(layers) * state_dim] },
         }
     }
 
@@ -222,6 +245,7 @@ impl Site {
     pub fn reset(&mut self) {
         self.previous.fill(NO_CELL);
         self.seen = Seen::default();
+        self.cache.memory = None;
     }
 }
 
@@ -457,7 +481,7 @@ impl Cram {
 
     /// A fresh evaluation site (no previous cells) for this network.
     pub fn new_site(&self) -> Site {
-        Site::new(self.config.layers, self.config.index_dim)
+        Site::new(self.config.layers, self.config.index_dim, self.config.state_dim)
     }
 
     /// Buffers for the [`Positions`] of an index in this network (and in any network of the
@@ -626,19 +650,23 @@ impl Cram {
             changed(d, &positions.floors, &site.floors, &mut scratch.changed);
             &scratch.changed
         };
+        // The last successful evaluation's cells, if it was on this memory: `cells` and
+        // `previous` hold them, each a cell of its layer (cells are never removed). Forgotten
+        // until this evaluation succeeds.
+        let remembered = site.cache.memory.take();
+        let same_memory = remembered.is_some_and(|(token, _)| token == mem.token());
+        // `changed` is a sum of absolute differences: +0.0 (all bits clear) exactly when equal.
+        let unchanged = changed_layers[..l].iter().fold(0, |bits, c| bits | c.to_bits()) == 0;
+        let all_kept = same_memory && unchanged;
         // 2. The active cell of each layer: the site's previous one if its coordinates are
-        //    unchanged (the common case, checked for all layers in one branch-light pass), else
-        //    looked up or created; an entered cell's centre moves to the state.
-        let mut all_kept = true;
-        for (j, ((cell, &previous), &changed)) in
-            site.cells.iter_mut().zip(&site.previous).zip(changed_layers).enumerate()
-        {
-            *cell = previous;
-            all_kept &= changed == 0.0 && mem.is_in_layer(previous, j);
-        }
+        //    unchanged (the common case, decided for all layers at once above), else looked up
+        //    or created; an entered cell's centre moves to the state.
         if !all_kept {
-            for (j, (cell, &changed)) in site.cells.iter_mut().zip(changed_layers).enumerate() {
-                if changed == 0.0 && mem.is_in_layer(*cell, j) {
+            for (j, ((cell, &previous), &changed)) in
+                site.cells.iter_mut().zip(&site.previous).zip(changed_layers).enumerate()
+            {
+                if changed == 0.0 && mem.is_in_layer(previous, j) {
+                    *cell = previous;
                     continue;
                 }
                 let first = blocked(j, 0, d);
@@ -652,9 +680,18 @@ impl Cram {
                 *cell = id;
             }
         }
-        // 3. Squared state distances (exactly 0 for entered cells, whose centre is the state).
+        let memory = (mem.token(), mem.centre_moves());
+        // 3. Squared state distances (exactly 0 for entered cells, whose centre is the state),
+        //    from the site's copy of the active centres, refreshed when a cell changed or any
+        //    centre of the memory moved since it was taken (e.g. at the memory's other site).
         if rbf {
-            distances(&mem.centres, &site.cells, state, &mut scratch.d2[..l]);
+            let centres = &mut site.cache.centres;
+            centres.resize(padded(l) * state.len(), 0.0);
+            if !(all_kept && remembered == Some(memory)) {
+                gather_centres(&mem.centres, &site.cells, state.len(), centres);
+            }
+            distances_blocked(centres, state, &mut scratch.d2);
+            scratch.d2[l..].fill(0.0);
         }
         // 4. Guarded normalisation.
         if rbf {
@@ -667,12 +704,14 @@ impl Cram {
         } else {
             normalise_spline(&positions.spline[..l], &mut site.basis);
         }
-        site.previous.copy_from_slice(&site.cells);
         if !all_kept {
+            site.previous.copy_from_slice(&site.cells);
             site.floors.copy_from_slice(&positions.floors);
         }
         site.valid = true;
         site.seen = Seen(Some((positions.id, positions.generation)));
+        // Without the RBF factor no centres were copied: no move count can vouch for them.
+        site.cache.memory = Some(if rbf { memory } else { (memory.0, u64::MAX) });
         Ok(())
     }
 
