@@ -73,6 +73,7 @@ mod config;
 pub mod io;
 mod memory;
 mod predict;
+mod weights;
 
 pub use predict::Prediction;
 
@@ -87,6 +88,7 @@ pub use memory::{HASH_MUL, HASH_SEED, MIX_MUL_1, MIX_MUL_2};
 
 use basis::{blocked, changed, distances_blocked, gather_centres, normalise_cram, normalise_spline, padded, LANES};
 use memory::Memory;
+use weights::{output_into, update_cells};
 
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
 pub const NO_CELL: u32 = u32::MAX;
@@ -842,148 +844,5 @@ impl Cram {
     /// `MIX_MUL_2 = 0x94D049BB133111EB`. Never process-dependent.
     pub fn key_hash(layer: usize, coords: &[i64]) -> u64 {
         memory::key_hash(layer, coords)
-    }
-}
-
-fn output_into(mem: &Memory, site: &Site, out: &mut [f64]) {
-    if !site.valid {
-        out.fill(0.0);
-        return;
-    }
-    match out.len() {
-        1 => output_n::<1>(mem, site, out),
-        2 => output_n::<2>(mem, site, out),
-        3 => output_n::<3>(mem, site, out),
-        4 => output_n::<4>(mem, site, out),
-        _ => {
-            for (k, o) in out.iter_mut().enumerate() {
-                *o = split_sum(&site.cells, &site.basis, |id, b| b * mem.weights(id)[k]);
-            }
-        }
-    }
-}
-
-/// `Σ_j term(cells[j], basis[j])` with even and odd layers in two partial sums (half the
-/// dependency chain of a sequential sum), added at the end. Deterministic; every output and
-/// leak-target path uses this same order, so they give the same bits.
-#[inline(always)]
-fn split_sum(cells: &[u32], basis: &[f64], term: impl Fn(u32, f64) -> f64) -> f64 {
-    let (mut even, mut odd) = (0.0, 0.0);
-    let (mut c, mut b) = (cells.chunks_exact(2), basis.chunks_exact(2));
-    for (c, b) in (&mut c).zip(&mut b) {
-        even += term(c[0], b[0]);
-        odd += term(c[1], b[1]);
-    }
-    if let (&[c], &[b]) = (c.remainder(), b.remainder()) {
-        even += term(c, b);
-    }
-    even + odd
-}
-
-/// [`output_into`] for `O` outputs, accumulating in registers, in the order of [`split_sum`]
-/// (a cell's `O` weights are one small array, so the products and sums are packed vector ops).
-#[inline(always)]
-fn output_n<const O: usize>(mem: &Memory, site: &Site, out: &mut [f64]) {
-    let (mut even, mut odd) = ([0.0; O], [0.0; O]);
-    let weights = mem.weights_n::<O>();
-    let (mut c, mut b) = (site.cells.chunks_exact(2), site.basis.chunks_exact(2));
-    for (c, b) in (&mut c).zip(&mut b) {
-        let (w0, w1) = (&weights[c[0] as usize], &weights[c[1] as usize]);
-        for k in 0..O {
-            even[k] += b[0] * w0[k];
-            odd[k] += b[1] * w1[k];
-        }
-    }
-    if let (&[c], &[b]) = (c.remainder(), b.remainder()) {
-        let w0 = &weights[c as usize];
-        for k in 0..O {
-            even[k] += b * w0[k];
-        }
-    }
-    for k in 0..O {
-        out[k] = even[k] + odd[k];
-    }
-}
-
-fn update_cells(
-    mem: &mut Memory,
-    alpha: &mut [f64],
-    site: &Site,
-    gradient: &[f64],
-    leak: f64,
-    target: LeakTarget,
-    dt: f64,
-) {
-    if !site.valid || !leak.is_finite() || !dt.is_finite() || !gradient.iter().all(|g| g.is_finite()) {
-        return;
-    }
-    let mean = leak != 0.0 && target == LeakTarget::ActiveMean;
-    match gradient.len() {
-        1 => update_n::<1>(mem, site, gradient, leak, mean, dt),
-        2 => update_n::<2>(mem, site, gradient, leak, mean, dt),
-        3 => update_n::<3>(mem, site, gradient, leak, mean, dt),
-        4 => update_n::<4>(mem, site, gradient, leak, mean, dt),
-        _ => {
-            let inv = 1.0 / site.cells.len() as f64;
-            for (k, a) in alpha.iter_mut().enumerate() {
-                *a = if mean { split_sum(&site.cells, &site.basis, |id, _| mem.weights(id)[k]) * inv } else { 0.0 };
-            }
-            for (&id, &b) in site.cells.iter().zip(&site.basis) {
-                for ((w, &g), &a) in mem.weights_mut(id).iter_mut().zip(gradient).zip(alpha.iter()) {
-                    let next = *w + dt * (b * g - leak * (*w - a));
-                    if next.is_finite() {
-                        *w = next;
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// [`update_cells`] for `O` outputs with the leak target in registers (same operations and
-/// order as the general path, so the same bits). Branch-free per weight, so a cell's `O`
-/// weights update as one packed vector.
-#[inline(always)]
-fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
-    let g: &[f64; O] = gradient.try_into().expect("O outputs");
-    let mut alpha = [0.0; O];
-    if mean {
-        let weights = mem.weights_n::<O>();
-        let (mut even, mut odd) = ([0.0; O], [0.0; O]);
-        let mut c = site.cells.chunks_exact(2);
-        for c in &mut c {
-            let (w0, w1) = (&weights[c[0] as usize], &weights[c[1] as usize]);
-            for k in 0..O {
-                even[k] += w0[k];
-                odd[k] += w1[k];
-            }
-        }
-        if let &[c] = c.remainder() {
-            let w0 = &weights[c as usize];
-            for k in 0..O {
-                even[k] += w0[k];
-            }
-        }
-        let inv = 1.0 / site.cells.len() as f64;
-        for k in 0..O {
-            alpha[k] = (even[k] + odd[k]) * inv;
-        }
-    }
-    // In registers: the compiler cannot tell that `gradient` does not alias the weights.
-    let g = *g;
-    let weights = mem.weights_n_mut::<O>();
-    for (&id, &b) in site.cells.iter().zip(&site.basis) {
-        let w = &mut weights[id as usize];
-        let mut next = [0.0; O];
-        for k in 0..O {
-            next[k] = w[k] + dt * (b * g[k] - leak * (w[k] - alpha[k]));
-        }
-        for k in 0..O {
-            // An update that would overflow leaves the weight as it was: never a non-finite
-            // weight (`x − x` is 0 exactly when `x` is finite: two vector ops, no branch).
-            #[allow(clippy::eq_op)] // `x − x` on purpose: NaN for ±∞ and NaN, else 0
-            let finite = next[k] - next[k] == 0.0;
-            w[k] = if finite { next[k] } else { w[k] };
-        }
     }
 }
