@@ -53,14 +53,22 @@ pub(crate) fn blocked(j: usize, i: usize, d: usize) -> usize {
 /// [`LANES`]): the scaled coordinate `s = scaled_i + offset_{j,i}`, its cell coordinate
 /// `k = floor(s)` (written to `floors`) and the spline factor `f_j = Π_i h_i²(1 − h_i)²` with
 /// `h = s − k` (written to `spline`, the product taken in increasing `i`, as
-/// [`spline_factor`] does). The padding lanes compute values that nobody reads.
-pub(crate) fn positions(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
+/// [`spline_factor`] does); and, in the same pass, `moved[j]`, what [`changed`] computes for
+/// the new floors against `previous`. The padding lanes compute values that nobody reads.
+pub(crate) fn positions(
+    scaled: &[f64],
+    offsets: &[f64],
+    previous: &[f64],
+    floors: &mut [f64],
+    spline: &mut [f64],
+    moved: &mut [f64],
+) {
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { positions_avx2(scaled, offsets, floors, spline) };
+        return unsafe { positions_avx2(scaled, offsets, previous, floors, spline, moved) };
     }
-    positions_impl::<false>(scaled, offsets, floors, spline)
+    positions_impl::<false>(scaled, offsets, previous, floors, spline, moved)
 }
 
 /// Whether the CPU has AVX2. The hot loops are compiled twice, for the baseline target and
@@ -75,21 +83,39 @@ pub(crate) fn avx2() -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn positions_avx2(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
+unsafe fn positions_avx2(
+    scaled: &[f64],
+    offsets: &[f64],
+    previous: &[f64],
+    floors: &mut [f64],
+    spline: &mut [f64],
+    moved: &mut [f64],
+) {
     // With AVX (so SSE4.1) `floor` is one rounding instruction; both floors are exact.
-    positions_impl::<true>(scaled, offsets, floors, spline)
+    positions_impl::<true>(scaled, offsets, previous, floors, spline, moved)
 }
 
 /// `HW_FLOOR`: use `f64::floor` (a single instruction where SSE4.1 is enabled, a libm call on
 /// baseline x86-64) rather than [`floor_small`]; the same value either way.
 #[inline(always)]
-fn positions_impl<const HW_FLOOR: bool>(scaled: &[f64], offsets: &[f64], floors: &mut [f64], spline: &mut [f64]) {
+fn positions_impl<const HW_FLOOR: bool>(
+    scaled: &[f64],
+    offsets: &[f64],
+    previous: &[f64],
+    floors: &mut [f64],
+    spline: &mut [f64],
+    moved: &mut [f64],
+) {
     let block = scaled.len() * LANES;
-    let blocks = offsets.chunks_exact(block).zip(floors.chunks_exact_mut(block)).zip(spline.chunks_exact_mut(LANES));
-    for ((off, fl), spline) in blocks {
-        let mut f = [1.0; LANES];
-        let inputs = off.chunks_exact(LANES).zip(fl.chunks_exact_mut(LANES));
-        for ((off, fl), &sc) in inputs.zip(scaled) {
+    let blocks = offsets
+        .chunks_exact(block)
+        .zip(previous.chunks_exact(block))
+        .zip(floors.chunks_exact_mut(block))
+        .zip(spline.chunks_exact_mut(LANES).zip(moved.chunks_exact_mut(LANES)));
+    for (((off, prev), fl), (spline, moved)) in blocks {
+        let (mut f, mut m) = ([1.0; LANES], [0.0; LANES]);
+        let inputs = off.chunks_exact(LANES).zip(prev.chunks_exact(LANES)).zip(fl.chunks_exact_mut(LANES));
+        for (((off, prev), fl), &sc) in inputs.zip(scaled) {
             for k in 0..LANES {
                 let s = sc + off[k];
                 let kf = if HW_FLOOR { s.floor() } else { floor_small(s) };
@@ -97,9 +123,11 @@ fn positions_impl<const HW_FLOOR: bool>(scaled: &[f64], offsets: &[f64], floors:
                 let g = h * (1.0 - h);
                 fl[k] = kf;
                 f[k] *= g * g;
+                m[k] += (kf - prev[k]).abs();
             }
         }
         spline.copy_from_slice(&f);
+        moved.copy_from_slice(&m);
     }
 }
 
@@ -473,10 +501,17 @@ mod tests {
     fn both_floors_give_the_same_positions() {
         let scaled = [0.25, -3.5, 1e6 + 0.75, -0.0, 7.999_999_999_999_999, -1e-300];
         let offsets: Vec<f64> = (0..8 * scaled.len()).map(|k| (k % 8) as f64 / 8.0).collect();
-        let (mut fa, mut sa) = (vec![0.0; offsets.len()], vec![0.0; 8]);
-        let (mut fb, mut sb) = (fa.clone(), sa.clone());
-        positions_impl::<true>(&scaled, &offsets, &mut fa, &mut sa);
-        positions_impl::<false>(&scaled, &offsets, &mut fb, &mut sb);
+        let previous: Vec<f64> = offsets.iter().map(|o| (o * 8.0).floor() - 1.0).collect();
+        let (mut fa, mut sa, mut ma) = (vec![0.0; offsets.len()], vec![0.0; 8], vec![0.0; 8]);
+        let (mut fb, mut sb, mut mb) = (fa.clone(), sa.clone(), ma.clone());
+        positions_impl::<true>(&scaled, &offsets, &previous, &mut fa, &mut sa, &mut ma);
+        positions_impl::<false>(&scaled, &offsets, &previous, &mut fb, &mut sb, &mut mb);
+        // `moved` is what `changed` computes from the floors.
+        let mut mc = vec![0.0; 8];
+        changed(scaled.len(), &fa, &previous, &mut mc);
+        assert_eq!(ma, mc);
+        assert_eq!(mb, mc);
+        assert!(mc.iter().any(|&m| m > 0.0));
         assert_eq!(
             fa.iter().map(|f| f.to_bits()).collect::<Vec<_>>(),
             fb.iter().map(|f| f.to_bits()).collect::<Vec<_>>()

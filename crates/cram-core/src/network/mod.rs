@@ -90,6 +90,13 @@ use basis::{blocked, changed, distances_blocked, gather_centres, normalise_cram,
 use memory::Memory;
 use weights::{output_into, update_cells};
 
+/// Whether every component is finite: one branch-free pass (the inputs are checked at every
+/// evaluation).
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
+}
+
 /// The "no cell" marker in a [`Site`]'s per-layer cell lists.
 pub const NO_CELL: u32 = u32::MAX;
 
@@ -260,7 +267,8 @@ struct Scratch {
     coords: Vec<i64>,
     /// Per layer, 0 if the cell coordinates equal the site's previous ones.
     changed: Vec<f64>,
-    /// Squared state distance per layer (padded layers: 0).
+    /// Squared state distance per layer (padded layers: finite or +∞, never NaN, and times a
+    /// zero spline factor in the basis).
     d2: Vec<f64>,
     /// Normalised basis per layer, padded.
     basis: Vec<f64>,
@@ -516,7 +524,7 @@ impl Cram {
                 return Err(NetworkError::Dimension { field: "site", expected, actual: len });
             }
         }
-        if !state.iter().all(|x| x.is_finite()) {
+        if !all_finite(state) {
             return Err(NetworkError::NonFinite { field: "state" });
         }
         Ok(())
@@ -541,7 +549,7 @@ impl Cram {
             return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
         }
         self.check_site_and_state(site, state)?;
-        if !index.iter().all(|x| x.is_finite()) {
+        if !all_finite(index) {
             return Err(NetworkError::NonFinite { field: "index" });
         }
         let mut own = std::mem::take(&mut self.scratch.own);
@@ -569,7 +577,7 @@ impl Cram {
         if index.len() != d {
             return Err(NetworkError::Dimension { field: "index", expected: d, actual: index.len() });
         }
-        if !index.iter().all(|x| x.is_finite()) {
+        if !all_finite(index) {
             return Err(NetworkError::NonFinite { field: "index" });
         }
         if !positions.fits(config) {
@@ -598,14 +606,19 @@ impl Cram {
             }
         }
         std::mem::swap(&mut positions.floors, &mut positions.previous_floors);
-        basis::positions(&positions.scaled, &self.offsets, &mut positions.floors, &mut positions.spline);
+        // The layers that changed cell since the previous generation come in the same pass,
+        // once here for every site that was evaluated at it (meaningless unless `continues`).
+        basis::positions(
+            &positions.scaled,
+            &self.offsets,
+            &positions.previous_floors,
+            &mut positions.floors,
+            &mut positions.spline,
+            &mut positions.moved,
+        );
         // Padding layers get a zero spline factor, so that they drop out of the basis.
         positions.spline[l..].fill(0.0);
-        if continues {
-            // Once here for every site that was evaluated at the previous generation.
-            changed(d, &positions.floors, &positions.previous_floors, &mut positions.moved);
-            positions.moved_valid = true;
-        }
+        positions.moved_valid = continues;
         positions.generation += 1;
         positions.valid = true;
         Ok(())
@@ -692,8 +705,8 @@ impl Cram {
             if !(all_kept && remembered == Some(memory)) {
                 gather_centres(&mem.centres, &site.cells, state.len(), centres);
             }
+            // Padding lanes: the distance to a zero centre; their spline factor is 0.
             distances_blocked(centres, state, &mut scratch.d2);
-            scratch.d2[l..].fill(0.0);
         }
         // 4. Guarded normalisation.
         if rbf {
