@@ -113,3 +113,28 @@ fn a_reloaded_or_cloned_site_evaluates_as_the_original() {
     net_reloaded.evaluate(&mut again, &v, &x).unwrap();
     assert_eq!(bits(again.basis()), bits(site.basis()));
 }
+
+#[test]
+fn a_site_of_another_network_panics_rather_than_reads_out_of_range() {
+    let mut big = Cram::new(config(4)).unwrap();
+    let mut site = big.new_site();
+    for n in 0..2000 {
+        let (v, x) = sample(n);
+        big.evaluate(&mut site, &v, &x[..4]).unwrap();
+    }
+    assert!(site.cells().iter().any(|&c| c as usize >= config(4).layers), "ids beyond a fresh network's");
+    // Another network with only the first index's cells: the site's ids are out of its range.
+    let mut small = Cram::new(config(4)).unwrap();
+    let mut own = small.new_site();
+    let (v, x) = sample(0);
+    small.evaluate(&mut own, &v, &x[..4]).unwrap();
+    let output = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut out = [0.0; 2];
+        small.output(&site, &mut out);
+    }));
+    assert!(output.is_err(), "output with a foreign site must panic");
+    let update = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        small.update(&site, &[1.0, 1.0], 0.1, cram_core::network::LeakTarget::ActiveMean, 1e-3);
+    }));
+    assert!(update.is_err(), "update with a foreign site must panic");
+}

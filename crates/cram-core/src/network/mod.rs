@@ -248,6 +248,13 @@ impl Site {
         self.valid
     }
 
+    /// Whether the last evaluation succeeded on the memory with this token: then `cells` are
+    /// cells of that memory (the weight kernels index it without a check per cell).
+    #[inline]
+    fn evaluated_on(&self, memory_token: u64) -> bool {
+        self.valid && self.cache.memory.is_some_and(|(token, _)| token == memory_token)
+    }
+
     /// Forget the previous cells (e.g. at the start of a trial): at the next evaluation every
     /// active cell counts as entered and its centre moves to the state. The last evaluation's
     /// cells and basis stay usable for output and update.

@@ -181,11 +181,26 @@ mod avx2 {
 
     use super::{Memory, Site};
 
-    /// `[a0, a1, b0, b1]` from two cells' weights.
+    /// `[a0, a1, b0, b1]` from the weights at `a` and `b`.
+    ///
+    /// # Safety
+    /// AVX enabled; `a` and `b` point to two readable `f64` each.
     #[inline(always)]
-    unsafe fn pair(a: &[f64; 2], b: &[f64; 2]) -> __m256d {
-        // SAFETY: AVX is enabled by the callers; each load is of a whole `[f64; 2]`.
-        unsafe { _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(a.as_ptr())), _mm_loadu_pd(b.as_ptr()), 1) }
+    unsafe fn pair(a: *const [f64; 2], b: *const [f64; 2]) -> __m256d {
+        // SAFETY: as the caller guarantees.
+        unsafe { _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(a.cast())), _mm_loadu_pd(b.cast()), 1) }
+    }
+
+    /// Panic unless every cell id of `site` indexes `weights` (a site of another network), so
+    /// that the loops below index without a check per cell. Known without looking when the
+    /// site's last evaluation was on this memory (cells are never removed).
+    #[inline(always)]
+    fn assert_in_range(mem_token: u64, weights: &[[f64; 2]], site: &Site) {
+        if site.evaluated_on(mem_token) {
+            return;
+        }
+        let largest = site.cells.iter().fold(0, |m, &c| m.max(c));
+        assert!(site.cells.is_empty() || (largest as usize) < weights.len(), "cell id out of range of the network");
     }
 
     /// `[b0, b0, b1, b1]` from two consecutive basis values.
@@ -198,30 +213,34 @@ mod avx2 {
     /// `Σ_j F̄_j w_j` (`basis = None`: `Σ_j w_j`) in the order of `split_sum`: the even and odd
     /// partial sums.
     #[inline(always)]
-    unsafe fn sums(weights: &[[f64; 2]], cells: &[u32], basis: Option<&[f64]>) -> (__m128d, __m128d) {
-        // SAFETY (all intrinsics): AVX2 is enabled by the callers.
+    unsafe fn sums(mem: &Memory, site: &Site, basis: Option<&[f64]>) -> (__m128d, __m128d) {
+        let (weights, cells) = (mem.weights_n::<2>(), &site.cells[..]);
+        assert_in_range(mem.token(), weights, site);
+        let w = weights.as_ptr();
+        // SAFETY (all intrinsics and pointers): AVX2 is enabled by the callers; every cell id
+        // is in range of `weights` (asserted above).
         unsafe {
             let mut acc = _mm256_setzero_pd();
             let (cell_pairs, last) = cells.as_chunks::<2>();
             match basis {
                 Some(basis) => {
                     for (c, b) in cell_pairs.iter().zip(basis.as_chunks::<2>().0) {
-                        let w = pair(&weights[c[0] as usize], &weights[c[1] as usize]);
-                        acc = _mm256_add_pd(acc, _mm256_mul_pd(spread(b), w));
+                        let pair = pair(w.add(c[0] as usize), w.add(c[1] as usize));
+                        acc = _mm256_add_pd(acc, _mm256_mul_pd(spread(b), pair));
                     }
                 }
                 None => {
                     for c in cell_pairs {
-                        acc = _mm256_add_pd(acc, pair(&weights[c[0] as usize], &weights[c[1] as usize]));
+                        acc = _mm256_add_pd(acc, pair(w.add(c[0] as usize), w.add(c[1] as usize)));
                     }
                 }
             }
             let (mut even, odd) = (_mm256_castpd256_pd128(acc), _mm256_extractf128_pd(acc, 1));
             if let &[c] = last {
-                let w = _mm_loadu_pd(weights[c as usize].as_ptr());
+                let wc = _mm_loadu_pd(w.add(c as usize).cast());
                 even = match basis {
-                    Some(b) => _mm_add_pd(even, _mm_mul_pd(_mm_set1_pd(b[cells.len() - 1]), w)),
-                    None => _mm_add_pd(even, w),
+                    Some(b) => _mm_add_pd(even, _mm_mul_pd(_mm_set1_pd(b[cells.len() - 1]), wc)),
+                    None => _mm_add_pd(even, wc),
                 };
             }
             (even, odd)
@@ -230,10 +249,9 @@ mod avx2 {
 
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn output_2(mem: &Memory, site: &Site, out: &mut [f64]) {
-        let weights = mem.weights_n::<2>();
         // SAFETY: AVX2 is enabled here; the store is of two elements (checked by the slice).
         unsafe {
-            let (even, odd) = sums(weights, &site.cells, Some(&site.basis));
+            let (even, odd) = sums(mem, site, Some(&site.basis));
             _mm_storeu_pd(out[..2].as_mut_ptr(), _mm_add_pd(even, odd));
         }
     }
@@ -241,10 +259,11 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn update_2(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
         let (cells, basis) = (&site.cells[..], &site.basis[..]);
-        // SAFETY (all intrinsics): AVX2 is enabled here; loads and stores are of whole `[f64; 2]`.
+        // SAFETY (all intrinsics and pointers): AVX2 is enabled here; each cell id is in range of
+        // the weights (asserted below), and loads and stores are of whole `[f64; 2]`.
         unsafe {
             let alpha = if mean {
-                let (even, odd) = sums(mem.weights_n::<2>(), cells, None);
+                let (even, odd) = sums(mem, site, None);
                 _mm_mul_pd(_mm_add_pd(even, odd), _mm_set1_pd(1.0 / cells.len() as f64))
             } else {
                 _mm_set1_pd(0.0)
@@ -255,18 +274,22 @@ mod avx2 {
                 _mm256_insertf128_pd(_mm256_castpd128_pd256(alpha), alpha, 1),
             );
             let (leak4, dt4) = (_mm256_set1_pd(leak), _mm256_set1_pd(dt));
+            let token = mem.token();
             let weights = mem.weights_n_mut::<2>();
+            assert_in_range(token, weights, site);
+            // In range (asserted), and distinct: a site's cells are of distinct layers.
+            let w = weights.as_mut_ptr();
             let (cell_pairs, _) = cells.as_chunks::<2>();
             for (c, b) in cell_pairs.iter().zip(basis.as_chunks::<2>().0) {
-                let (i0, i1) = (c[0] as usize, c[1] as usize);
-                let w = pair(&weights[i0], &weights[i1]);
+                let (w0, w1) = (w.add(c[0] as usize), w.add(c[1] as usize));
+                let wv = pair(w0, w1);
                 // w + dt · (F̄ g − leak · (w − α)), as `update_n`; kept only where finite.
-                let step = _mm256_sub_pd(_mm256_mul_pd(spread(b), g4), _mm256_mul_pd(leak4, _mm256_sub_pd(w, alpha4)));
-                let next = _mm256_add_pd(w, _mm256_mul_pd(dt4, step));
+                let step = _mm256_sub_pd(_mm256_mul_pd(spread(b), g4), _mm256_mul_pd(leak4, _mm256_sub_pd(wv, alpha4)));
+                let next = _mm256_add_pd(wv, _mm256_mul_pd(dt4, step));
                 let finite = _mm256_cmp_pd::<_CMP_EQ_OQ>(_mm256_sub_pd(next, next), _mm256_setzero_pd());
-                let kept = _mm256_blendv_pd(w, next, finite);
-                _mm_storeu_pd(weights[i0].as_mut_ptr(), _mm256_castpd256_pd128(kept));
-                _mm_storeu_pd(weights[i1].as_mut_ptr(), _mm256_extractf128_pd(kept, 1));
+                let kept = _mm256_blendv_pd(wv, next, finite);
+                _mm_storeu_pd(w0.cast(), _mm256_castpd256_pd128(kept));
+                _mm_storeu_pd(w1.cast(), _mm256_extractf128_pd(kept, 1));
             }
             if cells.len() % 2 == 1 {
                 let last = cells.len() - 1;
