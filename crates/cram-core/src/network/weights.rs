@@ -277,7 +277,9 @@ mod avx2 {
             let token = mem.token();
             let weights = mem.weights_n_mut::<2>();
             assert_in_range(token, weights, site);
-            // In range (asserted), and distinct: a site's cells are of distinct layers.
+            // In range (asserted). Distinct for every site an evaluation wrote (its cells are of
+            // distinct layers); a hand-made site repeating a cell updates it once per pair, not
+            // twice, which is no unsafety, only another result for malformed input.
             let w = weights.as_mut_ptr();
             let (cell_pairs, _) = cells.as_chunks::<2>();
             for (c, b) in cell_pairs.iter().zip(basis.as_chunks::<2>().0) {
