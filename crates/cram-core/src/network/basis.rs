@@ -202,9 +202,9 @@ fn squared_distance_by(x: &[f64], centre: impl Fn(usize) -> f64) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3])
 }
 
-/// Copy the centres of `cells` (layer `j`'s cell is `cells[j]`; `x.len() = n` components per
-/// centre in `centres`) into `blocked` in the [`blocked`] layout over `n` components (layers
-/// padded to a multiple of [`LANES`]; padding lanes are left as they are), the layout
+/// Copy the centres of `cells` (layer `j`'s cell is `cells[j]`; `n` components per centre in
+/// `centres`) into `blocked_centres`, in the [`blocked`] layout over `n` components (layers
+/// padded to a multiple of [`LANES`]; padding lanes are left as they are): the layout
 /// [`distances_blocked`] reads.
 ///
 /// # Panics
