@@ -404,27 +404,28 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 /// used; if that sum is not normal either, the basis is uniform `1 / L`. So the result is
 /// always finite, in `[0, 1]`, and sums to 1 up to rounding.
 ///
-/// The last `padding` entries of the three slices are padding lanes (zero spline factors, so
-/// they change no bit of the others; vector loops without a remainder): they get 0, or
-/// nothing meaningful in a fallback; the fallbacks normalise the other entries alone.
-pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], padding: usize) {
-    debug_assert!(spline[spline.len() - padding..].iter().all(|&f| f == 0.0), "padding lanes have f = 0");
+/// The basis is written to `basis`, one entry per layer. `factors` is scratch as long as
+/// `spline` and `d2`, whose entries beyond `basis.len()` are padding lanes (zero spline
+/// factors, so they change no bit of the others; vector loops without a remainder); the
+/// fallbacks normalise the layers alone.
+pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
+    debug_assert!(spline[basis.len()..].iter().all(|&f| f == 0.0), "padding lanes have f = 0");
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { normalise_cram_avx2(spline, d2, inv_two_sigma2, out, padding) };
+        return unsafe { normalise_cram_avx2(spline, d2, inv_two_sigma2, factors, basis) };
     }
-    normalise_cram_impl(spline, d2, inv_two_sigma2, out, padding)
+    normalise_cram_impl(spline, d2, inv_two_sigma2, factors, basis)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], padding: usize) {
-    normalise_cram_impl(spline, d2, inv_two_sigma2, out, padding)
+unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
+    normalise_cram_impl(spline, d2, inv_two_sigma2, factors, basis)
 }
 
 #[inline(always)]
-fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], padding: usize) {
+fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], basis: &mut [f64]) {
     // The minimum in four lanes (vectorizes): a minimum does not depend on the order, a NaN
     // distance never enters (the comparison is false), and distances are never −0.
     let mut lanes = [f64::INFINITY; 4];
@@ -455,14 +456,13 @@ fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mu
         let total = sum(out);
         if total.is_normal() {
             let inv = 1.0 / total;
-            for o in out.iter_mut() {
-                *o = unit_share(*o, inv);
+            for (b, &o) in basis.iter_mut().zip(out.iter()) {
+                *b = unit_share(o, inv);
             }
             return;
         }
     }
-    let layers = out.len() - padding;
-    normalise_spline(&spline[..layers], &mut out[..layers]);
+    normalise_spline(&spline[..basis.len()], basis);
 }
 
 #[cfg(test)]
@@ -580,25 +580,25 @@ mod tests {
     fn far_state_does_not_underflow() {
         let spline = [0.5, 0.25, 0.0];
         let d2 = [1e12, 1e12 + 1.0, 0.0];
-        let mut out = [0.0; 3];
-        normalise_cram(&spline, &d2, 1.0 / (2.0 * 0.01), &mut out, 0);
+        let (mut factors, mut out) = ([0.0; 3], [0.0; 3]);
+        normalise_cram(&spline, &d2, 1.0 / (2.0 * 0.01), &mut factors, &mut out);
         assert!(out[0] > 0.99 && out[2] == 0.0, "{out:?}");
         assert!((out.iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }
 
     #[test]
     fn all_zero_spline_gives_uniform() {
-        let mut out = [0.0; 4];
-        normalise_cram(&[0.0; 4], &[1.0; 4], 1.0, &mut out, 0);
+        let (mut factors, mut out) = ([0.0; 4], [0.0; 4]);
+        normalise_cram(&[0.0; 4], &[1.0; 4], 1.0, &mut factors, &mut out);
         assert_eq!(out, [0.25; 4]);
         // Padding lanes change nothing, also in the fallbacks.
-        let mut padded = [0.0; 7];
-        normalise_cram(&[0.0; 7], &[1.0; 7], 1.0, &mut padded, 3);
-        assert_eq!(padded[..4], [0.25; 4]);
-        let (spline, d2) = ([0.5, 0.25, 0.125, 0.0, 0.0], [0.3, 1e-3, 0.0, 0.0, 0.0]);
-        let mut plain = [0.0; 3];
-        normalise_cram(&spline[..3], &d2[..3], 50.0, &mut plain, 0);
-        normalise_cram(&spline, &d2, 50.0, &mut padded[..5], 2);
-        assert_eq!(plain.map(f64::to_bits), [0, 1, 2].map(|j| padded[j].to_bits()));
+        let (mut factors, mut padded) = ([0.0; 7], [0.0; 4]);
+        normalise_cram(&[0.0; 7], &[1.0; 7], 1.0, &mut factors, &mut padded);
+        assert_eq!(padded, [0.25; 4]);
+        let (spline, d2) = ([0.5, 0.25, 0.125, 0.0, 0.0], [0.3, 1e-3, 0.0, 7.0, 0.0]);
+        let (mut plain, mut with_padding) = ([0.0; 3], [0.0; 3]);
+        normalise_cram(&spline[..3], &d2[..3], 50.0, &mut [0.0; 3], &mut plain);
+        normalise_cram(&spline, &d2, 50.0, &mut [0.0; 5], &mut with_padding);
+        assert_eq!(plain.map(f64::to_bits), with_padding.map(f64::to_bits));
     }
 }

@@ -277,8 +277,8 @@ struct Scratch {
     /// Squared state distance per layer (padded layers: finite or +∞, never NaN, and times a
     /// zero spline factor in the basis).
     d2: Vec<f64>,
-    /// Normalised basis per layer, padded.
-    basis: Vec<f64>,
+    /// The basis factors `F_j` before normalisation, per layer, padded.
+    factors: Vec<f64>,
     /// Leak target per output.
     alpha: Vec<f64>,
     /// Output, then gradient, for `learn`.
@@ -477,7 +477,7 @@ impl Cram {
             coords: vec![0; d],
             changed: vec![0.0; lp],
             d2: vec![0.0; lp],
-            basis: vec![0.0; lp],
+            factors: vec![0.0; lp],
             alpha: vec![0.0; config.outputs],
             out: vec![0.0; config.outputs],
         };
@@ -717,10 +717,9 @@ impl Cram {
         }
         // 4. Guarded normalisation.
         if rbf {
-            // Over the padded layers (zero spline factors there), then the real ones kept.
-            let lp = scratch.d2.len();
-            normalise_cram(&positions.spline, &scratch.d2, *inv_two_sigma2, &mut scratch.basis, lp - l);
-            site.basis.copy_from_slice(&scratch.basis[..l]);
+            // Over the padded layers (zero spline factors there), the shares of the real ones
+            // written to the site.
+            normalise_cram(&positions.spline, &scratch.d2, *inv_two_sigma2, &mut scratch.factors, &mut site.basis);
         } else if *binary {
             site.basis.fill(1.0 / l as f64);
         } else {
