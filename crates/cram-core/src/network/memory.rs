@@ -87,17 +87,11 @@ pub(crate) struct Memory {
     slots: Vec<u64>,
 }
 
-/// A process-wide unique [`Memory`] token.
-fn fresh_token() -> u64 {
-    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
-    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-}
-
 impl Clone for Memory {
     /// A copy with its own token: a site evaluated on the original re-checks its cells on the copy.
     fn clone(&self) -> Self {
         Self {
-            token: fresh_token(),
+            token: super::fresh_id(),
             centre_moves: self.centre_moves,
             index_dim: self.index_dim,
             state_dim: self.state_dim,
@@ -130,7 +124,7 @@ impl Memory {
     /// An empty memory with room for `reserve` cells allocated up front.
     pub(crate) fn new(index_dim: usize, state_dim: usize, outputs: usize, max_cells: usize, reserve: usize) -> Self {
         Self {
-            token: fresh_token(),
+            token: super::fresh_id(),
             centre_moves: 0,
             index_dim,
             state_dim,

@@ -321,8 +321,8 @@ pub struct Positions {
     valid: bool,
 }
 
-/// A process-wide unique id for a new [`Positions`].
-fn fresh_positions_id() -> u64 {
+/// A process-wide unique id, for a new [`Positions`] or memory token.
+fn fresh_id() -> u64 {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
     NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
@@ -353,7 +353,7 @@ impl Clone for Positions {
     /// evaluated at the copy.
     fn clone(&self) -> Self {
         Self {
-            id: fresh_positions_id(),
+            id: fresh_id(),
             generation: self.generation,
             moved: self.moved.clone(),
             moved_valid: false,
@@ -396,7 +396,7 @@ impl Positions {
     fn for_config(config: &CramConfig) -> Self {
         let lp = padded(config.layers);
         Self {
-            id: fresh_positions_id(),
+            id: fresh_id(),
             moved: vec![0.0; lp],
             previous_floors: vec![0.0; lp * config.index_dim],
             layers: config.layers,
@@ -598,7 +598,7 @@ impl Cram {
             positions.spline.resize(lp, 0.0);
             positions.moved.resize(lp, 0.0);
             // Another geometry: no site evaluated before may take these for the next generation.
-            positions.id = fresh_positions_id();
+            positions.id = fresh_id();
         }
         for (i, ((s, &v), &c)) in positions.scaled.iter_mut().zip(index).zip(&config.cell_sizes).enumerate() {
             *s = v / c;
