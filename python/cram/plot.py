@@ -531,8 +531,9 @@ def save_all(
     if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
         from concurrent.futures import ProcessPoolExecutor
 
-        # The two task-space figures take longest: start them first.
-        order = [1, 2] + [i for i in range(len(jobs)) if i not in (1, 2)]
+        # The task-space figures take longest: start them first (a stable sort keeps the rest
+        # in order).
+        order = sorted(range(len(jobs)), key=lambda i: "task_space" not in jobs[i][0])
         context = multiprocessing.get_context("fork")
         with _PENDING_LOCK:
             _PENDING[:] = jobs

@@ -145,24 +145,23 @@ fn rk4_is_fourth_order() {
     assert!((13.0..19.0).contains(&ratio), "error ratio {ratio} ({e1:e} / {e2:e})");
 }
 
-/// Worst deviations of the arm's step from the generic `rk4_step` over `steps` steps from `x`, each
-/// component relative to `max(|generic|, 1)`: of one step from the same state (along the generic
-/// trajectory), and of the two trajectories.
-fn deviation_from_generic<D: Dynamics, const W: usize>(
+/// Assert that the arm's step stays close to the generic `rk4_step` over 200 steps from `x`, each
+/// component relative to `max(|generic|, 1)`: one step from the same state (along the generic
+/// trajectory) within 1e-14, and the two trajectories within `drift`.
+fn assert_agrees_with_generic<D: Dynamics, const W: usize>(
     arm: &D,
     step: impl Fn(&mut D::State),
     flat: impl Fn(&D::State) -> [f64; W],
     x: D::State,
-    steps: usize,
-    h: f64,
+    (h, drift): (f64, f64),
     u: &D::Input,
-) -> (f64, f64) {
+) {
     let dev = |a: &D::State, b: &D::State| {
         flat(a).iter().zip(flat(b)).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max)
     };
     let (mut generic, mut fast) = (x, x);
     let (mut local, mut trajectory): (f64, f64) = (0.0, 0.0);
-    for _ in 0..steps {
+    for _ in 0..200 {
         let mut one = generic;
         step(&mut one);
         step(&mut fast);
@@ -171,7 +170,8 @@ fn deviation_from_generic<D: Dynamics, const W: usize>(
         local = local.max(dev(&one, &generic));
         trajectory = trajectory.max(dev(&fast, &generic));
     }
-    (local, trajectory)
+    assert!(local < 1e-14, "h {h}, from {:?}: one step off by {local:e}", flat(&x));
+    assert!(trajectory < drift, "h {h}, from {:?}: trajectory off by {trajectory:e}", flat(&x));
 }
 
 /// Link rates from slow to fast enough (h·θ̇2 > 0.125) that some stages leave the angle-addition
@@ -201,9 +201,7 @@ fn step_agrees_with_the_generic_rk4() {
             x.write_flat(&mut v).unwrap();
             v
         };
-        let (local, trajectory) = deviation_from_generic(&arm, |x| arm.step(x, &u, h), flat, x, 200, h, &u);
-        assert!(local < 1e-14, "rates ({w1}, {w2}), h {h}: one step off by {local:e}");
-        assert!(trajectory < drift, "rates ({w1}, {w2}), h {h}: trajectory off by {trajectory:e}");
+        assert_agrees_with_generic(&arm, |x| arm.step(x, &u, h), flat, x, (h, drift), &u);
     }
 }
 
@@ -218,9 +216,7 @@ fn rigid_step_agrees_with_the_generic_rk4() {
             x.write_flat(&mut v).unwrap();
             v
         };
-        let (local, trajectory) = deviation_from_generic(&arm, |x| arm.step(x, &u, h), flat, x, 200, h, &u);
-        assert!(local < 1e-14, "rates ({w1}, {w2}), h {h}: one step off by {local:e}");
-        assert!(trajectory < drift, "rates ({w1}, {w2}), h {h}: trajectory off by {trajectory:e}");
+        assert_agrees_with_generic(&arm, |x| arm.step(x, &u, h), flat, x, (h, drift), &u);
     }
 }
 

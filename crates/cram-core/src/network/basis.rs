@@ -425,7 +425,7 @@ unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, f
 }
 
 #[inline(always)]
-fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mut [f64], basis: &mut [f64]) {
+fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
     // The minimum in four lanes (vectorizes): a minimum does not depend on the order, a NaN
     // distance never enters (the comparison is false), and distances are never −0.
     let mut lanes = [f64::INFINITY; 4];
@@ -450,13 +450,13 @@ fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, out: &mu
         }
     }
     if d_min.is_finite() {
-        for ((o, &f), &d) in out.iter_mut().zip(spline).zip(d2) {
+        for ((o, &f), &d) in factors.iter_mut().zip(spline).zip(d2) {
             *o = f * exp_neg(((d - d_min) * inv_two_sigma2).max(0.0));
         }
-        let total = sum(out);
+        let total = sum(factors);
         if total.is_normal() {
             let inv = 1.0 / total;
-            for (b, &o) in basis.iter_mut().zip(out.iter()) {
+            for (b, &o) in basis.iter_mut().zip(factors.iter()) {
                 *b = unit_share(o, inv);
             }
             return;

@@ -180,20 +180,20 @@ pub struct Site {
     floors: Vec<f64>,
     /// Whether the last evaluation succeeded (otherwise output is zero and update a no-op).
     valid: bool,
-    /// The [`Positions`] (id, generation) of the last successful evaluation, if any: at the
-    /// next generation of the same positions, the layers that changed cell are known.
-    #[serde(skip)]
-    seen: Seen,
-    /// The active cells' centres, and which memory state they are a copy of.
+    /// Where the last evaluation was, and a copy of its active centres.
     #[serde(skip)]
     cache: SiteCache,
 }
 
-/// A site's copy of its active cells' centres in the [`blocked`] layout over the state
-/// components, so that the distances of a block of layers are vertical vector work. Derived,
-/// never saved, not part of the site's value.
+/// What a site remembers of its last successful evaluation to do less at the next one: which
+/// positions and memory it was on, and a copy of the active cells' centres in the [`blocked`]
+/// layout over the state components (so that the distances of a block of layers are vertical
+/// vector work). Derived, never saved, not part of the site's value.
 #[derive(Debug, Clone, Default)]
 struct SiteCache {
+    /// The [`Positions`] (id, generation): at the next generation of the same positions, the
+    /// layers that changed cell are known.
+    positions: Option<(u64, u64)>,
     /// `(memory token, centre moves)` at the last successful evaluation, if any: then that
     /// evaluation's cells (which `previous` and `cells` hold) are cells of that memory in their
     /// layers, and `centres` holds their centres as they were at that many centre moves.
@@ -208,16 +208,6 @@ impl PartialEq for SiteCache {
     }
 }
 
-/// Where a [`Site`] was last evaluated (derived, never saved, not part of its value).
-#[derive(Debug, Clone, Copy, Default)]
-struct Seen(Option<(u64, u64)>);
-
-impl PartialEq for Seen {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
 impl Site {
     fn new(layers: usize, index_dim: usize, state_dim: usize) -> Self {
         Self {
@@ -226,8 +216,7 @@ impl Site {
             basis: vec![0.0; layers],
             floors: vec![0.0; padded(layers) * index_dim],
             valid: false,
-            seen: Seen::default(),
-            cache: SiteCache { memory: None, centres: vec![0.0; padded(layers) * state_dim] },
+            cache: SiteCache { centres: vec![0.0; padded(layers) * state_dim], ..SiteCache::default() },
         }
     }
 
@@ -260,7 +249,7 @@ impl Site {
     /// cells and basis stay usable for output and update.
     pub fn reset(&mut self) {
         self.previous.fill(NO_CELL);
-        self.seen = Seen::default();
+        self.cache.positions = None;
         self.cache.memory = None;
     }
 }
@@ -577,8 +566,9 @@ impl Cram {
         let config = &self.config;
         let (l, d) = (config.layers, config.index_dim);
         let lp = padded(l);
+        let same_geometry = positions.fits(config);
         // Whether this call's floors can be compared with the previous call's.
-        let continues = positions.valid && positions.fits(config);
+        let continues = positions.valid && same_geometry;
         positions.valid = false;
         positions.moved_valid = false;
         if index.len() != d {
@@ -587,7 +577,7 @@ impl Cram {
         if !all_finite(index) {
             return Err(NetworkError::NonFinite { field: "index" });
         }
-        if !positions.fits(config) {
+        if !same_geometry {
             positions.layers = l;
             positions.offset_scheme = config.offsets;
             positions.cell_sizes.clone_from(&config.cell_sizes);
@@ -664,8 +654,8 @@ impl Cram {
         // Which layers' coordinates differ from the site's previous cells: known from the
         // positions if the site was last evaluated at their previous generation (then the
         // site's floors are that generation's), else compared.
-        let follows = positions.moved_valid && site.seen.0 == Some((positions.id, positions.generation - 1));
-        site.seen = Seen::default();
+        let follows =
+            positions.moved_valid && site.cache.positions.take() == Some((positions.id, positions.generation - 1));
         let changed_layers = if follows {
             &positions.moved
         } else {
@@ -730,7 +720,7 @@ impl Cram {
             site.floors.copy_from_slice(&positions.floors);
         }
         site.valid = true;
-        site.seen = Seen(Some((positions.id, positions.generation)));
+        site.cache.positions = Some((positions.id, positions.generation));
         // Without the RBF factor no centres were copied: no move count can vouch for them.
         site.cache.memory = Some(if rbf { memory } else { (memory.0, u64::MAX) });
         Ok(())
