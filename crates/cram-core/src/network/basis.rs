@@ -339,11 +339,35 @@ const INV_FACTORIAL: [f64; 13] = [
 /// polynomial of degree 12 (truncation error < 2e−16 relative; Estrin's scheme) and `2^n`
 /// built from its exponent bits. Relative error within a few ulp of `exp` (tested `< 1e−15`);
 /// results below `exp(−708)` are flushed to 0.
+///
+/// In two halves, [`exp_neg_reduce`] and [`exp_neg_finish`], which [`normalise_cram`] runs as
+/// two passes over the layers (the whole chain in one loop is too long for the out-of-order
+/// window to overlap many layers); composed here for the tests.
+#[cfg(test)]
+fn exp_neg(a: f64) -> f64 {
+    let (r, m) = exp_neg_reduce(a);
+    exp_neg_finish(r, m)
+}
+
+/// The `m` of a flushed result: `n = −1023`, for which [`exp_neg_finish`] builds the scale
+/// `+0.0`.
+const FLUSHED: f64 = ROUND - 1023.0;
+
+/// The first half of [`exp_neg`]: the reduced argument `r` and `m = n + ROUND` (whose low bits
+/// hold `n`; [`FLUSHED`] where the result is 0).
 #[inline(always)]
-pub(crate) fn exp_neg(a: f64) -> f64 {
+fn exp_neg_reduce(a: f64) -> (f64, f64) {
     let x = -a.min(EXP_CUTOFF);
-    let n = (x * std::f64::consts::LOG2_E + ROUND) - ROUND;
+    let m = x * std::f64::consts::LOG2_E + ROUND;
+    let n = m - ROUND;
     let r = (x - n * LN2_HI) - n * LN2_LO;
+    (r, if a > EXP_CUTOFF { FLUSHED } else { m })
+}
+
+/// The second half of [`exp_neg`]: `e^r · 2^n`, the scale built from the exponent bits (`+0.0`
+/// for [`FLUSHED`], so the product is exactly 0, `r` being finite).
+#[inline(always)]
+fn exp_neg_finish(r: f64, m: f64) -> f64 {
     // Estrin's scheme: a dependency depth of 5 multiply-adds instead of Horner's 12.
     let c = &INV_FACTORIAL;
     let (r2, r4) = (r * r, (r * r) * (r * r));
@@ -352,14 +376,9 @@ pub(crate) fn exp_neg(a: f64) -> f64 {
     let q1 = (c[4] + c[5] * r) + r2 * (c[6] + c[7] * r);
     let q2 = (c[8] + c[9] * r) + r2 * (c[10] + c[11] * r);
     let p = (q0 + r4 * q1) + r8 * (q2 + r4 * c[12]);
-    // n is an integer in [−1021, 0]: its value sits in the low bits of n + ROUND.
-    let ni = ((n + ROUND).to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64);
-    let scale = f64::from_bits(((ni + 1023) as u64) << 52);
-    if a > EXP_CUTOFF {
-        0.0
-    } else {
-        p * scale
-    }
+    // n is an integer in [−1023, 0]: its value sits in the low bits of m = n + ROUND.
+    let ni = (m.to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64);
+    p * f64::from_bits(((ni + 1023) as u64) << 52)
 }
 
 /// `v / total` as `v · (1 / total)`, given `inv = 1 / total` for a normal `total ≥ v ≥ 0`: one
@@ -407,8 +426,14 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 /// The basis is written to `basis`, one entry per layer. `factors` is scratch as long as
 /// `spline` and `d2`, whose entries beyond `basis.len()` are padding lanes (zero spline
 /// factors, so they change no bit of the others; vector loops without a remainder); the
-/// fallbacks normalise the layers alone.
-pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
+/// fallbacks normalise the layers alone. `d2` is consumed: it is overwritten with scratch.
+pub(crate) fn normalise_cram(
+    spline: &[f64],
+    d2: &mut [f64],
+    inv_two_sigma2: f64,
+    factors: &mut [f64],
+    basis: &mut [f64],
+) {
     debug_assert!(spline[basis.len()..].iter().all(|&f| f == 0.0), "padding lanes have f = 0");
     #[cfg(target_arch = "x86_64")]
     if avx2() {
@@ -420,12 +445,18 @@ pub(crate) fn normalise_cram(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, fa
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn normalise_cram_avx2(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
+unsafe fn normalise_cram_avx2(
+    spline: &[f64],
+    d2: &mut [f64],
+    inv_two_sigma2: f64,
+    factors: &mut [f64],
+    basis: &mut [f64],
+) {
     normalise_cram_impl(spline, d2, inv_two_sigma2, factors, basis)
 }
 
 #[inline(always)]
-fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
+fn normalise_cram_impl(spline: &[f64], d2: &mut [f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
     // The minimum in four lanes (vectorizes): a minimum does not depend on the order, a NaN
     // distance never enters (the comparison is false), and distances are never −0.
     let mut lanes = [f64::INFINITY; 4];
@@ -450,8 +481,13 @@ fn normalise_cram_impl(spline: &[f64], d2: &[f64], inv_two_sigma2: f64, factors:
         }
     }
     if d_min.is_finite() {
-        for ((o, &f), &d) in factors.iter_mut().zip(spline).zip(d2) {
-            *o = f * exp_neg(((d - d_min) * inv_two_sigma2).max(0.0));
+        // In two passes, the reduction and then the polynomial: shorter dependency chains,
+        // so more layers are in flight at once. `d2` keeps `m`, `factors` the reduced `r`.
+        for (d, r) in d2.iter_mut().zip(factors.iter_mut()) {
+            (*r, *d) = exp_neg_reduce(((*d - d_min) * inv_two_sigma2).max(0.0));
+        }
+        for ((o, &f), &m) in factors.iter_mut().zip(spline).zip(d2.iter()) {
+            *o = f * exp_neg_finish(*o, m);
         }
         let total = sum(factors);
         if total.is_normal() {
@@ -581,7 +617,7 @@ mod tests {
         let spline = [0.5, 0.25, 0.0];
         let d2 = [1e12, 1e12 + 1.0, 0.0];
         let (mut factors, mut out) = ([0.0; 3], [0.0; 3]);
-        normalise_cram(&spline, &d2, 1.0 / (2.0 * 0.01), &mut factors, &mut out);
+        normalise_cram(&spline, &mut { d2 }, 1.0 / (2.0 * 0.01), &mut factors, &mut out);
         assert!(out[0] > 0.99 && out[2] == 0.0, "{out:?}");
         assert!((out.iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }
@@ -589,16 +625,16 @@ mod tests {
     #[test]
     fn all_zero_spline_gives_uniform() {
         let (mut factors, mut out) = ([0.0; 4], [0.0; 4]);
-        normalise_cram(&[0.0; 4], &[1.0; 4], 1.0, &mut factors, &mut out);
+        normalise_cram(&[0.0; 4], &mut [1.0; 4], 1.0, &mut factors, &mut out);
         assert_eq!(out, [0.25; 4]);
         // Padding lanes change nothing, also in the fallbacks.
         let (mut factors, mut padded) = ([0.0; 7], [0.0; 4]);
-        normalise_cram(&[0.0; 7], &[1.0; 7], 1.0, &mut factors, &mut padded);
+        normalise_cram(&[0.0; 7], &mut [1.0; 7], 1.0, &mut factors, &mut padded);
         assert_eq!(padded, [0.25; 4]);
         let (spline, d2) = ([0.5, 0.25, 0.125, 0.0, 0.0], [0.3, 1e-3, 0.0, 7.0, 0.0]);
         let (mut plain, mut with_padding) = ([0.0; 3], [0.0; 3]);
-        normalise_cram(&spline[..3], &d2[..3], 50.0, &mut [0.0; 3], &mut plain);
-        normalise_cram(&spline, &d2, 50.0, &mut [0.0; 5], &mut with_padding);
+        normalise_cram(&spline[..3], &mut { d2 }[..3], 50.0, &mut [0.0; 3], &mut plain);
+        normalise_cram(&spline, &mut { d2 }, 50.0, &mut [0.0; 5], &mut with_padding);
         assert_eq!(plain.map(f64::to_bits), with_padding.map(f64::to_bits));
     }
 }

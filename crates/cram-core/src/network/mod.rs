@@ -264,7 +264,7 @@ struct Scratch {
     /// Per layer, 0 if the cell coordinates equal the site's previous ones.
     changed: Vec<f64>,
     /// Squared state distance per layer (padded layers: finite or +∞, never NaN, and times a
-    /// zero spline factor in the basis).
+    /// zero spline factor in the basis); the normalisation's scratch after it.
     d2: Vec<f64>,
     /// The basis factors `F_j` before normalisation, per layer, padded.
     factors: Vec<f64>,
@@ -709,7 +709,7 @@ impl Cram {
         if rbf {
             // Over the padded layers (zero spline factors there), the shares of the real ones
             // written to the site.
-            normalise_cram(&positions.spline, &scratch.d2, *inv_two_sigma2, &mut scratch.factors, &mut site.basis);
+            normalise_cram(&positions.spline, &mut scratch.d2, *inv_two_sigma2, &mut scratch.factors, &mut site.basis);
         } else if *binary {
             site.basis.fill(1.0 / l as f64);
         } else {

@@ -68,7 +68,7 @@ impl Cram {
         let mut basis = vec![0.0; l];
         match c.basis {
             BasisKind::Cram => {
-                normalise_cram(&spline, &d2, 1.0 / (2.0 * c.sigma * c.sigma), &mut vec![0.0; l], &mut basis)
+                normalise_cram(&spline, &mut d2, 1.0 / (2.0 * c.sigma * c.sigma), &mut vec![0.0; l], &mut basis)
             }
             BasisKind::Cmac => normalise_spline(&spline, &mut basis),
             BasisKind::Binary => basis.fill(1.0 / l as f64),
