@@ -486,10 +486,22 @@ fn normalise_cram_impl(spline: &[f64], d2: &mut [f64], inv_two_sigma2: f64, fact
         for (d, r) in d2.iter_mut().zip(factors.iter_mut()) {
             (*r, *d) = exp_neg_reduce(((*d - d_min) * inv_two_sigma2).max(0.0));
         }
-        for ((o, &f), &m) in factors.iter_mut().zip(spline).zip(d2.iter()) {
-            *o = f * exp_neg_finish(*o, m);
+        // The sum in the same pass, lane `k` of the accumulator being partial sum `k` of `sum`.
+        let mut acc = [0.0; 4];
+        let ((os, o_rest), (fs, f_rest), (ms, m_rest)) =
+            (factors.as_chunks_mut::<4>(), spline.as_chunks::<4>(), d2.as_chunks::<4>());
+        for ((o, f), m) in os.iter_mut().zip(fs).zip(ms) {
+            for k in 0..4 {
+                o[k] = f[k] * exp_neg_finish(o[k], m[k]);
+                acc[k] += o[k];
+            }
         }
-        let total = sum(factors);
+        for (((o, &f), &m), a) in o_rest.iter_mut().zip(f_rest).zip(m_rest).zip(&mut acc) {
+            *o = f * exp_neg_finish(*o, m);
+            *a += *o;
+        }
+        let total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        debug_assert_eq!(total.to_bits(), sum(factors).to_bits());
         if total.is_normal() {
             let inv = 1.0 / total;
             for (b, &o) in basis.iter_mut().zip(factors.iter()) {
