@@ -223,29 +223,76 @@ pub(crate) fn gather_centres(centres: &[f64], cells: &[u32], n: usize, blocked_c
 /// over `x.len()` components (as [`gather_centres`] writes them): a block of [`LANES`] layers is
 /// one vector per component, so the work is vertical. Bitwise the order of
 /// [`squared_distance`] (component `k` into partial sum `k mod 4`, then `(s0 + s2) + (s1 + s3)`).
-pub(crate) fn distances_blocked(centres: &[f64], x: &[f64], d2: &mut [f64]) {
+///
+/// Returns [`nearest`]`(spline, d2)`, taken on the way where the distances are vector work (the
+/// normalisation then starts without a pass of its own).
+pub(crate) fn distances_blocked(centres: &[f64], x: &[f64], spline: &[f64], d2: &mut [f64]) -> f64 {
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { distances_blocked_avx2(centres, x, d2) };
+        if let Some(d_min) = unsafe { distances_blocked_avx2(centres, x, spline, d2) } {
+            return d_min;
+        }
     }
-    distances_blocked_impl(centres, x, d2)
+    distances_blocked_impl(centres, x, d2);
+    nearest(spline, d2)
 }
 
-/// The AVX2 [`distances_blocked`], written with intrinsics: left to itself the compiler
-/// vectorizes across blocks (gathering every lane) instead of down the lanes of a block.
-/// The same IEEE operations in the same order as [`distances_blocked_impl`].
+/// The smallest `d2[j]` among the layers with a nonzero spline factor (`+∞` if none): the
+/// distance the RBF factors of [`normalise_cram`] are taken relative to. A minimum does not
+/// depend on the order, a NaN distance never enters (the comparison is false), and distances
+/// are never −0, so every way of taking it gives the same value.
+pub(crate) fn nearest(spline: &[f64], d2: &[f64]) -> f64 {
+    // In four lanes (vectorizes).
+    let mut lanes = [f64::INFINITY; 4];
+    let ((fs, f_rest), (ds, d_rest)) = (spline.as_chunks::<4>(), d2.as_chunks::<4>());
+    for (f, d) in fs.iter().zip(ds) {
+        for k in 0..4 {
+            // A cell with a zero spline factor offers +∞ (`d + ∞`: `d` is never NaN), written
+            // as an add of a selected constant so that it stays branch-free.
+            let cand = d[k] + if f[k] > 0.0 { 0.0 } else { f64::INFINITY };
+            lanes[k] = if cand < lanes[k] { cand } else { lanes[k] };
+        }
+    }
+    for (&f, &d) in f_rest.iter().zip(d_rest) {
+        if f > 0.0 && d < lanes[0] {
+            lanes[0] = d;
+        }
+    }
+    min_of_lanes(lanes)
+}
+
+#[inline(always)]
+fn min_of_lanes(lanes: [f64; 4]) -> f64 {
+    let mut d_min = lanes[0];
+    for &m in &lanes[1..] {
+        if m < d_min {
+            d_min = m;
+        }
+    }
+    d_min
+}
+
+/// The AVX2 [`distances_blocked`] for states of 4, 6 or 8 components over whole blocks
+/// (`None` otherwise), written with intrinsics: left to itself the compiler vectorizes across
+/// blocks (gathering every lane) instead of down the lanes of a block. The same IEEE
+/// operations in the same order as [`distances_blocked_impl`]; the minimum as [`nearest`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn distances_blocked_avx2(centres: &[f64], x: &[f64], d2: &mut [f64]) {
+unsafe fn distances_blocked_avx2(centres: &[f64], x: &[f64], spline: &[f64], d2: &mut [f64]) -> Option<f64> {
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_andnot_pd, _mm256_cmp_pd, _mm256_loadu_pd, _mm256_min_pd, _mm256_mul_pd,
+        _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd, _CMP_GT_OQ,
+    };
     #[inline(always)]
-    fn fixed<const N: usize>(centres: &[f64], x: &[f64], d2: &mut [f64]) {
-        use std::arch::x86_64::{
-            _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd, _mm256_sub_pd,
-        };
+    fn fixed<const N: usize>(centres: &[f64], x: &[f64], spline: &[f64], d2: &mut [f64]) -> __m256d {
         let x: &[f64; N] = x.try_into().expect("state of N components");
         let rows = centres.as_chunks::<LANES>().0;
-        for (c, out) in rows.chunks_exact(N).zip(d2.as_chunks_mut::<LANES>().0) {
+        // SAFETY: AVX2 is enabled in the caller.
+        let infinity = unsafe { _mm256_set1_pd(f64::INFINITY) };
+        let mut best = infinity;
+        let blocks = rows.chunks_exact(N).zip(d2.as_chunks_mut::<LANES>().0).zip(spline.as_chunks::<LANES>().0);
+        for ((c, out), f) in blocks {
             // SAFETY (all intrinsics): AVX2 is enabled in the caller; every load and store is
             // of a whole `[f64; 4]`.
             unsafe {
@@ -263,15 +310,24 @@ unsafe fn distances_blocked_avx2(centres: &[f64], x: &[f64], d2: &mut [f64]) {
                 }
                 let total = _mm256_add_pd(_mm256_add_pd(acc[0], acc[2]), _mm256_add_pd(acc[1], acc[3]));
                 _mm256_storeu_pd(out.as_mut_ptr(), total);
+                // As in `nearest`: +∞ added where the spline factor is not positive.
+                let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_loadu_pd(f.as_ptr()), zero);
+                best = _mm256_min_pd(_mm256_add_pd(total, _mm256_andnot_pd(positive, infinity)), best);
             }
         }
+        best
     }
-    match x.len() {
-        4 => fixed::<4>(centres, x, d2),
-        6 => fixed::<6>(centres, x, d2),
-        8 => fixed::<8>(centres, x, d2),
-        _ => distances_blocked_impl(centres, x, d2),
-    }
+    let whole = d2.len().is_multiple_of(LANES) && spline.len() == d2.len() && centres.len() == d2.len() * x.len();
+    let best = match x.len() {
+        4 if whole => fixed::<4>(centres, x, spline, d2),
+        6 if whole => fixed::<6>(centres, x, spline, d2),
+        8 if whole => fixed::<8>(centres, x, spline, d2),
+        _ => return None,
+    };
+    let mut lanes = [0.0; 4];
+    // SAFETY: AVX2 is enabled here; the store is of a whole `[f64; 4]`.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), best) };
+    Some(min_of_lanes(lanes))
 }
 
 #[inline(always)]
@@ -413,7 +469,8 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 /// the squared state distances `d_j² = ‖x − c_j‖²` and `inv_two_sigma2 = 1 / (2σ²)`.
 ///
 /// The RBF factor is computed as `exp(−(d_j² − d_min²) / (2σ²))` where `d_min²` is the
-/// smallest `d_j²` among the cells whose spline factor is nonzero: identical after
+/// smallest `d_j²` among the cells whose spline factor is nonzero (`d_min`, as [`nearest`]
+/// or [`distances_blocked`] gives it): identical after
 /// normalisation, and the nearest such cell gets the factor exactly 1, so the sum cannot
 /// underflow merely because the state is far from every centre. (Cells with `f_j = 0`
 /// contribute 0 whatever their distance; their exponent is clamped at 0 so it stays finite.)
@@ -430,6 +487,7 @@ pub(crate) fn normalise_spline(spline: &[f64], out: &mut [f64]) {
 pub(crate) fn normalise_cram(
     spline: &[f64],
     d2: &mut [f64],
+    d_min: f64,
     inv_two_sigma2: f64,
     factors: &mut [f64],
     basis: &mut [f64],
@@ -438,9 +496,9 @@ pub(crate) fn normalise_cram(
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { normalise_cram_avx2(spline, d2, inv_two_sigma2, factors, basis) };
+        return unsafe { normalise_cram_avx2(spline, d2, d_min, inv_two_sigma2, factors, basis) };
     }
-    normalise_cram_impl(spline, d2, inv_two_sigma2, factors, basis)
+    normalise_cram_impl(spline, d2, d_min, inv_two_sigma2, factors, basis)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -448,38 +506,23 @@ pub(crate) fn normalise_cram(
 unsafe fn normalise_cram_avx2(
     spline: &[f64],
     d2: &mut [f64],
+    d_min: f64,
     inv_two_sigma2: f64,
     factors: &mut [f64],
     basis: &mut [f64],
 ) {
-    normalise_cram_impl(spline, d2, inv_two_sigma2, factors, basis)
+    normalise_cram_impl(spline, d2, d_min, inv_two_sigma2, factors, basis)
 }
 
 #[inline(always)]
-fn normalise_cram_impl(spline: &[f64], d2: &mut [f64], inv_two_sigma2: f64, factors: &mut [f64], basis: &mut [f64]) {
-    // The minimum in four lanes (vectorizes): a minimum does not depend on the order, a NaN
-    // distance never enters (the comparison is false), and distances are never −0.
-    let mut lanes = [f64::INFINITY; 4];
-    let ((fs, f_rest), (ds, d_rest)) = (spline.as_chunks::<4>(), d2.as_chunks::<4>());
-    for (f, d) in fs.iter().zip(ds) {
-        for k in 0..4 {
-            // A cell with a zero spline factor offers +∞ (`d + ∞`: `d` is never NaN), written
-            // as an add of a selected constant so that it stays branch-free.
-            let cand = d[k] + if f[k] > 0.0 { 0.0 } else { f64::INFINITY };
-            lanes[k] = if cand < lanes[k] { cand } else { lanes[k] };
-        }
-    }
-    for (&f, &d) in f_rest.iter().zip(d_rest) {
-        if f > 0.0 && d < lanes[0] {
-            lanes[0] = d;
-        }
-    }
-    let mut d_min = lanes[0];
-    for &m in &lanes[1..] {
-        if m < d_min {
-            d_min = m;
-        }
-    }
+fn normalise_cram_impl(
+    spline: &[f64],
+    d2: &mut [f64],
+    d_min: f64,
+    inv_two_sigma2: f64,
+    factors: &mut [f64],
+    basis: &mut [f64],
+) {
     if d_min.is_finite() {
         // In two passes, the reduction and then the polynomial: shorter dependency chains,
         // so more layers are in flight at once. `d2` keeps `m`, `factors` the reduced `r`.
@@ -612,8 +655,16 @@ mod tests {
             let mut blocked_centres = vec![f64::NAN; padded(cells.len()) * n];
             gather_centres(&centres, &cells, n, &mut blocked_centres);
             let (mut d2, mut plain) = (vec![0.0; padded(cells.len())], vec![0.0; padded(cells.len())]);
-            distances_blocked(&blocked_centres, &x, &mut d2);
+            // Layer 2 (the largest centre id) has a zero spline factor: it may not be the nearest.
+            let mut spline = vec![0.0; padded(cells.len())];
+            for (j, f) in spline.iter_mut().enumerate().take(cells.len()) {
+                *f = if j == 2 { 0.0 } else { 0.5 };
+            }
+            let d_min = distances_blocked(&blocked_centres, &x, &spline, &mut d2);
             distances_blocked_impl(&blocked_centres, &x, &mut plain);
+            let expected_min = (0..cells.len()).filter(|&j| j != 2).map(|j| plain[j]).fold(f64::INFINITY, f64::min);
+            assert_eq!(d_min.to_bits(), expected_min.to_bits(), "n = {n}: nearest");
+            assert_eq!(nearest(&spline, &plain).to_bits(), expected_min.to_bits(), "n = {n}: nearest");
             for (j, &id) in cells.iter().enumerate() {
                 let expected = squared_distance(&x, &centres[id as usize * n..][..n]);
                 assert_eq!(d2[j].to_bits(), expected.to_bits(), "n = {n}");
@@ -629,7 +680,7 @@ mod tests {
         let spline = [0.5, 0.25, 0.0];
         let d2 = [1e12, 1e12 + 1.0, 0.0];
         let (mut factors, mut out) = ([0.0; 3], [0.0; 3]);
-        normalise_cram(&spline, &mut { d2 }, 1.0 / (2.0 * 0.01), &mut factors, &mut out);
+        normalise_cram(&spline, &mut { d2 }, nearest(&spline, &d2), 1.0 / (2.0 * 0.01), &mut factors, &mut out);
         assert!(out[0] > 0.99 && out[2] == 0.0, "{out:?}");
         assert!((out.iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }
@@ -637,16 +688,23 @@ mod tests {
     #[test]
     fn all_zero_spline_gives_uniform() {
         let (mut factors, mut out) = ([0.0; 4], [0.0; 4]);
-        normalise_cram(&[0.0; 4], &mut [1.0; 4], 1.0, &mut factors, &mut out);
+        normalise_cram(&[0.0; 4], &mut [1.0; 4], nearest(&[0.0; 4], &[1.0; 4]), 1.0, &mut factors, &mut out);
         assert_eq!(out, [0.25; 4]);
         // Padding lanes change nothing, also in the fallbacks.
         let (mut factors, mut padded) = ([0.0; 7], [0.0; 4]);
-        normalise_cram(&[0.0; 7], &mut [1.0; 7], 1.0, &mut factors, &mut padded);
+        normalise_cram(&[0.0; 7], &mut [1.0; 7], f64::INFINITY, 1.0, &mut factors, &mut padded);
         assert_eq!(padded, [0.25; 4]);
         let (spline, d2) = ([0.5, 0.25, 0.125, 0.0, 0.0], [0.3, 1e-3, 0.0, 7.0, 0.0]);
         let (mut plain, mut with_padding) = ([0.0; 3], [0.0; 3]);
-        normalise_cram(&spline[..3], &mut { d2 }[..3], 50.0, &mut [0.0; 3], &mut plain);
-        normalise_cram(&spline, &mut { d2 }, 50.0, &mut [0.0; 5], &mut with_padding);
+        normalise_cram(
+            &spline[..3],
+            &mut { d2 }[..3],
+            nearest(&spline[..3], &d2[..3]),
+            50.0,
+            &mut [0.0; 3],
+            &mut plain,
+        );
+        normalise_cram(&spline, &mut { d2 }, nearest(&spline, &d2), 50.0, &mut [0.0; 5], &mut with_padding);
         assert_eq!(plain.map(f64::to_bits), with_padding.map(f64::to_bits));
     }
 }

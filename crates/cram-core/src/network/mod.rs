@@ -696,20 +696,19 @@ impl Cram {
         // 3. Squared state distances (exactly 0 for entered cells, whose centre is the state),
         //    from the site's copy of the active centres, refreshed when a cell changed or any
         //    centre of the memory moved since it was taken (e.g. at the memory's other site).
+        // 4. Guarded normalisation.
         if rbf {
             let centres = &mut site.cache.centres;
             centres.resize(padded(l) * state.len(), 0.0);
             if !(all_kept && remembered == Some(memory)) {
                 gather_centres(&mem.centres, &site.cells, state.len(), centres);
             }
-            // Padding lanes: the distance to a zero centre; their spline factor is 0.
-            distances_blocked(centres, state, &mut scratch.d2);
-        }
-        // 4. Guarded normalisation.
-        if rbf {
-            // Over the padded layers (zero spline factors there), the shares of the real ones
-            // written to the site.
-            normalise_cram(&positions.spline, &mut scratch.d2, *inv_two_sigma2, &mut scratch.factors, &mut site.basis);
+            // Padding lanes: the distance to a zero centre; their spline factor is 0, so they
+            // are not the nearest either.
+            let d_min = distances_blocked(centres, state, &positions.spline, &mut scratch.d2);
+            // Over the padded layers, the shares of the real ones written to the site.
+            let (spline, d2, factors) = (&positions.spline, &mut scratch.d2, &mut scratch.factors);
+            normalise_cram(spline, d2, d_min, *inv_two_sigma2, factors, &mut site.basis);
         } else if *binary {
             site.basis.fill(1.0 / l as f64);
         } else {

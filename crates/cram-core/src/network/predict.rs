@@ -1,7 +1,7 @@
 //! Read-only evaluation: the output and basis a query would see, without creating cells or
 //! moving centres (for inspection and for predicting with a trained network).
 
-use super::basis::{normalise_cram, normalise_spline, squared_distance};
+use super::basis::{nearest, normalise_cram, normalise_spline, squared_distance};
 use super::{BasisKind, Cram, NetworkError, INDEX_LIMIT, NO_CELL};
 
 /// Active cells (`NO_CELL` where not stored yet) and normalised basis of a read-only query.
@@ -68,7 +68,8 @@ impl Cram {
         let mut basis = vec![0.0; l];
         match c.basis {
             BasisKind::Cram => {
-                normalise_cram(&spline, &mut d2, 1.0 / (2.0 * c.sigma * c.sigma), &mut vec![0.0; l], &mut basis)
+                let d_min = nearest(&spline, &d2);
+                normalise_cram(&spline, &mut d2, d_min, 1.0 / (2.0 * c.sigma * c.sigma), &mut vec![0.0; l], &mut basis)
             }
             BasisKind::Cmac => normalise_spline(&spline, &mut basis),
             BasisKind::Binary => basis.fill(1.0 / l as f64),
