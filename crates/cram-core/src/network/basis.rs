@@ -399,7 +399,8 @@ const INV_FACTORIAL: [f64; 13] = [
 /// In two halves, [`exp_neg_reduce`] and [`exp_neg_finish`], which [`normalise_cram`] runs as
 /// two passes over the layers (the whole chain in one loop is too long for the out-of-order
 /// window to overlap many layers); composed here for the tests.
-#[cfg(test)]
+#[cfg_attr(not(test), allow(dead_code))]
+#[inline(always)]
 fn exp_neg(a: f64) -> f64 {
     let (r, m) = exp_neg_reduce(a);
     exp_neg_finish(r, m)

@@ -13,7 +13,7 @@ pub use experiment::{
     AnyLearner, ArmConfig, ControllerConfig, ElasticController, ExperimentConfig, ExperimentError, ExperimentSet,
     RigidController,
 };
-pub use learner::{run_trial, Learner};
+pub use learner::{run_trial, trial_steps, Learner};
 pub use log::TrialLog;
 pub use metrics::{TrialMetrics, TrialStatus};
 
