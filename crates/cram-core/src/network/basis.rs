@@ -61,7 +61,7 @@ pub(crate) fn positions(
     previous: &[f64],
     floors: &mut [f64],
     spline: &mut [f64],
-    moved: &mut [f64],
+    moved: &mut [u64],
 ) {
     #[cfg(target_arch = "x86_64")]
     if avx2() {
@@ -89,7 +89,7 @@ unsafe fn positions_avx2(
     previous: &[f64],
     floors: &mut [f64],
     spline: &mut [f64],
-    moved: &mut [f64],
+    moved: &mut [u64],
 ) {
     // With AVX (so SSE4.1) `floor` is one rounding instruction; both floors are exact.
     positions_impl::<true>(scaled, offsets, previous, floors, spline, moved)
@@ -104,7 +104,7 @@ fn positions_impl<const HW_FLOOR: bool>(
     previous: &[f64],
     floors: &mut [f64],
     spline: &mut [f64],
-    moved: &mut [f64],
+    moved: &mut [u64],
 ) {
     let block = scaled.len() * LANES;
     let blocks = offsets
@@ -113,7 +113,7 @@ fn positions_impl<const HW_FLOOR: bool>(
         .zip(floors.chunks_exact_mut(block))
         .zip(spline.chunks_exact_mut(LANES).zip(moved.chunks_exact_mut(LANES)));
     for (((off, prev), fl), (spline, moved)) in blocks {
-        let (mut f, mut m) = ([1.0; LANES], [0.0; LANES]);
+        let (mut f, mut m) = ([1.0; LANES], [0; LANES]);
         let inputs = off.chunks_exact(LANES).zip(prev.chunks_exact(LANES)).zip(fl.chunks_exact_mut(LANES));
         for (((off, prev), fl), &sc) in inputs.zip(scaled) {
             for k in 0..LANES {
@@ -123,7 +123,7 @@ fn positions_impl<const HW_FLOOR: bool>(
                 let g = h * (1.0 - h);
                 fl[k] = kf;
                 f[k] *= g * g;
-                m[k] += (kf - prev[k]).abs();
+                m[k] |= kf.to_bits() ^ prev[k].to_bits();
             }
         }
         spline.copy_from_slice(&f);
@@ -131,10 +131,12 @@ fn positions_impl<const HW_FLOOR: bool>(
     }
 }
 
-/// `changed[j] = Σ_i |k_{j,i} − previous_{j,i}|` per layer (blocked layout as in
-/// [`positions`]): exactly 0 if and only if layer `j`'s cell coordinates equal `previous`
-/// (integers, so no cancellation).
-pub(crate) fn changed(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64]) {
+/// `changed[j]`, the OR over the inputs `i` of `bits(k_{j,i}) XOR bits(previous_{j,i})` per layer
+/// (blocked layout as in [`positions`]): 0 if and only if layer `j`'s cell coordinates equal
+/// `previous`. Bitwise and numeric equality agree here: a coordinate is `floor(s)` with
+/// `s = index / size + offset` and an offset `>= +0`, so `s` and its floor are never −0.
+/// (Bit operations, not `Σ |k − previous|`: they leave the floating-point ports free.)
+pub(crate) fn changed(d: usize, floors: &[f64], previous: &[f64], changed: &mut [u64]) {
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
@@ -145,19 +147,19 @@ pub(crate) fn changed(d: usize, floors: &[f64], previous: &[f64], changed: &mut 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn changed_avx2(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64]) {
+unsafe fn changed_avx2(d: usize, floors: &[f64], previous: &[f64], changed: &mut [u64]) {
     changed_impl(d, floors, previous, changed)
 }
 
 #[inline(always)]
-fn changed_impl(d: usize, floors: &[f64], previous: &[f64], changed: &mut [f64]) {
+fn changed_impl(d: usize, floors: &[f64], previous: &[f64], changed: &mut [u64]) {
     let block = d * LANES;
     let blocks = floors.chunks_exact(block).zip(previous.chunks_exact(block)).zip(changed.chunks_exact_mut(LANES));
     for ((fl, prev), changed) in blocks {
-        let mut c = [0.0; LANES];
+        let mut c = [0; LANES];
         for (fl, prev) in fl.chunks_exact(LANES).zip(prev.chunks_exact(LANES)) {
             for k in 0..LANES {
-                c[k] += (fl[k] - prev[k]).abs();
+                c[k] |= fl[k].to_bits() ^ prev[k].to_bits();
             }
         }
         changed.copy_from_slice(&c);
@@ -594,16 +596,38 @@ mod tests {
         let scaled = [0.25, -3.5, 1e6 + 0.75, -0.0, 7.999_999_999_999_999, -1e-300];
         let offsets: Vec<f64> = (0..8 * scaled.len()).map(|k| (k % 8) as f64 / 8.0).collect();
         let previous: Vec<f64> = offsets.iter().map(|o| (o * 8.0).floor() - 1.0).collect();
-        let (mut fa, mut sa, mut ma) = (vec![0.0; offsets.len()], vec![0.0; 8], vec![0.0; 8]);
+        let (mut fa, mut sa, mut ma) = (vec![0.0; offsets.len()], vec![0.0; 8], vec![0; 8]);
         let (mut fb, mut sb, mut mb) = (fa.clone(), sa.clone(), ma.clone());
         positions_impl::<true>(&scaled, &offsets, &previous, &mut fa, &mut sa, &mut ma);
         positions_impl::<false>(&scaled, &offsets, &previous, &mut fb, &mut sb, &mut mb);
         // `moved` is what `changed` computes from the floors.
-        let mut mc = vec![0.0; 8];
+        let mut mc = vec![0; 8];
         changed(scaled.len(), &fa, &previous, &mut mc);
         assert_eq!(ma, mc);
         assert_eq!(mb, mc);
-        assert!(mc.iter().any(|&m| m > 0.0));
+        // Zero exactly for the layers whose coordinates all equal the previous ones.
+        for (j, &m) in mc.iter().enumerate() {
+            let same =
+                (0..scaled.len()).all(|i| fa[blocked(j, i, scaled.len())] == previous[blocked(j, i, scaled.len())]);
+            assert_eq!(m == 0, same, "layer {j}");
+        }
+        assert!(mc.iter().all(|&m| m != 0));
+        // Against the floors themselves, two layers moved by one cell in one input each.
+        let mut previous = fa.clone();
+        previous[blocked(1, 3, scaled.len())] += 1.0;
+        previous[blocked(5, 0, scaled.len())] -= 1.0;
+        for hw in [true, false] {
+            let (mut floors, mut spline, mut moved) = (vec![0.0; offsets.len()], vec![0.0; 8], vec![7; 8]);
+            if hw {
+                positions_impl::<true>(&scaled, &offsets, &previous, &mut floors, &mut spline, &mut moved);
+            } else {
+                positions_impl::<false>(&scaled, &offsets, &previous, &mut floors, &mut spline, &mut moved);
+            }
+            let moved_layers: Vec<usize> = (0..8).filter(|&j| moved[j] != 0).collect();
+            assert_eq!(moved_layers, [1, 5], "hardware floor: {hw}");
+            changed(scaled.len(), &floors, &previous, &mut mc);
+            assert_eq!(moved, mc);
+        }
         assert_eq!(
             fa.iter().map(|f| f.to_bits()).collect::<Vec<_>>(),
             fb.iter().map(|f| f.to_bits()).collect::<Vec<_>>()

@@ -262,7 +262,7 @@ struct Scratch {
     /// Integer coordinates of the current layer's cell.
     coords: Vec<i64>,
     /// Per layer, 0 if the cell coordinates equal the site's previous ones.
-    changed: Vec<f64>,
+    changed: Vec<u64>,
     /// Squared state distance per layer (padded layers: finite or +∞, never NaN, and times a
     /// zero spline factor in the basis); the normalisation's scratch after it.
     d2: Vec<f64>,
@@ -292,7 +292,7 @@ pub struct Positions {
     generation: u64,
     /// Per layer (padded), 0 if its cell coordinates equal those of the previous generation;
     /// meaningful if `moved_valid`.
-    moved: Vec<f64>,
+    moved: Vec<u64>,
     /// Whether the previous call succeeded too, with the same geometry, so `moved` holds.
     moved_valid: bool,
     /// The floors of the previous generation.
@@ -386,7 +386,7 @@ impl Positions {
         let lp = padded(config.layers);
         Self {
             id: fresh_id(),
-            moved: vec![0.0; lp],
+            moved: vec![0; lp],
             previous_floors: vec![0.0; lp * config.index_dim],
             layers: config.layers,
             offset_scheme: config.offsets,
@@ -464,7 +464,7 @@ impl Cram {
         let scratch = Scratch {
             own: Positions::for_config(&config),
             coords: vec![0; d],
-            changed: vec![0.0; lp],
+            changed: vec![0; lp],
             d2: vec![0.0; lp],
             factors: vec![0.0; lp],
             alpha: vec![0.0; config.outputs],
@@ -586,7 +586,7 @@ impl Cram {
             positions.floors.resize(lp * d, 0.0);
             positions.previous_floors.resize(lp * d, 0.0);
             positions.spline.resize(lp, 0.0);
-            positions.moved.resize(lp, 0.0);
+            positions.moved.resize(lp, 0);
             // Another geometry: no site evaluated before may take these for the next generation.
             positions.id = fresh_id();
         }
@@ -667,8 +667,8 @@ impl Cram {
         // until this evaluation succeeds.
         let remembered = site.cache.memory.take();
         let same_memory = remembered.is_some_and(|(token, _)| token == mem.token());
-        // `changed` is a sum of absolute differences: +0.0 (all bits clear) exactly when equal.
-        let unchanged = changed_layers[..l].iter().fold(0, |bits, c| bits | c.to_bits()) == 0;
+        // `changed` is 0 exactly when the coordinates are equal.
+        let unchanged = changed_layers[..l].iter().fold(0, |bits, &c| bits | c) == 0;
         let all_kept = same_memory && unchanged;
         // 2. The active cell of each layer: the site's previous one if its coordinates are
         //    unchanged (the common case, decided for all layers at once above), else looked up
@@ -677,7 +677,7 @@ impl Cram {
             for (j, ((cell, &previous), &changed)) in
                 site.cells.iter_mut().zip(&site.previous).zip(changed_layers).enumerate()
             {
-                if changed == 0.0 && mem.is_in_layer(previous, j) {
+                if changed == 0 && mem.is_in_layer(previous, j) {
                     *cell = previous;
                     continue;
                 }
