@@ -389,20 +389,9 @@ const INV_FACTORIAL: [f64; 13] = [
     1.0 / 479_001_600.0,
 ];
 
-/// `exp(−a)` for `a >= 0` (including `+∞`), in plain `f64` arithmetic so that it vectorizes and
-/// gives the same bits on every platform (the RBF factor must not depend on the C library, or
-/// saved networks would not reproduce their outputs across machines).
-///
-/// `−a = n ln 2 + r` with `n = round(−a / ln 2)`, `|r| <= ln 2 / 2`; `e^r` by its Taylor
-/// polynomial of degree 12 (truncation error < 2e−16 relative; Estrin's scheme) and `2^n`
-/// built from its exponent bits. Relative error within a few ulp of `exp` (tested `< 1e−15`);
-/// results below `exp(−708)` are flushed to 0.
-///
-/// In two halves, [`exp_neg_reduce`] and [`exp_neg_finish`], which [`normalise_cram`] runs as
-/// two passes over the layers (the whole chain in one loop is too long for the out-of-order
-/// window to overlap many layers); composed here for the tests.
-#[cfg_attr(not(test), allow(dead_code))]
-#[inline(always)]
+/// `exp(−a)` for `a >= 0` (including `+∞`): [`exp_neg_reduce`] then [`exp_neg_finish`], which
+/// [`normalise_cram`] runs as two passes over the layers. Composed for the tests.
+#[cfg(test)]
 fn exp_neg(a: f64) -> f64 {
     let (r, m) = exp_neg_reduce(a);
     exp_neg_finish(r, m)
@@ -412,8 +401,18 @@ fn exp_neg(a: f64) -> f64 {
 /// `+0.0`.
 const FLUSHED: f64 = ROUND - 1023.0;
 
-/// The first half of [`exp_neg`]: the reduced argument `r` and `m = n + ROUND` (whose low bits
-/// hold `n`; [`FLUSHED`] where the result is 0).
+/// The first half of the RBF factor's `exp(−a)` for `a >= 0` (including `+∞`): the reduced
+/// argument `r` and `m = n + ROUND` (whose low bits hold `n`; [`FLUSHED`] where the result
+/// is 0).
+///
+/// The exponential is plain `f64` arithmetic, so that it vectorizes and gives the same bits on
+/// every platform (the RBF factor must not depend on the C library, or saved networks would
+/// not reproduce their outputs across machines): `−a = n ln 2 + r` with
+/// `n = round(−a / ln 2)`, `|r| <= ln 2 / 2`; `e^r` by its Taylor polynomial of degree 12
+/// (truncation error < 2e−16 relative; Estrin's scheme) and `2^n` built from its exponent bits
+/// ([`exp_neg_finish`]). Relative error within a few ulp of `exp` (tested `< 1e−15`); results
+/// below `exp(−708)` are flushed to 0. It is split in two because the whole chain in one loop
+/// is too long for the out-of-order window to overlap many layers.
 #[inline(always)]
 fn exp_neg_reduce(a: f64) -> (f64, f64) {
     let x = -a.min(EXP_CUTOFF);
@@ -423,8 +422,8 @@ fn exp_neg_reduce(a: f64) -> (f64, f64) {
     (r, if a > EXP_CUTOFF { FLUSHED } else { m })
 }
 
-/// The second half of [`exp_neg`]: `e^r · 2^n`, the scale built from the exponent bits (`+0.0`
-/// for [`FLUSHED`], so the product is exactly 0, `r` being finite).
+/// The second half of the exponential ([`exp_neg_reduce`]): `e^r · 2^n`, the scale built from
+/// the exponent bits (`+0.0` for [`FLUSHED`], so the product is exactly 0, `r` being finite).
 #[inline(always)]
 fn exp_neg_finish(r: f64, m: f64) -> f64 {
     // Estrin's scheme: a dependency depth of 5 multiply-adds instead of Horner's 12.
