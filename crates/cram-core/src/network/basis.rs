@@ -181,6 +181,13 @@ pub(crate) fn sum(v: &[f64]) -> f64 {
     for (a, &x) in acc.iter_mut().zip(chunks.remainder()) {
         *a += x;
     }
+    sum_of_partials(acc)
+}
+
+/// The total of [`sum`]'s four partial sums, in its order; also for loops that accumulate the
+/// same partial sums on the way (element `i` into partial sum `i mod 4`).
+#[inline(always)]
+pub(crate) fn sum_of_partials(acc: [f64; 4]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
@@ -545,7 +552,7 @@ fn normalise_cram_impl(
             *o = f * exp_neg_finish(*o, m);
             *a += *o;
         }
-        let total = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+        let total = sum_of_partials(acc);
         debug_assert_eq!(total.to_bits(), sum(factors).to_bits());
         if total.is_normal() {
             let inv = 1.0 / total;

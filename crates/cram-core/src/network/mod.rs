@@ -693,10 +693,10 @@ impl Cram {
             }
         }
         let memory = (mem.token(), mem.centre_moves());
-        // 3. Squared state distances (exactly 0 for entered cells, whose centre is the state),
-        //    from the site's copy of the active centres, refreshed when a cell changed or any
-        //    centre of the memory moved since it was taken (e.g. at the memory's other site).
-        // 4. Guarded normalisation.
+        // 3–4. Squared state distances (exactly 0 for entered cells, whose centre is the
+        //    state) and the nearest active one, from the site's copy of the active centres,
+        //    refreshed when a cell changed or any centre of the memory moved since it was taken
+        //    (e.g. at the memory's other site); then the guarded normalisation.
         if rbf {
             let centres = &mut site.cache.centres;
             centres.resize(padded(l) * state.len(), 0.0);
