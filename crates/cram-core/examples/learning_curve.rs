@@ -1,6 +1,8 @@
 //! Print the learning curve of the paper's experiment for one controller.
 //!
 //! `cargo run --release --example learning_curve -- E 100` (schemes A–E, `model_based`, `pd`).
+//! A third argument `bits` prints every trial's metrics at full precision instead (shortest
+//! round-trip form), to check that a change keeps every bit of the results.
 
 use cram_core::controller::{ModelBasedElasticConfig, MotorPdConfig, Scheme};
 use cram_core::trial::{ControllerConfig, ExperimentConfig};
@@ -9,6 +11,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let which = args.get(1).map_or("E", String::as_str);
     let trials: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
+    let bits = args.get(3).is_some_and(|s| s == "bits");
     let config = match which {
         "model_based" => ExperimentConfig::with_controller(
             "model-based",
@@ -21,6 +24,19 @@ fn main() {
     let start = std::time::Instant::now();
     for k in 1..=trials {
         let m = learner.run_trial(None);
+        if bits {
+            let values = [
+                m.rms_tip_error,
+                m.peak_tip_error,
+                m.rms_tip_velocity_error,
+                m.residual_vibration,
+                m.rms_torque,
+                m.rms_torque_increment,
+                m.weight_norm,
+            ];
+            println!("{which} {k} {values:?} {}", m.stored_cells);
+            continue;
+        }
         if k <= 10 || k % 10 == 0 || k == trials {
             println!(
                 "{which} trial {k:4}: rms {:.3e} m  peak {:.3e} m  vel {:.3e} m/s  vib {:.3e}  torque {:.3} inc {:.3e}  cells {}  |w| {:.3}  {}",
