@@ -42,6 +42,22 @@ fn resumed_learners_match_uninterrupted_ones() {
 }
 
 #[test]
+fn networks_of_different_index_geometry_share_nothing_and_resume() {
+    use cram_core::controller::NeuroadaptiveElasticConfig;
+    use cram_core::trial::TrialStatus;
+    // Γ2 with other cell sizes, Γ3 with other layers: neither may take Γ1's positions (which
+    // would fail the evaluation), before and after a reload.
+    let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+    c.networks[1].cell_rate *= 1.5;
+    c.networks[2].layers = 17;
+    let config = ExperimentConfig::with_controller("mixed", ControllerConfig::Neuroadaptive(c));
+    let mut learner = config.build().unwrap();
+    let m = learner.run_trial(None);
+    assert_eq!(m.status, TrialStatus::Completed, "{:?}", m.status);
+    resume_matches(config);
+}
+
+#[test]
 fn damaged_checkpoints_are_named() {
     let config = ExperimentConfig::scheme(Scheme::E);
     let mut learner = config.build().unwrap();
