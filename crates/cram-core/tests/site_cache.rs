@@ -1,11 +1,9 @@
 //! A site's copy of its active centres (issue 6): an evaluation whose cells are all kept reads
 //! the centres from the site, not the memory. These tests pin that the copy is never stale:
 //! centres moved by another site of the same memory, a failed evaluation, a clone of the
-//! network and a reloaded site all give bitwise the evaluation that reads the memory. The
-//! sum of the active weights that a two-output `output` leaves for the next `update` is pinned
-//! the same way.
+//! network and a reloaded site all give bitwise the evaluation that reads the memory.
 
-use cram_core::network::{Cram, CramConfig, LeakTarget, NetworkError, Site};
+use cram_core::network::{Cram, CramConfig, NetworkError};
 
 fn config(state_dim: usize) -> CramConfig {
     CramConfig::new(6, state_dim, 2, vec![3.0, 3.0, 0.2, 0.2, 1.0, 1.0])
@@ -127,50 +125,4 @@ fn a_site_of_another_network_panics_rather_than_reads_out_of_range() {
         small.update(&site, &[1.0, 1.0], 0.1, cram_core::network::LeakTarget::ActiveMean, 1e-3);
     }));
     assert!(update.is_err(), "update with a foreign site must panic");
-}
-
-/// Every stored weight's bits.
-fn all_weight_bits(net: &Cram) -> Vec<u64> {
-    (0..net.stored_cells() as u32).flat_map(|id| bits(net.cell_weights(id))).collect()
-}
-
-#[test]
-fn the_weight_sum_left_by_output_is_never_stale() {
-    // The controller's order: output at both sites of one memory, then update both. The second
-    // update follows a write of weights it shares, so it must not take the sum its output left.
-    // A step in five evaluates `desired` again after its output (other cells), which must
-    // forget that output's sum too. The reference network never calls `output` before an
-    // update, so it always takes the sum itself.
-    let mut net = Cram::new(config(8)).unwrap();
-    let mut reference = net.clone();
-    let (mut desired, mut actual) = (net.new_site(), net.new_site());
-    let (mut ref_desired, mut ref_actual): (Site, Site) = (desired.clone(), actual.clone());
-    let mut out = [0.0; 2];
-    let mut shared_steps = 0;
-    for n in 0..3000 {
-        let (v, x) = sample(n);
-        let wobble = 0.1 * (n as f64 * 0.37).sin();
-        let va = [v[0], v[1], v[2], v[3], v[4] + wobble, v[5] - wobble];
-        net.evaluate(&mut desired, &v, &x).unwrap();
-        net.output(&desired, &mut out);
-        let g = [out[0] * 1e-2 + 1.0, 0.5 - out[1] * 1e-2];
-        net.evaluate(&mut actual, &va, &x).unwrap();
-        net.output(&actual, &mut out);
-        reference.evaluate(&mut ref_desired, &v, &x).unwrap();
-        reference.evaluate(&mut ref_actual, &va, &x).unwrap();
-        if n % 5 == 4 {
-            let (v2, x2) = sample(n + 700);
-            net.evaluate(&mut desired, &v2, &x2).unwrap();
-            reference.evaluate(&mut ref_desired, &v2, &x2).unwrap();
-        }
-        if desired.cells().iter().any(|c| actual.cells().contains(c)) {
-            shared_steps += 1;
-        }
-        for (network, d, a) in [(&mut net, &desired, &actual), (&mut reference, &ref_desired, &ref_actual)] {
-            network.update(d, &g, 0.3, LeakTarget::ActiveMean, 1e-2);
-            network.update(a, &[g[1], g[0]], 0.3, LeakTarget::ActiveMean, 1e-2);
-        }
-        assert_eq!(all_weight_bits(&net), all_weight_bits(&reference), "step {n}");
-    }
-    assert!(shared_steps > 1000, "only {shared_steps} steps where the two sites share cells");
 }

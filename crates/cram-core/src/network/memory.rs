@@ -76,9 +76,6 @@ pub(crate) struct Memory {
     /// Centre moves so far (cells are only ever added, and only a move changes a stored
     /// centre), so that a site's copy of its active centres is known to be current.
     centre_moves: u64,
-    /// Mutable borrows of the weights so far (every change of a stored weight takes one), so
-    /// that a sum of weights taken at some count is known to be current while it holds.
-    weight_writes: u64,
     index_dim: usize,
     state_dim: usize,
     outputs: usize,
@@ -96,7 +93,6 @@ impl Clone for Memory {
         Self {
             token: super::fresh_id(),
             centre_moves: self.centre_moves,
-            weight_writes: self.weight_writes,
             index_dim: self.index_dim,
             state_dim: self.state_dim,
             outputs: self.outputs,
@@ -130,7 +126,6 @@ impl Memory {
         Self {
             token: super::fresh_id(),
             centre_moves: 0,
-            weight_writes: 0,
             index_dim,
             state_dim,
             outputs,
@@ -186,19 +181,16 @@ impl Memory {
         self.weights.as_chunks::<O>().0
     }
 
-    /// All weights as one `[f64; O]` per cell, mutable (`O` must be `outputs`; counts as a
-    /// weight write).
+    /// All weights as one `[f64; O]` per cell, mutable (`O` must be `outputs`).
     #[inline]
     pub(crate) fn weights_n_mut<const O: usize>(&mut self) -> &mut [[f64; O]] {
         debug_assert_eq!(O, self.outputs);
-        self.weight_writes += 1;
         self.weights.as_chunks_mut::<O>().0
     }
 
-    /// Weights of cell `id`, mutable (counts as a weight write).
+    /// Weights of cell `id`, mutable.
     #[inline]
     pub(crate) fn weights_mut(&mut self, id: u32) -> &mut [f64] {
-        self.weight_writes += 1;
         let o = self.outputs;
         &mut self.weights[id as usize * o..][..o]
     }
@@ -214,13 +206,6 @@ impl Memory {
     #[inline]
     pub(crate) fn token(&self) -> u64 {
         self.token
-    }
-
-    /// Weight writes so far: no stored weight differs from what it was when this last had the
-    /// same value.
-    #[inline]
-    pub(crate) fn weight_writes(&self) -> u64 {
-        self.weight_writes
     }
 
     /// Centre moves so far: a stored centre differs from what it was when this last had the

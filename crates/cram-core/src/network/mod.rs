@@ -200,8 +200,6 @@ struct SiteCache {
     memory: Option<(u64, u64)>,
     /// Centre component `k` of layer `j`'s cell at `blocked(j, k, state_dim)`, layers padded.
     centres: Vec<f64>,
-    /// The sum of the active weights per output, left by the last two-output `output`.
-    active_sum: weights::ActiveSum,
 }
 
 impl PartialEq for SiteCache {
@@ -652,7 +650,6 @@ impl Cram {
         let binary = &(self.config.basis == BasisKind::Binary);
         let Self { inv_two_sigma2, rbf, mem, scratch, .. } = self;
         site.valid = false;
-        site.cache.active_sum.clear();
         let rbf = *rbf;
         // Which layers' coordinates differ from the site's previous cells: known from the
         // positions if the site was last evaluated at their previous generation (then the

@@ -2,56 +2,7 @@
 //! cells. Every path sums in the order of [`split_sum`] and updates with the same operations,
 //! so the general, the fixed-size and the AVX2 paths give the same bits.
 
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use super::{LeakTarget, Memory, Site};
-
-/// The sum over a site's active cells of their two weights, as the two-output update's leak
-/// target sums them (the order of [`split_sum`]), taken by [`output_2`] on the way, with the
-/// memory's `(token, weight writes)` at the time. While those still hold (no weight of the
-/// memory was written since, and the site was not evaluated again, which clears it), the
-/// update takes its target from here instead of a pass of its own: the same bits, one
-/// dependent chain of adds fewer. Atomics only so that a `&Site` can hold it and stay `Sync`
-/// (plain moves on x86-64); all writers of a stamp write the same values.
-#[derive(Debug, Default)]
-pub(super) struct ActiveSum {
-    /// Memory token (0: none; tokens start at 1).
-    token: AtomicU64,
-    /// The memory's weight writes when taken.
-    writes: AtomicU64,
-    /// The bits of the two sums.
-    sum: [AtomicU64; 2],
-}
-
-impl Clone for ActiveSum {
-    fn clone(&self) -> Self {
-        let load = |a: &AtomicU64| AtomicU64::new(a.load(Ordering::Relaxed));
-        Self { token: load(&self.token), writes: load(&self.writes), sum: [load(&self.sum[0]), load(&self.sum[1])] }
-    }
-}
-
-impl ActiveSum {
-    /// Forget the sum (the site's cells are about to change).
-    pub(super) fn clear(&mut self) {
-        *self.token.get_mut() = 0;
-    }
-
-    fn store(&self, mem: &Memory, sum: [f64; 2]) {
-        self.sum[0].store(sum[0].to_bits(), Ordering::Relaxed);
-        self.sum[1].store(sum[1].to_bits(), Ordering::Relaxed);
-        self.token.store(mem.token(), Ordering::Relaxed);
-        self.writes.store(mem.weight_writes(), Ordering::Release);
-    }
-
-    /// The sum, if it was taken on `mem` with its weights as they are now.
-    fn current(&self, mem: &Memory) -> Option<[f64; 2]> {
-        let writes = self.writes.load(Ordering::Acquire);
-        let current = self.token.load(Ordering::Relaxed) == mem.token() && writes == mem.weight_writes();
-        current.then(|| {
-            [f64::from_bits(self.sum[0].load(Ordering::Relaxed)), f64::from_bits(self.sum[1].load(Ordering::Relaxed))]
-        })
-    }
-}
 
 pub(super) fn output_into(mem: &Memory, site: &Site, out: &mut [f64]) {
     if !site.valid {
@@ -127,10 +78,10 @@ pub(super) fn update_cells(
     }
     let mean = leak != 0.0 && target == LeakTarget::ActiveMean;
     match gradient.len() {
-        1 => update_n::<1>(mem, site, gradient, leak, mean, None, dt),
+        1 => update_n::<1>(mem, site, gradient, leak, mean, dt),
         2 => update_2(mem, site, gradient, leak, mean, dt),
-        3 => update_n::<3>(mem, site, gradient, leak, mean, None, dt),
-        4 => update_n::<4>(mem, site, gradient, leak, mean, None, dt),
+        3 => update_n::<3>(mem, site, gradient, leak, mean, dt),
+        4 => update_n::<4>(mem, site, gradient, leak, mean, dt),
         _ => {
             let inv = 1.0 / site.cells.len() as f64;
             for (k, a) in alpha.iter_mut().enumerate() {
@@ -152,23 +103,10 @@ pub(super) fn update_cells(
 /// order as the general path, so the same bits). Branch-free per weight, so a cell's `O`
 /// weights update as one packed vector.
 #[inline(always)]
-fn update_n<const O: usize>(
-    mem: &mut Memory,
-    site: &Site,
-    gradient: &[f64],
-    leak: f64,
-    mean: bool,
-    known_sum: Option<[f64; O]>,
-    dt: f64,
-) {
+fn update_n<const O: usize>(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
     let g: &[f64; O] = gradient.try_into().expect("O outputs");
     let mut alpha = [0.0; O];
-    if let (true, Some(sum)) = (mean, known_sum) {
-        let inv = 1.0 / site.cells.len() as f64;
-        for k in 0..O {
-            alpha[k] = sum[k] * inv;
-        }
-    } else if mean {
+    if mean {
         let weights = mem.weights_n::<O>();
         let (mut even, mut odd) = ([0.0; O], [0.0; O]);
         let mut c = site.cells.chunks_exact(2);
@@ -209,29 +147,24 @@ fn update_n<const O: usize>(
     }
 }
 
-/// [`output_n`] for two outputs (the controllers of a two-link arm), with an AVX2 path that
-/// also leaves the leak target's sum in the site's [`ActiveSum`] (the same weights, loaded once).
+/// [`output_n`] for two outputs (the controllers of a two-link arm), with an AVX2 path.
 fn output_2(mem: &Memory, site: &Site, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if super::basis::avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        let sum = unsafe { avx2::output_2(mem, site, out) };
-        site.cache.active_sum.store(mem, sum);
-        return;
+        return unsafe { avx2::output_2(mem, site, out) };
     }
     output_n::<2>(mem, site, out)
 }
 
-/// [`update_n`] for two outputs, with an AVX2 path; the leak target from the site's
-/// [`ActiveSum`] while that is current.
+/// [`update_n`] for two outputs, with an AVX2 path.
 fn update_2(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
-    let known_sum = if mean { site.cache.active_sum.current(mem) } else { None };
     #[cfg(target_arch = "x86_64")]
     if super::basis::avx2() {
         // SAFETY: the CPU supports AVX2 (checked at run time).
-        return unsafe { avx2::update_2(mem, site, gradient, leak, mean, known_sum, dt) };
+        return unsafe { avx2::update_2(mem, site, gradient, leak, mean, dt) };
     }
-    update_n::<2>(mem, site, gradient, leak, mean, known_sum, dt)
+    update_n::<2>(mem, site, gradient, leak, mean, dt)
 }
 
 /// Two-output kernels over pairs of layers: the even layer's two weights in the low half of a
@@ -277,82 +210,61 @@ mod avx2 {
         unsafe { _mm256_permute4x64_pd(_mm256_castpd128_pd256(_mm_loadu_pd(b.as_ptr())), 0b01_01_00_00) }
     }
 
-    /// `Σ_j w_j` in the order of `split_sum` (the even and odd partial sums) and, with `basis`,
-    /// `Σ_j F̄_j w_j` alongside in the same order, from the same loads: `(weighted, plain)`.
+    /// `Σ_j F̄_j w_j` (`basis = None`: `Σ_j w_j`) in the order of `split_sum`: the even and odd
+    /// partial sums.
     #[inline(always)]
-    unsafe fn sums(mem: &Memory, site: &Site, basis: Option<&[f64]>) -> [(__m128d, __m128d); 2] {
+    unsafe fn sums(mem: &Memory, site: &Site, basis: Option<&[f64]>) -> (__m128d, __m128d) {
         let (weights, cells) = (mem.weights_n::<2>(), &site.cells[..]);
         assert_in_range(mem.token(), weights, site);
         let w = weights.as_ptr();
-        let halves = |acc: __m256d| (_mm256_castpd256_pd128(acc), _mm256_extractf128_pd(acc, 1));
         // SAFETY (all intrinsics and pointers): AVX2 is enabled by the callers; every cell id
         // is in range of `weights` (asserted above).
         unsafe {
-            let (mut weighted, mut plain) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            let mut acc = _mm256_setzero_pd();
             let (cell_pairs, last) = cells.as_chunks::<2>();
             match basis {
                 Some(basis) => {
                     for (c, b) in cell_pairs.iter().zip(basis.as_chunks::<2>().0) {
                         let pair = pair(w.add(c[0] as usize), w.add(c[1] as usize));
-                        weighted = _mm256_add_pd(weighted, _mm256_mul_pd(spread(b), pair));
-                        plain = _mm256_add_pd(plain, pair);
+                        acc = _mm256_add_pd(acc, _mm256_mul_pd(spread(b), pair));
                     }
                 }
                 None => {
                     for c in cell_pairs {
-                        plain = _mm256_add_pd(plain, pair(w.add(c[0] as usize), w.add(c[1] as usize)));
+                        acc = _mm256_add_pd(acc, pair(w.add(c[0] as usize), w.add(c[1] as usize)));
                     }
                 }
             }
-            let ((mut even, odd), (mut plain_even, plain_odd)) = (halves(weighted), halves(plain));
+            let (mut even, odd) = (_mm256_castpd256_pd128(acc), _mm256_extractf128_pd(acc, 1));
             if let &[c] = last {
                 let wc = _mm_loadu_pd(w.add(c as usize).cast());
-                if let Some(b) = basis {
-                    even = _mm_add_pd(even, _mm_mul_pd(_mm_set1_pd(b[cells.len() - 1]), wc));
-                }
-                plain_even = _mm_add_pd(plain_even, wc);
+                even = match basis {
+                    Some(b) => _mm_add_pd(even, _mm_mul_pd(_mm_set1_pd(b[cells.len() - 1]), wc)),
+                    None => _mm_add_pd(even, wc),
+                };
             }
-            [(even, odd), (plain_even, plain_odd)]
+            (even, odd)
         }
     }
 
-    /// The output into `out`, and the leak target's sum `Σ_j w_j` (for [`super::ActiveSum`]).
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn output_2(mem: &Memory, site: &Site, out: &mut [f64]) -> [f64; 2] {
-        // SAFETY: AVX2 is enabled here; the stores are of two elements (checked by the slice
-        // and the array).
+    pub(super) unsafe fn output_2(mem: &Memory, site: &Site, out: &mut [f64]) {
+        // SAFETY: AVX2 is enabled here; the store is of two elements (checked by the slice).
         unsafe {
-            let [(even, odd), (plain_even, plain_odd)] = sums(mem, site, Some(&site.basis));
+            let (even, odd) = sums(mem, site, Some(&site.basis));
             _mm_storeu_pd(out[..2].as_mut_ptr(), _mm_add_pd(even, odd));
-            let mut sum = [0.0; 2];
-            _mm_storeu_pd(sum.as_mut_ptr(), _mm_add_pd(plain_even, plain_odd));
-            sum
         }
     }
 
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn update_2(
-        mem: &mut Memory,
-        site: &Site,
-        gradient: &[f64],
-        leak: f64,
-        mean: bool,
-        known_sum: Option<[f64; 2]>,
-        dt: f64,
-    ) {
+    pub(super) unsafe fn update_2(mem: &mut Memory, site: &Site, gradient: &[f64], leak: f64, mean: bool, dt: f64) {
         let (cells, basis) = (&site.cells[..], &site.basis[..]);
         // SAFETY (all intrinsics and pointers): AVX2 is enabled here; each cell id is in range of
         // the weights (asserted below), and loads and stores are of whole `[f64; 2]`.
         unsafe {
             let alpha = if mean {
-                let sum = match known_sum {
-                    Some(sum) => _mm_loadu_pd(sum.as_ptr()),
-                    None => {
-                        let [_, (even, odd)] = sums(mem, site, None);
-                        _mm_add_pd(even, odd)
-                    }
-                };
-                _mm_mul_pd(sum, _mm_set1_pd(1.0 / cells.len() as f64))
+                let (even, odd) = sums(mem, site, None);
+                _mm_mul_pd(_mm_add_pd(even, odd), _mm_set1_pd(1.0 / cells.len() as f64))
             } else {
                 _mm_set1_pd(0.0)
             };
@@ -442,7 +354,7 @@ mod tests {
                 // With huge weights, a gradient that overflows some updates and not others.
                 let (gradient, dt) = if huge { ([1.7e308, -1.7e308], 1.0) } else { ([1.5e3, -2.5e-2], 1e-3) };
                 let (mut a, mut b, mut c) = (mem.clone(), mem.clone(), mem.clone());
-                update_n::<2>(&mut a, &site, &gradient, leak, mean, None, dt);
+                update_n::<2>(&mut a, &site, &gradient, leak, mean, dt);
                 update_2(&mut b, &site, &gradient, leak, mean, dt);
                 // The general path, as `update_cells` runs it for other output counts.
                 let inv = 1.0 / site.cells.len() as f64;
