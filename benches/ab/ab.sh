@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Same-process A/B timing of builds of cram-core (docs/benchmarks.md, "Fifth pass"):
+#   benches/ab/ab.sh [--rounds N] [--mode net|trial|all] REV... [.]
+# Each REV (any git revision; `.` is the working tree as it is) is checked out in its own
+# worktree under $AB_DIR (default /tmp/cram-ab), given its own crate version so that Cargo links
+# them side by side, and timed by harness.rs in one process, alternating batches. The first
+# build is the reference of the printed ratios. Pinned to CPU 0 where `taskset` exists.
+set -euo pipefail
+root=$(git -C "$(dirname "$0")" rev-parse --show-toplevel)
+dir=${AB_DIR:-/tmp/cram-ab}
+rounds=600 mode=all revs=()
+while [ $# -gt 0 ]; do
+  case $1 in
+    --rounds) rounds=$2; shift 2 ;;
+    --mode) mode=$2; shift 2 ;;
+    *) revs+=("$1"); shift ;;
+  esac
+done
+[ ${#revs[@]} -ge 2 ] || { echo "usage: $0 [--rounds N] [--mode net|trial|all] REV REV [REV...]" >&2; exit 2; }
+mkdir -p "$dir/crate/src"
+deps="" macros="" list=""
+for i in "${!revs[@]}"; do
+  rev=${revs[$i]}
+  if [ "$rev" = "." ]; then
+    src=$root label="worktree"
+    # The working tree keeps its version; every other build gets 0.0.<i+1>.
+    version=""
+  else
+    sha=$(git -C "$root" rev-parse --short "$rev")
+    src="$dir/wt-$sha" label=$sha
+    if [ ! -d "$src" ]; then
+      git -C "$root" worktree add --force --detach "$src" "$sha" >/dev/null
+    fi
+    version="0.0.$((i + 1))"
+    sed -i "0,/^version = \".*\"/s//version = \"$version\"/" "$src/Cargo.toml"
+  fi
+  deps+="v$i = { package = \"cram-core\", path = \"$src/crates/cram-core\" }"$'\n'
+  macros+="harness!(h$i, v$i);"$'\n'
+  list+="(\"$label\", h$i::new()), "
+done
+cat > "$dir/crate/Cargo.toml" <<TOML
+[package]
+name = "abbench"
+version = "0.0.0"
+edition = "2021"
+publish = false
+
+[dependencies]
+$deps
+# The release profile of the workspace, for every build alike.
+[profile.release]
+lto = "fat"
+codegen-units = 1
+panic = "unwind"
+
+[workspace]
+TOML
+cp "$root/benches/ab/harness.rs" "$dir/crate/src/main.rs"
+printf '%sfn builds() -> Vec<(&'"'"'static str, Box<dyn Bench>)> {\n    vec![%s]\n}\n' "$macros" "$list" > "$dir/crate/src/builds.rs"
+CARGO_TARGET_DIR="$dir/target" cargo build --quiet --release --manifest-path "$dir/crate/Cargo.toml"
+pin=() ; command -v taskset >/dev/null && pin=(taskset -c 0)
+"${pin[@]}" "$dir/target/release/abbench" "$mode" "$rounds"
