@@ -1,8 +1,8 @@
 //! Print the learning curve of the paper's experiment for one controller.
 //!
 //! `cargo run --release --example learning_curve -- E 100` (schemes A–E, `model_based`, `pd`).
-//! A third argument `bits` prints every trial's metrics at full precision instead (shortest
-//! round-trip form), to check that a change keeps every bit of the results.
+//! A third argument `bits` prints every trial's metrics whole, at full precision, to check that
+//! a change keeps every bit of the results.
 
 use cram_core::controller::{ModelBasedElasticConfig, MotorPdConfig, Scheme};
 use cram_core::trial::{ControllerConfig, ExperimentConfig};
@@ -25,16 +25,8 @@ fn main() {
     for k in 1..=trials {
         let m = learner.run_trial(None);
         if bits {
-            let values = [
-                m.rms_tip_error,
-                m.peak_tip_error,
-                m.rms_tip_velocity_error,
-                m.residual_vibration,
-                m.rms_torque,
-                m.rms_torque_increment,
-                m.weight_norm,
-            ];
-            println!("{which} {k} {values:?} {}", m.stored_cells);
+            // `Debug` prints every field, each float in its shortest round-trip form.
+            println!("{which} {k} {m:?}");
             continue;
         }
         if k <= 10 || k % 10 == 0 || k == trials {
