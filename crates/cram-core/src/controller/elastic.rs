@@ -201,9 +201,6 @@ struct SharedPositions {
     desired: Positions,
     /// Of the actual index `(x1, x2, ẋ2)`, for Γ'1, Γ'3.
     actual: Positions,
-    /// Whether Γ2 and Γ3 have Γ1's index geometry ([`same_geometry`]), found at the first
-    /// control period (the networks never change after that).
-    shares: Option<[bool; 2]>,
 }
 
 impl PartialEq for SharedPositions {
@@ -245,8 +242,7 @@ impl<const N: usize> NeuroadaptiveElastic<N> {
             gamma3: networks[2].new_site(),
             gamma3_actual: networks[2].new_site(),
         };
-        let positions =
-            SharedPositions { desired: networks[0].new_positions(), actual: networks[0].new_positions(), shares: None };
+        let positions = SharedPositions { desired: networks[0].new_positions(), actual: networks[0].new_positions() };
         Ok(Self { config, networks, sites, previous: Previous::cleared(), signals: Signals::default(), positions })
     }
 
@@ -331,8 +327,8 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
         let [net1, net2, net3] = &mut self.networks;
         let sites = &mut self.sites;
         let shared = &mut self.positions;
-        let [share2, share3] =
-            *shared.shares.get_or_insert_with(|| [same_geometry(net1, net2), same_geometry(net1, net3)]);
+        let share2 = same_geometry(net1, net2);
+        let share3 = same_geometry(net1, net3);
         // Column-major, so the slices are (θ_d, θ̇_d, θ̈_d) and (x1, x2, x3, x4) back to back.
         let index = SMatrix::<f64, N, 3>::from_columns(&[desired.theta, desired.theta_dot, desired.theta_ddot]);
         let state = SMatrix::<f64, N, 4>::from_columns(&[x.theta, x.theta_dot, x.phi, x.phi_dot]);
