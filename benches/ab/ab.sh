@@ -32,7 +32,10 @@ for i in "${!revs[@]}"; do
       git -C "$root" worktree add --force --detach "$src" "$sha" >/dev/null
     fi
     version="0.0.$((i + 1))"
-    sed -i "0,/^version = \".*\"/s//version = \"$version\"/" "$src/Cargo.toml"
+    # The workspace's version, and the crate's own where it does not inherit it.
+    for manifest in "$src/Cargo.toml" "$src/crates/cram-core/Cargo.toml"; do
+      sed -i "0,/^version = \".*\"/s//version = \"$version\"/" "$manifest"
+    done
   fi
   deps+="v$i = { package = \"cram-core\", path = \"$src/crates/cram-core\" }"$'\n'
   macros+="harness!(h$i, v$i);"$'\n'

@@ -114,7 +114,12 @@ fn summarise(name: &str, labels: &[&str], times: &[Vec<f64>]) {
 }
 
 /// `rounds` rounds of every build's `run`, in a rotating order; the first `warm` are dropped.
-fn rounds(builds: &mut [(&str, Box<dyn Bench>)], rounds: usize, warm: usize, run: fn(&mut dyn Bench) -> f64) -> Vec<Vec<f64>> {
+fn rounds(
+    builds: &mut [(&str, Box<dyn Bench>)],
+    rounds: usize,
+    warm: usize,
+    run: fn(&mut dyn Bench) -> f64,
+) -> Vec<Vec<f64>> {
     let n = builds.len();
     let mut times = vec![Vec::with_capacity(rounds); n];
     for r in 0..rounds + warm {
