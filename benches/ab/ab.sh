@@ -4,7 +4,9 @@
 # Each REV (any git revision; `.` is the working tree as it is) is checked out in its own
 # worktree under $AB_DIR (default /tmp/cram-ab), given its own crate version so that Cargo links
 # them side by side, and timed by harness.rs in one process, alternating batches. The first
-# build is the reference of the printed ratios. Pinned to CPU 0 where `taskset` exists.
+# build is the reference of the printed ratios. `--rounds` counts batches of 500 evaluations;
+# the trial mode runs a tenth as many whole trials (at least 8). Pinned to CPU 0 where
+# `taskset` exists.
 set -euo pipefail
 root=$(git -C "$(dirname "$0")" rev-parse --show-toplevel)
 dir=${AB_DIR:-/tmp/cram-ab}
@@ -18,16 +20,19 @@ while [ $# -gt 0 ]; do
 done
 [ ${#revs[@]} -ge 2 ] || { echo "usage: $0 [--rounds N] [--mode net|trial|all] REV REV [REV...]" >&2; exit 2; }
 mkdir -p "$dir/crate/src"
-deps="" macros="" list=""
+deps="" macros="" list="" seen=""
 for i in "${!revs[@]}"; do
   rev=${revs[$i]}
   if [ "$rev" = "." ]; then
-    src=$root label="worktree"
     # The working tree keeps its version; every other build gets 0.0.<i+1>.
-    version=""
+    src=$root label="worktree"
   else
     sha=$(git -C "$root" rev-parse --short "$rev")
     src="$dir/wt-$sha" label=$sha
+    case " $seen " in
+      *" $sha "*) echo "$0: $rev is $sha twice; give each build once" >&2; exit 2 ;;
+    esac
+    seen+=" $sha"
     if [ ! -d "$src" ]; then
       git -C "$root" worktree add --force --detach "$src" "$sha" >/dev/null
     fi

@@ -140,6 +140,10 @@ fn rounds(
 fn main() {
     let which = std::env::args().nth(1).unwrap_or_else(|| "all".into());
     let n: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(600);
+    if !["net", "trial", "all"].contains(&which.as_str()) {
+        eprintln!("abbench: the mode is net, trial or all, not {which:?}");
+        std::process::exit(2);
+    }
     let mut builds = builds();
     let labels: Vec<&str> = builds.iter().map(|b| b.0).collect();
     if which == "net" || which == "all" {
