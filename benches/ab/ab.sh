@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Same-process A/B timing of builds of cram-core (docs/benchmarks.md, "Fifth pass"):
-#   benches/ab/ab.sh [--rounds N] [--mode net|trial|all] REV... [.]
+# Same-process timing of builds of cram-core (docs/benchmarks.md, "Fifth pass"):
+#   benches/ab/ab.sh [--rounds N] [--mode net|trial|all] REV [REV...]
 # Each REV (any git revision; `.` is the working tree as it is) is checked out in its own
 # worktree under $AB_DIR (default /tmp/cram-ab), given its own crate version so that Cargo links
 # them side by side, and timed by harness.rs in one process, alternating batches. The first
-# build is the reference of the printed ratios. `--rounds` counts batches of 500 evaluations;
+# build is the reference of the printed ratios; with one build, only its times are of use. `--rounds` counts batches of 500 evaluations;
 # the trial mode runs a tenth as many whole trials (at least 8). Pinned to CPU 0 where
 # `taskset` exists.
 set -euo pipefail
@@ -18,7 +18,7 @@ while [ $# -gt 0 ]; do
     *) revs+=("$1"); shift ;;
   esac
 done
-[ ${#revs[@]} -ge 2 ] || { echo "usage: $0 [--rounds N] [--mode net|trial|all] REV REV [REV...]" >&2; exit 2; }
+[ ${#revs[@]} -ge 1 ] || { echo "usage: $0 [--rounds N] [--mode net|trial|all] REV [REV...]" >&2; exit 2; }
 mkdir -p "$dir/crate/src"
 deps="" macros="" list="" seen=""
 for i in "${!revs[@]}"; do

@@ -1,5 +1,5 @@
-//! Same-process A/B timing of several builds of `cram-core` (see `ab.sh`, which generates the
-//! crate around this file and `builds.rs`). Batches of each build alternate at millisecond
+//! Same-process timing of one or several builds of `cram-core` (see `ab.sh`, which generates
+//! the crate around this file and `builds.rs`). Batches of each build alternate at millisecond
 //! granularity, in a rotating order, so the slow phases of a shared machine hit every build
 //! alike; each round's time of a build is divided by the first build's in that round, and the
 //! median of those ratios is printed with its quartiles. Only the public API is used, so the
@@ -84,8 +84,8 @@ macro_rules! harness {
 
                 fn trial(&mut self) -> f64 {
                     let start = Instant::now();
-                    black_box(self.learner.run_trial(None));
-                    start.elapsed().as_secs_f64() * 1e9 / 7550.0
+                    let metrics = black_box(self.learner.run_trial(None));
+                    start.elapsed().as_secs_f64() * 1e9 / metrics.steps.max(1) as f64
                 }
             }
         }
