@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# Same-process timing of builds of cram-core (docs/benchmarks.md, "Fifth pass"):
+# Same-process timing of builds of cram-core (docs/benchmarks.md, "Fifth pass" and "Sixth pass"):
 #   benches/ab/ab.sh [--rounds N] [--mode net|trial|all] REV [REV...]
-# Each REV (any git revision; `.` is the working tree as it is) is checked out in its own
-# worktree under $AB_DIR (default /tmp/cram-ab), given its own crate version so that Cargo links
-# them side by side, and timed by harness.rs in one process, alternating batches. The first
-# build is the reference of the printed ratios; with one build, only its times are of use. `--rounds` counts batches of 500 evaluations;
-# the trial mode runs a tenth as many whole trials (at least 8). Pinned to CPU 0 where
-# `taskset` exists.
+# Each REV (any git revision; `.` is the working tree as it is; `REV+PATCH[+PATCH...]` is REV
+# with those patches applied, paths relative to the repository's root, such as the timing-only
+# bounds in benches/ab/bounds/) is checked out in its own worktree under $AB_DIR (default
+# /tmp/cram-ab), given its own crate version so that Cargo links them side by side, and timed
+# by harness.rs in one process, alternating batches. The first build is the reference of the
+# printed ratios; with one build, only its times are of use. `--rounds` counts batches of 500
+# evaluations; the trial mode runs a tenth as many whole trials (at least 8). Pinned to CPU 0
+# where `taskset` exists.
 set -euo pipefail
 root=$(git -C "$(dirname "$0")" rev-parse --show-toplevel)
 dir=${AB_DIR:-/tmp/cram-ab}
@@ -22,19 +24,33 @@ done
 mkdir -p "$dir/crate/src"
 deps="" macros="" list="" seen=""
 for i in "${!revs[@]}"; do
-  rev=${revs[$i]}
+  spec=${revs[$i]}
+  rev=${spec%%+*} patches=()
+  [ "$rev" = "$spec" ] || IFS=+ read -ra patches <<< "${spec#*+}"
   if [ "$rev" = "." ]; then
+    [ ${#patches[@]} -eq 0 ] || { echo "$0: patch a revision, not the working tree: $spec" >&2; exit 2; }
     # The working tree keeps its version; every other build gets 0.0.<i+1>.
     src=$root label="worktree"
   else
     sha=$(git -C "$root" rev-parse --short "$rev")
-    src="$dir/wt-$sha" label=$sha
+    key=$sha label=$sha files=()
+    for p in "${patches[@]}"; do
+      case $p in /*) f=$p ;; *) f=$root/$p ;; esac
+      [ -f "$f" ] || { echo "$0: no patch $p (in $spec)" >&2; exit 2; }
+      files+=("$f") label+="+$(basename "$p" .patch)"
+    done
+    # A patched build's worktree is named by the patches' contents, so an edited patch is a new build.
+    [ ${#files[@]} -eq 0 ] || key+="-$(cat "${files[@]}" | git hash-object --stdin | cut -c1-10)"
+    src="$dir/wt-$key"
     case " $seen " in
-      *" $sha "*) echo "$0: $rev is $sha twice; give each build once" >&2; exit 2 ;;
+      *" $key "*) echo "$0: $spec is $label twice; give each build once" >&2; exit 2 ;;
     esac
-    seen+=" $sha"
+    seen+=" $key"
     if [ ! -d "$src" ]; then
       git -C "$root" worktree add --force --detach "$src" "$sha" >/dev/null
+      for f in "${files[@]}"; do
+        git -C "$src" apply "$f" || { echo "$0: $f does not apply to $sha" >&2; rm -rf "$src"; git -C "$root" worktree prune; exit 2; }
+      done
     fi
     version="0.0.$((i + 1))"
     # The workspace's version, and the crate's own where it does not inherit it.
