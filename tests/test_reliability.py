@@ -772,17 +772,50 @@ def test_ctrl_c_returns_partial_results():
         threading.Event().wait(1.0)
         assert proc.poll() is None, "the run ended before Ctrl-C"
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=3)
+        # Only a guard against a hang (a lost Ctrl-C lets the 1000 trials run on far past it),
+        # not a speed target.
+        out, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, err
+    assert 0 < interrupted_trials(out, err) < 1000
+
+
+def interrupted_trials(out: str, err: str) -> int:
     match = re.search(r"trials (\d+) (\d+) (True|False)", out)
     assert match, (out, err)
     n, run, interrupted = int(match[1]), int(match[2]), match[3]
-    assert 0 < n < 1000 and n == run
-    assert interrupted == "True"
+    assert n == run and interrupted == "True", (out, err)
+    return n
+
+
+FIRST_TRIAL_SIGINT_SCRIPT = textwrap.dedent(
+    """
+    import os, signal, threading
+    import cram
+    learner = cram.Learner(cram.ElasticArm.paper(), cram.CatchingTask.paper(),
+                           cram.ElasticController.paper("E"))
+    # 10 ms on, the run is in its first trial (7550 control steps, in Rust).
+    threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGINT)).start()
+    result = learner.run(trials=1000)
+    print("trials", len(result.status), learner.trials_run, result.interrupted, flush=True)
+    """
+)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT")
+def test_ctrl_c_in_the_first_trial_returns_partial_results():
+    # The first trial's log is the first array the binding makes. A Ctrl-C that lands in that
+    # trial is raised as soon as Python code runs again; were NumPy's array API loaded only then
+    # (its loading runs Python code), that would be inside the binding, and end in a panic.
+    proc = subprocess.run(
+        [sys.executable, "-c", FIRST_TRIAL_SIGINT_SCRIPT], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "panic" not in proc.stderr.lower(), proc.stderr
+    assert 0 <= interrupted_trials(proc.stdout, proc.stderr) <= 1
 
 
 # == threads ====================================================================================
