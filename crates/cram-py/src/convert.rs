@@ -7,6 +7,18 @@ use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyA
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+/// Load rust-numpy's array API now, at import, not when a trial first returns an array: its
+/// loading runs Python code (NumPy's version check), where a Ctrl-C pending from the trial
+/// would be raised and turned into a panic. NumPy's own Python part runs first, here, so that
+/// an interrupt or a broken NumPy comes back as an ordinary import error.
+pub fn load_numpy(py: Python<'_>) -> PyResult<()> {
+    let numpy = py.import("numpy")?;
+    let version = numpy.getattr("__version__")?;
+    py.import("numpy.lib")?.getattr("NumpyVersion")?.call1((version,))?;
+    PyArray1::<f64>::zeros(py, 0, false);
+    Ok(())
+}
+
 /// A 1-D float array of any length.
 pub fn vector(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let arr: PyArrayLike1<'_, f64, AllowTypeChange> =

@@ -11,21 +11,9 @@ mod experiment;
 mod network;
 mod trajectory;
 
-/// Load rust-numpy's array API now, at import, not when a trial first returns an array: its
-/// loading runs Python code (NumPy's version check), where a Ctrl-C pending from the trial
-/// would be raised and turned into a panic. NumPy's own Python part runs first, here, so that
-/// an interrupt or a broken NumPy comes back as an ordinary import error.
-fn load_numpy(py: Python<'_>) -> PyResult<()> {
-    let numpy = py.import("numpy")?;
-    let version = numpy.getattr("__version__")?;
-    py.import("numpy.lib")?.getattr("NumpyVersion")?.call1((version,))?;
-    numpy::PyArray1::<f64>::zeros(py, 0, false);
-    Ok(())
-}
-
 #[pymodule]
 fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    load_numpy(m.py())?;
+    convert::load_numpy(m.py())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<arm::PyElasticArm>()?;
     m.add_class::<arm::PyRigidArm>()?;
