@@ -749,10 +749,13 @@ def test_stop_event_set_before_the_run():
 
 def sigint_script(before_run: str) -> str:
     """A child that builds a scheme-E learner, runs `before_run`, then 1000 trials, and prints
-    how many it finished and whether it was interrupted."""
+    how many it finished and whether it was interrupted. It takes Ctrl-C as an interactive
+    Python does, also when started from a shell that ignores SIGINT for its background jobs
+    (the child would inherit that, and the test would be about the shell, not cram)."""
     return textwrap.dedent(
         """
         import os, signal, threading
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         import cram
         learner = cram.Learner(cram.ElasticArm.paper(), cram.CatchingTask.paper(),
                                cram.ElasticController.paper("E"))
