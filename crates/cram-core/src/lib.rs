@@ -30,5 +30,4 @@ pub use plant::{ElasticArm, ElasticArmParams, ElasticState, PlantError, RigidArm
 pub mod container;
 pub mod controller;
 pub mod experiment;
-mod toml_errors;
 pub mod trial;

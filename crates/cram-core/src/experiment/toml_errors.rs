@@ -80,9 +80,10 @@ fn decode<T: DeserializeOwned>(
     Some(format!("TOML parse error at {}: `{field}`: {}", position(text, at), inner.message()))
 }
 
-/// A better message for the error of decoding `text`, if one can be found: a non-finite number,
-/// or an error inside a tagged section, each with its line and dotted field.
-pub(crate) fn refine(text: &str) -> Option<String> {
+/// A better message for the error of decoding `text` (as `One` experiment, or as a `Set` of
+/// `[[experiment]]` tables if it has them), if one can be found: a non-finite number, or an
+/// error inside a tagged section, each with its line and dotted field.
+pub(super) fn refine<One: DeserializeOwned, Set: DeserializeOwned>(text: &str) -> Option<String> {
     let root = DeTable::parse(text).ok()?;
     if let Some(message) = non_finite(text, &Spanned::new(root.span(), DeValue::Table(root.get_ref().clone())), "") {
         return Some(message);
@@ -120,8 +121,8 @@ pub(crate) fn refine(text: &str) -> Option<String> {
     // Elsewhere the parser knows the position; add the dotted field.
     let whole = DeValue::Table(root.get_ref().clone());
     match root.get_ref().get("experiment") {
-        Some(_) => decode::<crate::experiment::ExperimentSet>(text, root.span(), table_of(whole), ""),
-        None => decode::<crate::experiment::ExperimentConfig>(text, root.span(), table_of(whole), ""),
+        Some(_) => decode::<Set>(text, root.span(), table_of(whole), ""),
+        None => decode::<One>(text, root.span(), table_of(whole), ""),
     }
     .map(|m| m.replace("`.", "`"))
 }
@@ -130,5 +131,38 @@ fn table_of(value: DeValue<'_>) -> DeTable<'_> {
     match value {
         DeValue::Table(t) => t,
         _ => DeTable::default(),
+    }
+}
+
+/// Why `value`, one tagged section of an experiment config (`arm`, `trajectory` or
+/// `controller`, with its `kind`), does not decode, naming the field at fault inside it:
+/// serde cannot follow a field path into an internally tagged enum, so the section is decoded
+/// again as its kind's own type. `None` if it decodes, or its section or kind is unknown.
+pub fn section_error(section: &str, value: &serde_json::Value) -> Option<String> {
+    fn explain<T: serde::de::DeserializeOwned>(value: serde_json::Value) -> Option<String> {
+        serde_path_to_error::deserialize::<_, T>(value).err().map(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            if path == "." {
+                inner.to_string()
+            } else {
+                format!("`{path}`: {inner}")
+            }
+        })
+    }
+    let mut fields = value.as_object()?.clone();
+    let kind = fields.remove("kind")?.as_str()?.to_string();
+    let fields = serde_json::Value::Object(fields);
+    match (section, kind.as_str()) {
+        ("arm", "elastic") => explain::<ElasticArmParams<2>>(fields),
+        ("arm", "rigid") => explain::<RigidArmParams<2>>(fields),
+        ("trajectory", "catching") => explain::<CatchingTaskParams>(fields),
+        ("trajectory", "point_to_point") => explain::<PointToPointParams<2>>(fields),
+        ("controller", "neuroadaptive") => explain::<NeuroadaptiveElasticConfig<2>>(fields),
+        ("controller", "model_based") => explain::<ModelBasedElasticConfig<2>>(fields),
+        ("controller", "motor_pd") => explain::<MotorPdConfig<2>>(fields),
+        ("controller", "rigid_neuroadaptive") => explain::<NeuroadaptiveRigidConfig<2>>(fields),
+        ("controller", "joint_pd") => explain::<JointPdConfig<2>>(fields),
+        _ => None,
     }
 }

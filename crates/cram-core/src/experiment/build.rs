@@ -1,0 +1,142 @@
+//! Config → built parts: every section checked, the budget kept, the arm and the controller
+//! paired by kind.
+
+use super::config::{ArmConfig, ControllerConfig, ExperimentConfig};
+use super::dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
+use super::{ExperimentError, MAX_TRIAL_STEPS};
+use crate::budget::{self, BudgetError};
+use crate::controller::{JointPd, ModelBasedElastic, MotorPd, NeuroadaptiveElastic, NeuroadaptiveRigid};
+use crate::network::CramConfig;
+use crate::plant::{ElasticArm, RigidArm};
+use crate::trajectory::{AnyTrajectory, Trajectory};
+use crate::trial::{Learner, PayloadTime, TaskController, TrialLog, MAX_TABLE_STEPS};
+
+impl ExperimentConfig {
+    /// Build the learner this experiment describes.
+    pub fn build(&self) -> Result<AnyLearner, ExperimentError> {
+        let (trajectory, pair) = self.parts()?;
+        Ok(match pair {
+            ArmAndController::Elastic(arm, c) => {
+                AnyLearner::Elastic(Learner::new(arm, c, trajectory, self.trial.clone()))
+            }
+            ArmAndController::Rigid(arm, c) => AnyLearner::Rigid(Learner::new(arm, c, trajectory, self.trial.clone())),
+        })
+    }
+
+    /// Build the controller alone, bound to this experiment's trajectory and period, for a
+    /// loop that drives its own plant; the arm serves as its model (tip kinematics, start).
+    pub fn build_controller(&self) -> Result<AnyTaskController, ExperimentError> {
+        let (trajectory, pair) = self.parts()?;
+        Ok(match pair {
+            ArmAndController::Elastic(arm, c) => {
+                AnyTaskController::Elastic(TaskController::new(arm, c, trajectory, self.trial.clone()))
+            }
+            ArmAndController::Rigid(arm, c) => {
+                AnyTaskController::Rigid(TaskController::new(arm, c, trajectory, self.trial.clone()))
+            }
+        })
+    }
+
+    /// The trajectory, the arm and the controller, each built and checked.
+    fn parts(&self) -> Result<(AnyTrajectory, ArmAndController), ExperimentError> {
+        // Names key result files and tables: a control character (NUL above all) would corrupt them.
+        if let Some((i, c)) = self.name.char_indices().find(|(_, c)| c.is_control()) {
+            return Err(ExperimentError::Name(format!(
+                "must not contain control characters, got {:?} at byte {i} of {:?}",
+                c, self.name
+            )));
+        }
+        self.trial.validate(2)?;
+        let trajectory = self.trajectory.build()?;
+        if self.trial.payload.mass > 0.0
+            && self.trial.payload.at == PayloadTime::Stop
+            && trajectory.stop_command().is_none()
+        {
+            return Err(ExperimentError::PayloadWithoutStop);
+        }
+        let steps = trajectory.duration() / self.trial.period;
+        if steps.is_nan() || steps > MAX_TRIAL_STEPS as f64 {
+            return Err(ExperimentError::TooLong { steps, max: MAX_TRIAL_STEPS });
+        }
+        if self.trial.period > trajectory.duration() {
+            return Err(ExperimentError::PeriodTooLong { period: self.trial.period, duration: trajectory.duration() });
+        }
+        self.check_budget(steps.round().max(1.0) as usize)?;
+        let pair = match &self.arm {
+            ArmConfig::Elastic(params) => {
+                let arm = ElasticArm::new(*params)?;
+                let controller = match &self.controller {
+                    ControllerConfig::Neuroadaptive(c) => {
+                        ElasticController::Neuroadaptive(NeuroadaptiveElastic::new(c.clone())?)
+                    }
+                    ControllerConfig::ModelBased(c) => {
+                        let model = match c.model {
+                            Some(params) => ElasticArm::new(params).map_err(ExperimentError::Model)?,
+                            None => arm,
+                        };
+                        ElasticController::ModelBased(ModelBasedElastic::new(*c, model)?)
+                    }
+                    ControllerConfig::MotorPd(c) => ElasticController::MotorPd(MotorPd::new(*c)?),
+                    other => return Err(mismatch(other, "rigid", "elastic")),
+                };
+                ArmAndController::Elastic(arm, controller)
+            }
+            ArmConfig::Rigid(params) => {
+                let arm = RigidArm::new(*params)?;
+                let controller = match &self.controller {
+                    ControllerConfig::RigidNeuroadaptive(c) => {
+                        RigidController::Neuroadaptive(NeuroadaptiveRigid::new(c.clone())?)
+                    }
+                    ControllerConfig::JointPd(c) => RigidController::JointPd(JointPd::new(*c)?),
+                    other => return Err(mismatch(other, "elastic", "rigid")),
+                };
+                ArmAndController::Rigid(arm, controller)
+            }
+        };
+        Ok((trajectory, pair))
+    }
+}
+
+/// A built arm with a controller of its kind.
+#[allow(clippy::large_enum_variant)] // transient (building)
+enum ArmAndController {
+    Elastic(ElasticArm<2>, ElasticController),
+    Rigid(RigidArm<2>, RigidController),
+}
+
+impl ExperimentConfig {
+    /// The memory and work one learner of this experiment may need, all sizes together:
+    /// its networks at their `max_cells`, the tabulated trajectory and a trial's log
+    /// (`steps` control periods); and a trial's RK4 steps.
+    fn check_budget(&self, steps: usize) -> Result<(), BudgetError> {
+        let substeps = self.trial.substeps;
+        budget::check_work(
+            "trial.substeps",
+            || format!("{steps} control periods × {substeps} substeps"),
+            steps as f64 * substeps as f64,
+        )?;
+        let networks: Vec<CramConfig> = match &self.controller {
+            ControllerConfig::Neuroadaptive(c) => {
+                c.networks.iter().enumerate().map(|(i, p)| p.cram_config(2, (i + 2) * 2)).collect()
+            }
+            ControllerConfig::RigidNeuroadaptive(c) => vec![c.network.cram_config(2, 4)],
+            _ => Vec::new(),
+        };
+        let nets = networks.iter().fold(0u128, |sum, c| sum.saturating_add(c.footprint()));
+        let log = TrialLog::bytes(2, steps);
+        let table = budget::bytes(&[(steps.min(MAX_TABLE_STEPS), 8 * (3 * 2 + 4))]);
+        budget::check_memory(
+            "controller.networks",
+            || format!("{} networks at their max_cells, a trial log of {steps} periods and its table", networks.len()),
+            nets.saturating_add(log).saturating_add(table),
+        )
+    }
+}
+
+pub(super) fn mismatch(c: &ControllerConfig, needs: &'static str, arm: &'static str) -> ExperimentError {
+    mismatch_kind(c.kind(), needs, arm)
+}
+
+pub(super) fn mismatch_kind(controller: &'static str, needs: &'static str, arm: &'static str) -> ExperimentError {
+    ExperimentError::Mismatch { controller, needs, arm }
+}

@@ -1,0 +1,266 @@
+//! Checkpoints: the config, everything learning changed and the history, in one container;
+//! restored by rebuilding from the config and checking every stored value against it.
+
+use serde::{Deserialize, Serialize};
+
+use super::config::ExperimentConfig;
+use super::dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
+use super::ExperimentError;
+use crate::container::{self, ContainerError};
+use crate::trial::TrialMetrics;
+
+/// What a checkpoint holds besides the config: everything the learner changed.
+#[derive(Serialize, Deserialize)]
+#[allow(clippy::large_enum_variant)] // transient (checkpoint encoding)
+enum LearnedState {
+    Elastic(ElasticController),
+    Rigid(RigidController),
+}
+
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    config: ExperimentConfig,
+    state: LearnedState,
+    history: Vec<TrialMetrics>,
+}
+
+impl Checkpoint {
+    fn encode(&self) -> Vec<u8> {
+        // JSON (exact floats): the config's tagged enums need a self-describing format.
+        let mut value = serde_json::to_value(self).expect("checkpoint serialises");
+        reset_derived(&mut value, false);
+        let payload = serde_json::to_vec(&value).expect("checkpoint serialises");
+        container::frame(CHECKPOINT_MAGIC, CHECKPOINT_VERSION, &payload)
+    }
+
+    fn disagree() -> ExperimentError {
+        ContainerError::Decode { kind: "learner checkpoint", reason: "arm and controller disagree".into() }.into()
+    }
+}
+
+/// A checkpoint as read: the state still as data, to be checked against the config.
+#[derive(Deserialize)]
+struct StoredCheckpoint {
+    config: ExperimentConfig,
+    state: serde_json::Value,
+    history: Vec<TrialMetrics>,
+}
+
+/// Write the derived parts of a serialized state (the evaluation sites, [`Role::Derived`]) as a
+/// fresh build has them, so that a checkpoint holds only what the config and learning decide
+/// (and a loaded learner saves the same bytes).
+fn reset_derived(value: &mut serde_json::Value, derived: bool) {
+    use serde_json::Value;
+    match value {
+        Value::Object(map) => {
+            for (key, v) in map.iter_mut() {
+                let inner = derived || role_of(key, Role::Config, false) == Role::Derived;
+                match (inner, key.as_str(), &mut *v) {
+                    (true, "previous" | "cells", Value::Array(a)) => a.fill(Value::from(crate::network::NO_CELL)),
+                    (true, "basis" | "floors", Value::Array(a)) => a.fill(Value::from(0.0)),
+                    (true, "valid", v) => *v = Value::Bool(false),
+                    _ => reset_derived(v, inner),
+                }
+            }
+        }
+        Value::Array(items) => items.iter_mut().for_each(|v| reset_derived(v, derived)),
+        _ => {}
+    }
+}
+
+/// What a stored value is to the rebuilt learner.
+#[derive(Clone, Copy, PartialEq)]
+enum Role {
+    /// Follows from the config: the stored value must equal the rebuilt one.
+    Config,
+    /// Changed by learning: taken from the file, with the rebuilt value's shape (and checked
+    /// again when decoded: a network validates its cells).
+    Learned,
+    /// Derived and reset at every trial: taken from the rebuilt learner.
+    Derived,
+}
+
+/// The role of field `key` of a controller's serialized state, given the role of its parent.
+fn role_of(key: &str, parent: Role, in_network: bool) -> Role {
+    match (key, parent) {
+        (_, Role::Learned | Role::Derived) => parent,
+        ("sites" | "site" | "site_actual", _) => Role::Derived,
+        ("previous" | "previous_torque", _) => Role::Learned,
+        ("layers" | "coords" | "weights" | "centres", _) if in_network => Role::Learned,
+        _ => Role::Config,
+    }
+}
+
+/// The state to restore: `stored` checked against `fresh` (the state the config builds) field
+/// by field, by [`Role`]. Errors name the first field that disagrees, by its path.
+fn rebuild(
+    fresh: &serde_json::Value,
+    stored: &serde_json::Value,
+    path: &mut String,
+    role: Role,
+) -> Result<serde_json::Value, String> {
+    use serde_json::Value;
+    let disagree = |path: &str, what: String| {
+        Err(format!("`{path}` disagrees with the checkpoint's config: {what} (the config builds another controller)"))
+    };
+    match role {
+        Role::Derived => return Ok(fresh.clone()),
+        Role::Learned if !matches!((fresh, stored), (Value::Object(_), _) | (Value::Array(_), _)) => {
+            return if std::mem::discriminant(fresh) == std::mem::discriminant(stored) {
+                Ok(stored.clone())
+            } else {
+                disagree(path, format!("stored {stored}, expected a value like {fresh}"))
+            };
+        }
+        _ => {}
+    }
+    match (fresh, stored) {
+        (Value::Object(f), Value::Object(s)) => {
+            if let Some(extra) = s.keys().find(|k| !f.contains_key(*k)) {
+                return disagree(path, format!("unexpected field `{extra}`"));
+            }
+            let in_network = f.contains_key("coords") && f.contains_key("weights");
+            let mut out = serde_json::Map::new();
+            for (key, fv) in f {
+                let len = path.len();
+                path.push('.');
+                path.push_str(key);
+                let Some(sv) = s.get(key) else { return disagree(path, "missing".into()) };
+                let role = role_of(key, role, in_network);
+                // A network's cell arrays grow with learning: their length is the network's to check.
+                let value =
+                    if role == Role::Learned && in_network { Ok(sv.clone()) } else { rebuild(fv, sv, path, role) }?;
+                out.insert(key.clone(), value);
+                path.truncate(len);
+            }
+            Ok(Value::Object(out))
+        }
+        (Value::Array(f), Value::Array(s)) => {
+            if f.len() != s.len() {
+                return disagree(path, format!("{} entries stored, {} expected", s.len(), f.len()));
+            }
+            let mut out = Vec::with_capacity(f.len());
+            for (i, (fv, sv)) in f.iter().zip(s).enumerate() {
+                let len = path.len();
+                path.push_str(&format!("[{i}]"));
+                out.push(rebuild(fv, sv, path, role)?);
+                path.truncate(len);
+            }
+            Ok(Value::Array(out))
+        }
+        (f, s) if role == Role::Config => {
+            if f == s {
+                Ok(s.clone())
+            } else {
+                disagree(path, format!("stored {s}, the config gives {f}"))
+            }
+        }
+        (f, s) => disagree(path, format!("stored {s}, expected a value like {f}")),
+    }
+}
+
+impl StoredCheckpoint {
+    fn decode(bytes: &[u8]) -> Result<Self, ExperimentError> {
+        let (_, payload) = container::unframe("learner checkpoint", CHECKPOINT_MAGIC, CHECKPOINT_VERSION, bytes)?;
+        serde_json::from_slice(payload).map_err(|e| decode_error(e.to_string()))
+    }
+
+    /// The stored state, checked field by field against `fresh` (what the checkpoint's config
+    /// builds) and rebuilt: the one way a checkpoint's state is restored.
+    fn state(&self, fresh: LearnedState) -> Result<LearnedState, ExperimentError> {
+        let fresh = serde_json::to_value(fresh).map_err(|e| decode_error(e.to_string()))?;
+        let merged = rebuild(&fresh, &self.state, &mut String::from("state"), Role::Config).map_err(decode_error)?;
+        serde_json::from_value(merged).map_err(|e| decode_error(format!("state: {e}")))
+    }
+}
+
+fn decode_error(reason: String) -> ExperimentError {
+    ExperimentError::Checkpoint(ContainerError::Decode { kind: "learner checkpoint", reason })
+}
+
+const CHECKPOINT_MAGIC: &[u8; 8] = b"CRAMLRN\0";
+const CHECKPOINT_VERSION: u32 = 1;
+
+impl AnyLearner {
+    /// Serialise config, learned state and history into a checkpoint.
+    pub fn checkpoint_bytes(&self, config: &ExperimentConfig) -> Vec<u8> {
+        let (state, history) = match self {
+            Self::Elastic(l) => (LearnedState::Elastic(l.controller.clone()), l.history.clone()),
+            Self::Rigid(l) => (LearnedState::Rigid(l.controller.clone()), l.history.clone()),
+        };
+        Checkpoint { config: config.clone(), state, history }.encode()
+    }
+
+    /// Restore a learner (and its config) from [`checkpoint_bytes`](Self::checkpoint_bytes).
+    ///
+    /// The config is the one source of truth: the learner is built from it (within the
+    /// budget), and the stored state only supplies what learning changed — the networks'
+    /// cells, weights and centres and the controller's memory of the last period — after
+    /// every other stored value (gains, network layouts, the model) has been checked equal to
+    /// what the config builds. The evaluation sites are derived, so taken from the new build.
+    pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
+        let cp = StoredCheckpoint::decode(bytes)?;
+        let mut learner = cp.config.build()?;
+        let state = cp.state(match &learner {
+            Self::Elastic(l) => LearnedState::Elastic(l.controller.clone()),
+            Self::Rigid(l) => LearnedState::Rigid(l.controller.clone()),
+        })?;
+        match (&mut learner, state) {
+            (Self::Elastic(l), LearnedState::Elastic(c)) => {
+                l.controller = c;
+                l.history = cp.history;
+            }
+            (Self::Rigid(l), LearnedState::Rigid(c)) => {
+                l.controller = c;
+                l.history = cp.history;
+            }
+            _ => return Err(Checkpoint::disagree()),
+        }
+        Ok((cp.config, learner))
+    }
+
+    /// Save a checkpoint atomically.
+    pub fn save(&self, config: &ExperimentConfig, path: &std::path::Path) -> Result<(), ExperimentError> {
+        Ok(container::write_atomic(path, &self.checkpoint_bytes(config))?)
+    }
+
+    /// Load a checkpoint.
+    pub fn load(path: &std::path::Path) -> Result<(ExperimentConfig, Self), ExperimentError> {
+        Self::from_checkpoint_bytes(&container::read(path)?)
+    }
+}
+
+impl AnyTaskController {
+    /// Serialise `config` (which built it) and the learned state into the learner's
+    /// checkpoint format, with no history.
+    pub fn checkpoint_bytes(&self, config: &ExperimentConfig) -> Vec<u8> {
+        let state = match self {
+            Self::Elastic(c) => LearnedState::Elastic(c.controller.clone()),
+            Self::Rigid(c) => LearnedState::Rigid(c.controller.clone()),
+        };
+        Checkpoint { config: config.clone(), state, history: Vec::new() }.encode()
+    }
+
+    /// Restore a controller (and its config) from a controller's or a learner's checkpoint,
+    /// rebuilt from its config as [`AnyLearner::from_checkpoint_bytes`] does; it begins a trial.
+    pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
+        let cp = StoredCheckpoint::decode(bytes)?;
+        let mut built = cp.config.build_controller()?;
+        let state = cp.state(match &built {
+            Self::Elastic(t) => LearnedState::Elastic(t.controller.clone()),
+            Self::Rigid(t) => LearnedState::Rigid(t.controller.clone()),
+        })?;
+        match (&mut built, state) {
+            (Self::Elastic(t), LearnedState::Elastic(c)) => t.controller = c,
+            (Self::Rigid(t), LearnedState::Rigid(c)) => t.controller = c,
+            _ => return Err(Checkpoint::disagree()),
+        }
+        built.reset();
+        Ok((cp.config, built))
+    }
+
+    /// Load a checkpoint.
+    pub fn load(path: &std::path::Path) -> Result<(ExperimentConfig, Self), ExperimentError> {
+        Self::from_checkpoint_bytes(&container::read(path)?)
+    }
+}

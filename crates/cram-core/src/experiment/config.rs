@@ -1,0 +1,185 @@
+//! The experiment as plain data: the tagged sections and the whole config, read from and
+//! written to TOML.
+
+use serde::{Deserialize, Serialize};
+
+use super::toml_errors;
+use super::ExperimentError;
+use crate::controller::{
+    JointPdConfig, ModelBasedElasticConfig, MotorPdConfig, NeuroadaptiveElasticConfig, NeuroadaptiveRigidConfig, Scheme,
+};
+use crate::plant::{ElasticArmParams, RigidArmParams};
+use crate::trajectory::TrajectoryConfig;
+use crate::trial::TrialConfig;
+
+/// The plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ArmConfig {
+    /// The elastic-joint arm (Section 3).
+    Elastic(ElasticArmParams<2>),
+    /// The rigid arm (Section 2).
+    Rigid(RigidArmParams<2>),
+}
+
+impl Default for ArmConfig {
+    fn default() -> Self {
+        Self::Elastic(ElasticArmParams::default())
+    }
+}
+
+/// The controller: the neuroadaptive schemes for either arm, and the baselines.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControllerConfig {
+    /// Neuroadaptive backstepping (85)–(88) on the elastic arm; schemes A–E are presets.
+    Neuroadaptive(NeuroadaptiveElasticConfig<2>),
+    /// Model-based backstepping on the elastic arm, with the plant itself as the model.
+    ModelBased(ModelBasedElasticConfig<2>),
+    /// PD on the motor angles of the elastic arm.
+    MotorPd(MotorPdConfig<2>),
+    /// Neuroadaptive control of the rigid arm (Section 2).
+    RigidNeuroadaptive(NeuroadaptiveRigidConfig<2>),
+    /// PD on the joint angles of the rigid arm.
+    JointPd(JointPdConfig<2>),
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self::Neuroadaptive(NeuroadaptiveElasticConfig::default())
+    }
+}
+
+impl ControllerConfig {
+    /// `kind` of [`Neuroadaptive`](Self::Neuroadaptive).
+    pub const NEUROADAPTIVE: &'static str = "neuroadaptive";
+    /// `kind` of [`ModelBased`](Self::ModelBased).
+    pub const MODEL_BASED: &'static str = "model_based";
+    /// `kind` of [`MotorPd`](Self::MotorPd).
+    pub const MOTOR_PD: &'static str = "motor_pd";
+    /// `kind` of [`RigidNeuroadaptive`](Self::RigidNeuroadaptive).
+    pub const RIGID_NEUROADAPTIVE: &'static str = "rigid_neuroadaptive";
+    /// `kind` of [`JointPd`](Self::JointPd).
+    pub const JOINT_PD: &'static str = "joint_pd";
+    /// Every kind, with the arm it drives (`"elastic"` or `"rigid"`), in declaration order.
+    pub const KINDS: [(&'static str, &'static str); 5] = [
+        (Self::NEUROADAPTIVE, "elastic"),
+        (Self::MODEL_BASED, "elastic"),
+        (Self::MOTOR_PD, "elastic"),
+        (Self::RIGID_NEUROADAPTIVE, "rigid"),
+        (Self::JOINT_PD, "rigid"),
+    ];
+
+    /// The arm this controller drives: `"elastic"` or `"rigid"` (from [`KINDS`](Self::KINDS)).
+    pub fn arm_kind(&self) -> &'static str {
+        let kind = self.kind();
+        Self::KINDS.iter().find(|(k, _)| *k == kind).map_or("elastic", |(_, arm)| arm)
+    }
+
+    /// The paper's arm of the kind this controller drives.
+    pub fn paper_arm(&self) -> ArmConfig {
+        match self.arm_kind() {
+            "rigid" => ArmConfig::Rigid(Default::default()),
+            _ => ArmConfig::Elastic(Default::default()),
+        }
+    }
+
+    /// Short name of the kind, as in the TOML `kind` key.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Neuroadaptive(_) => Self::NEUROADAPTIVE,
+            Self::ModelBased(_) => Self::MODEL_BASED,
+            Self::MotorPd(_) => Self::MOTOR_PD,
+            Self::RigidNeuroadaptive(_) => Self::RIGID_NEUROADAPTIVE,
+            Self::JointPd(_) => Self::JOINT_PD,
+        }
+    }
+}
+
+/// A whole experiment. Every section is optional in TOML and defaults to the paper's setup
+/// (elastic arm of Table I, catching task, scheme E, h = 1 ms, 100 trials).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentConfig {
+    /// Label used in plots and tables.
+    pub name: String,
+    /// Number of learning trials.
+    pub trials: usize,
+    /// The plant.
+    pub arm: ArmConfig,
+    /// The desired trajectory of every trial.
+    pub trajectory: TrajectoryConfig,
+    /// The controller.
+    pub controller: ControllerConfig,
+    /// Control period, RK4 substeps and divergence bounds.
+    pub trial: TrialConfig,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        Self::scheme(Scheme::E)
+    }
+}
+
+impl ExperimentConfig {
+    /// Parse TOML; errors give the line and the field.
+    pub fn from_toml(text: &str) -> Result<Self, ExperimentError> {
+        let config: Self = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+        // `nan` and `inf` parse as floats; no field takes them.
+        match refine(text) {
+            Some(message) => Err(ExperimentError::Toml(message)),
+            None => Ok(config),
+        }
+    }
+
+    /// Write TOML that [`from_toml`](Self::from_toml) reads back to an equal config.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("an experiment config always serialises")
+    }
+
+    /// Check every section without building anything that allocates networks.
+    pub fn validate(&self) -> Result<(), ExperimentError> {
+        self.build().map(|_| ())
+    }
+}
+
+/// Several experiments in one file: `[[experiment]]` tables, each an [`ExperimentConfig`].
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSet {
+    /// The experiments, run in order.
+    pub experiment: Vec<ExperimentConfig>,
+}
+
+impl ExperimentSet {
+    /// Parse either one experiment or a set of `[[experiment]]` tables; errors give the line
+    /// and the field.
+    pub fn from_toml(text: &str) -> Result<Vec<ExperimentConfig>, ExperimentError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+        if table.contains_key("experiment") {
+            let set: ExperimentSet = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+            if let Some(message) = refine(text) {
+                return Err(ExperimentError::Toml(message));
+            }
+            Ok(set.experiment)
+        } else {
+            Ok(vec![ExperimentConfig::from_toml(text)?])
+        }
+    }
+
+    /// Write a set as `[[experiment]]` tables.
+    pub fn to_toml(experiments: &[ExperimentConfig]) -> String {
+        toml::to_string_pretty(&ExperimentSet { experiment: experiments.to_vec() }).expect("configs always serialise")
+    }
+}
+
+/// A TOML decoding error, with the line and dotted field when the parser's own message
+/// points only at a section.
+fn toml_error(text: &str, e: toml::de::Error) -> ExperimentError {
+    ExperimentError::Toml(refine(text).unwrap_or_else(|| e.to_string()))
+}
+
+/// [`toml_errors::refine`] for the experiment files' two shapes.
+fn refine(text: &str) -> Option<String> {
+    toml_errors::refine::<ExperimentConfig, ExperimentSet>(text)
+}

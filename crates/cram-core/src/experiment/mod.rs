@@ -1,0 +1,79 @@
+//! The composition root: an experiment as plain data (arm, trajectory, controller, trial
+//! settings and the number of trials, read from and written to TOML so a file reproduces a
+//! run), the named presets, and what it builds: a learner, or a controller bound to its task
+//! for a loop that drives its own plant. Concrete for the paper's two-link arm; the generic
+//! pieces of [`plant`](crate::plant), [`controller`](crate::controller) and
+//! [`trial`](crate::trial) serve any number of joints.
+//!
+//! One file per job: [`config`](self::config) (the plain data), [`presets`](self::presets)
+//! (the named experiments), [`build`](self::build) (config → built parts, checked and within
+//! the budget), [`dispatch`](self::dispatch) (the built learner and controller of either arm),
+//! [`checkpoint`](self::checkpoint) (saving and restoring what was learned) and
+//! [`toml_errors`](self::toml_errors) (config-file errors that name the line and the field).
+
+mod build;
+mod checkpoint;
+mod config;
+mod dispatch;
+mod presets;
+mod toml_errors;
+
+pub use config::{ArmConfig, ControllerConfig, ExperimentConfig, ExperimentSet};
+pub use dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
+pub use toml_errors::section_error;
+
+use crate::budget::BudgetError;
+use crate::container::ContainerError;
+use crate::controller::ControllerError;
+use crate::plant::PlantError;
+use crate::trajectory::TrajectoryError;
+use crate::validate::ValueError;
+
+/// Why an experiment could not be read, built or restored.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExperimentError {
+    /// The TOML text does not describe an experiment; the message gives line and field.
+    #[error("{0}")]
+    Toml(String),
+    /// The arm parameters are invalid.
+    #[error("arm: {0}")]
+    Arm(#[from] PlantError),
+    /// The model-based controller's model of the arm is invalid.
+    #[error("controller.model: {0}")]
+    Model(PlantError),
+    /// The trajectory parameters are invalid.
+    #[error("trajectory: {0}")]
+    Trajectory(#[from] TrajectoryError),
+    /// The controller parameters are invalid.
+    #[error("controller: {0}")]
+    Controller(#[from] ControllerError),
+    /// The trial settings are invalid.
+    #[error("trial: {0}")]
+    Trial(#[from] ValueError),
+    /// The trial would have more control periods than a log can hold.
+    #[error("trial.period: a trial of this trajectory would take {steps:.3e} control periods (at most {max})")]
+    TooLong { steps: f64, max: usize },
+    /// A payload is to be picked up at the stop command of a trajectory that has none.
+    #[error(
+        "trial.payload.at: \"stop\" needs a trajectory with a stop command (the catching task); give a time instead"
+    )]
+    PayloadWithoutStop,
+    /// The trial's memory or work exceeds the budget (see [`crate::budget`]).
+    #[error("{0}")]
+    Budget(#[from] BudgetError),
+    /// The control period is longer than the task, so a trial would measure nothing.
+    #[error("trial.period = {period} s is longer than the task ({duration} s)")]
+    PeriodTooLong { period: f64, duration: f64 },
+    /// The name holds a character that files and tables cannot carry.
+    #[error("name: {0}")]
+    Name(String),
+    /// The controller does not drive this kind of arm.
+    #[error("controller `{controller}` needs an {needs} arm, but the arm is {arm}")]
+    Mismatch { controller: &'static str, needs: &'static str, arm: &'static str },
+    /// A checkpoint could not be read or written.
+    #[error("checkpoint: {0}")]
+    Checkpoint(#[from] ContainerError),
+}
+
+/// Most control periods in one trial (10⁷: 2.8 h at 1 ms; a full log is then ~3 GB).
+pub const MAX_TRIAL_STEPS: usize = 10_000_000;
