@@ -145,8 +145,10 @@ def test_learning_curve_lines_and_styles(study):
     overview, without, with_robust = fig.axes  # A lacks the robust term, E has it
     assert overview.get_yscale() == "log"
     assert without.get_yscale() == with_robust.get_yscale() == "linear"
-    lines = {line.get_label(): line for line in overview.get_lines()}
+    # Every legend gives each line's value at the last trial, the overview's too.
+    lines = {line.get_label().split(" — ")[0]: line for line in overview.get_lines()}
     assert set(lines) >= set(study)
+    assert all(f"at trial {TRIALS}" in line.get_label() for line in overview.get_lines())
     for name, r in study.items():
         x, y = lines[name].get_data()
         np.testing.assert_array_equal(x, np.arange(1, TRIALS + 1))
@@ -176,7 +178,7 @@ def test_styles_follow_the_core_scheme_list(monkeypatch):
     assert styles["E"]["linestyle"] == "-" and styles["Z"]["linestyle"] == "-."
     assert styles["Z"]["color"] != styles["E"]["color"] and styles["Z"]["marker"] != styles["E"]["marker"]
     fig = plot.learning_curve(results)
-    labels = [line.get_label() for line in fig.axes[0].get_lines()]
+    labels = [line.get_label().split(" — ")[0] for line in fig.axes[0].get_lines()]
     assert labels == ["E", f"Z ({plot.NOT_THE_PAPERS})", "PD"]
 
 

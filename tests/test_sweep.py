@@ -332,7 +332,7 @@ def test_a_missing_extra_is_a_one_line_error(tmp_path, capsys, monkeypatch, exec
     path = write_sweep_file(tmp_path, AXES_TOML)
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--executor", executor]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"pip install 'cram[{executor}]'" in err, err
+    assert err.count("\n") == 1 and f"pip install 'cram-control[{executor}]'" in err, err
     assert not (tmp_path / "out" / "points").exists()  # nothing written
 
 

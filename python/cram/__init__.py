@@ -3,19 +3,20 @@
 A Rust core (plant, RK4, CRAM network, controllers, whole trials) behind a thin Python layer
 for orchestration, results and plots:
 
->>> import cram
->>> learner = cram.Learner(cram.ElasticArm.paper(), cram.CatchingTask.paper(),
-...                        cram.ElasticController.paper("E"))
->>> result = learner.run(trials=3, keep=[1, 3])
->>> result.rms_tip_error.shape                  # one RMS tip error per trial, metres
-(3,)
->>> bool(result.rms_tip_error[-1] < result.rms_tip_error[0])   # it learns
-True
->>> log = result.trial(3)                       # the kept log of the last trial
->>> log.t.shape == (len(log),) and log.tip.shape == (len(log), 2)
-True
+Examples:
+    >>> import cram
+    >>> learner = cram.Learner(cram.ElasticArm.paper(), cram.CatchingTask.paper(),
+    ...                        cram.ElasticController.paper("E"))
+    >>> result = learner.run(trials=3, keep=[1, 3])
+    >>> result.rms_tip_error.shape                  # one RMS tip error per trial, metres
+    (3,)
+    >>> bool(result.rms_tip_error[-1] < result.rms_tip_error[0])   # it learns
+    True
+    >>> log = result.trial(3)                       # the kept log of the last trial
+    >>> log.t.shape == (len(log),) and log.tip.shape == (len(log), 2)
+    True
 
-``cram reproduce`` runs the paper's whole study from the command line; :func:`cram.sweep`
+``cram reproduce`` runs the paper's whole study from the command line; [`cram.sweep()`][cram.sweep]
 (and ``cram sweep``) runs parameter sweeps on local processes, Dask or Ray.
 """
 

@@ -37,7 +37,19 @@ class ElasticArm:
         stiffness: _Vec | None = None,
         damping: _Vec | None = None,
         gravity: float = 0.0,
+        kind: str | None = None,
     ) -> Self: ...
+    def __init__(
+        self,
+        link_masses: _Vec | None = None,
+        tip_masses: _Vec | None = None,
+        lengths: _Vec | None = None,
+        motor_inertias: _Vec | None = None,
+        stiffness: _Vec | None = None,
+        damping: _Vec | None = None,
+        gravity: float = 0.0,
+        kind: str | None = None,
+    ) -> None: ...
     @staticmethod
     def paper() -> ElasticArm: ...
     @staticmethod
@@ -61,7 +73,17 @@ class RigidArm:
         lengths: _Vec | None = None,
         motor_inertias: _Vec | None = None,
         gravity: float = 0.0,
+        kind: str | None = None,
     ) -> Self: ...
+    def __init__(
+        self,
+        link_masses: _Vec | None = None,
+        tip_masses: _Vec | None = None,
+        lengths: _Vec | None = None,
+        motor_inertias: _Vec | None = None,
+        gravity: float = 0.0,
+        kind: str | None = None,
+    ) -> None: ...
     @staticmethod
     def paper() -> RigidArm: ...
     @staticmethod
@@ -90,6 +112,19 @@ class Cram:
         max_cells: int = ...,
         reserve_cells: int = 4096,
     ) -> Self: ...
+    def __init__(
+        self,
+        index_dim: int,
+        state_dim: int,
+        outputs: int,
+        cell_sizes: _Vec,
+        layers: int = 25,
+        offsets: str = "uniform",
+        basis: str = "cram",  # "cram", "cmac" or "binary"
+        sigma: float = 0.1,
+        max_cells: int = ...,
+        reserve_cells: int = 4096,
+    ) -> None: ...
     def config(self) -> dict[str, Any]: ...
     def predict(self, index_input: npt.ArrayLike, state_input: npt.ArrayLike | None = None) -> np.ndarray: ...
     def basis(
@@ -132,6 +167,7 @@ class Trajectory:
 @final
 class Learner:
     def __new__(cls, config: dict[str, Any]) -> Self: ...
+    def __init__(self, config: dict[str, Any]) -> None: ...
     @staticmethod
     def from_parts(
         arm: ElasticArm | RigidArm,
@@ -173,6 +209,15 @@ class Controller:
         trial: dict[str, Any] | None = None,
         name: str | None = None,
     ) -> Self: ...
+    def __init__(
+        self,
+        config: dict[str, Any],
+        task: Trajectory,
+        period: float = 1e-3,
+        arm: ElasticArm | RigidArm | None = None,
+        trial: dict[str, Any] | None = None,
+        name: str | None = None,
+    ) -> None: ...
     def reset(self) -> None: ...
     def step(self, t: float, x: _Vec, desired: _Vec | None = None) -> np.ndarray: ...
     def evaluate(self, t: float, x: _Vec, desired: _Vec | None = None) -> np.ndarray: ...

@@ -1,7 +1,7 @@
 """Writing many matplotlib figures at once: forked worker processes, each drawing and saving
 some of them (matplotlib's layout and rasterising are Python- and GIL-bound, so threads would
 not help). The figures come as closures, which do not pickle: forked workers read them from
-a module-wide list as it was at the fork, one running :func:`render` owning it at a time."""
+a module-wide list as it was at the fork, one running `render()` owning it at a time."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from typing import Any
 #: A figure to write: its file name and a function that draws it (None: nothing to draw).
 Job = tuple[str, Callable[[], Any]]
 
-#: The jobs of the running :func:`render`, for its forked workers.
+#: The jobs of the running `render()`, for its forked workers.
 _PENDING: list[Job] = []
-#: One parallel :func:`render` at a time may own :data:`_PENDING`.
+#: One parallel `render()` at a time may own `_PENDING`.
 _PENDING_LOCK = threading.Lock()
 
 
@@ -27,7 +27,7 @@ def _ignore_interrupts() -> None:
 
 
 def _save_pending(index: int, out: str, dpi: int) -> str | None:
-    """In a worker: :func:`_save_one` of job ``index`` of :data:`_PENDING`."""
+    """In a worker: `_save_one()` of job ``index`` of `_PENDING`."""
     return _save_one(_PENDING[index], out, dpi)
 
 

@@ -7,21 +7,22 @@ from typing import Union
 
 from .results import Results
 
-#: One :class:`~cram.Results`, or a mapping of experiment name to results (in display order).
+#: One [`Results`][cram.Results], or a mapping of experiment name to results (in display order).
 ResultsLike = Union[Results, Mapping[str, Results]]
 
 
 def as_study(results: ResultsLike) -> dict[str, Results]:
-    """``results`` as a ``dict`` of name → :class:`~cram.Results` (one result is keyed by its
+    """``results`` as a ``dict`` of name → [`Results`][cram.Results] (one result is keyed by its
     own name); TypeError naming the entry that is not a ``Results``.
 
-    >>> from cram.results import Results
-    >>> r = Results.from_history("E", {}, [])
-    >>> list(as_study(r)), list(as_study({"a": r, "b": r}))
-    (['E'], ['a', 'b'])
-    >>> as_study({"a": 1})
-    Traceback (most recent call last):
-    TypeError: results['a'] is a int, expected cram.Results
+    Examples:
+        >>> from cram.results import Results
+        >>> r = Results.from_history("E", {}, [])
+        >>> list(as_study(r)), list(as_study({"a": r, "b": r}))
+        (['E'], ['a', 'b'])
+        >>> as_study({"a": 1})
+        Traceback (most recent call last):
+        TypeError: results['a'] is a int, expected cram.Results
     """
     if isinstance(results, Results):
         return {results.name: results}

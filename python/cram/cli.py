@@ -253,7 +253,8 @@ def _write_outputs(
                 import matplotlib  # noqa: F401
             except ImportError:
                 print(
-                    "cram: matplotlib is not installed, no figures written (pip install 'cram[plot]')",
+                    "cram: matplotlib is not installed, no figures written "
+                    "(pip install 'cram-control[plot]')",
                     file=sys.stderr,
                 )
             else:

@@ -3,35 +3,35 @@ field giving its meaning and unit, short arrays on one line, and every number wr
 it reads back bit for bit.
 
 The meanings are the doc comments of the Rust config types (``crates/cram-core``), the single
-source: :mod:`cram._field_docs` is generated from them, and a test checks that it still
+source: `cram._field_docs` is generated from them, and a test checks that it still
 agrees with the sources. Where a doc comment states no unit because the unit follows from
-the equation (a feedback gain), :data:`UNITS` gives it, shown in brackets before the meaning.
+the equation (a feedback gain), [`UNITS`][cram.config_file.UNITS] gives it, shown in brackets
+before the meaning.
 
->>> from cram.experiment import ExperimentConfig
->>> text = commented_toml(ExperimentConfig.paper("pd").to_dict())
->>> print(text.split("[controller]")[1].split("\n\n")[0].strip())  # doctest: +ELLIPSIS
-# PD on the motor angles of the elastic arm. One of: neuroadaptive, model_based, motor_pd, ...
-kind = "motor_pd"
-# Proportional gain per joint, N·m/rad.
-kp = [45.0, 20.0]
-# Derivative gain per joint, N·m·s/rad.
-kd = [6.0, 2.8]
->>> ExperimentConfig.from_toml(text) == ExperimentConfig.paper("pd")
-True
+Examples:
+    >>> from cram.experiment import ExperimentConfig
+    >>> text = commented_toml(ExperimentConfig.paper("pd").to_dict())
+    >>> print(text.split("[controller]")[1].split("\n\n")[0].strip())  # doctest: +ELLIPSIS
+    # PD on the motor angles of the elastic arm. One of: neuroadaptive, model_based, motor_pd, ...
+    kind = "motor_pd"
+    # Proportional gain per joint, N·m/rad.
+    kp = [45.0, 20.0]
+    # Derivative gain per joint, N·m·s/rad.
+    kd = [6.0, 2.8]
+    >>> ExperimentConfig.from_toml(text) == ExperimentConfig.paper("pd")
+    True
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Mapping
 from typing import Any
 
 from ._field_docs import CHOICES, STRUCTS, TAGGED
 
-#: Units of the fields whose doc comment does not state one (``Type.field`` → unit): the
-#: backstepping gains, whose units follow from ``z1 = Λe1 + e2`` (rad/s),
-#: ``x3* = … − G1 z1`` (rad), ``x4* = … − G2 z2`` (rad/s) and ``u = … − G3 z3`` (N·m).
 UNITS = {
     "NeuroadaptiveElasticConfig.lambda": "1/s",
     "NeuroadaptiveElasticConfig.g1": "s",
@@ -44,9 +44,12 @@ UNITS = {
     "NeuroadaptiveRigidConfig.lambda": "1/s",
     "NeuroadaptiveRigidConfig.g": "N·m·s/rad",
 }
+"""Units of the fields whose doc comment does not state one (``Type.field`` → unit): the backstepping gains,
+whose units follow from ``z1 = Λe1 + e2`` (rad/s), ``x3* = … − G1 z1`` (rad), ``x4* = … − G2 z2`` (rad/s)
+and ``u = … − G3 z3`` (N·m)."""
 
-#: Arrays of up to this many numbers are written on one line.
 INLINE_ITEMS = 16
+"""Arrays of up to this many numbers are written on one line."""
 
 
 def toml_value(value: Any) -> str:
@@ -135,9 +138,63 @@ def _write_table(out: list[str], header: str | None, type_name: str, table: Mapp
                 _write_table(out, f"[[{prefix}{key}]]", field_type, item)
 
 
+_UNIT_WORDS = (
+    "N·m·s/rad", "N·m/rad", "N·m/s", "N·m", "kg·m²", "kg", "rad/s²", "rad/s", "rad", "m/s²", "m/s",
+    "m", "s", "Hz",
+)  # fmt: skip
+# A unit as the doc comments write it: after a comma, at the end of a clause.
+_UNIT_IN_DOC = re.compile(r",\s*(" + "|".join(re.escape(u) for u in _UNIT_WORDS) + r")(?=[.;:)]|\s\(|\s*$)")
+
+
+def _owner(type_name: str, table: Mapping[str, Any]) -> str:
+    """The struct whose fields ``table`` holds: ``type_name``, or the variant's payload of a
+    tagged enum."""
+    if type_name in TAGGED:
+        payload = TAGGED[type_name].get(str(table.get("kind")), ("", None))[1]
+        return payload if isinstance(payload, str) else type_name
+    return type_name
+
+
+def field_unit(config: Mapping[str, Any], path: str) -> str | None:
+    """The unit of the field at the dotted ``path`` of an experiment config (``"trial.period"``
+    → ``"s"``; ``*`` stands for every item of a list, as in sweep axes), from its doc comment
+    or [`UNITS`][cram.config_file.UNITS]; None when the field has no unit (a count, a flag) or is unknown.
+
+    ```python
+    from cram import ExperimentConfig
+    from cram.config_file import field_unit
+    config = ExperimentConfig.paper("E").to_dict()
+    assert field_unit(config, "trial.period") == "s"
+    assert field_unit(config, "controller.g3") == "N·m·s/rad"
+    assert field_unit(config, "controller.networks.*.layers") is None
+    ```
+    """
+    type_name, doc, key = "ExperimentConfig", "", ""
+    table: Any = config
+    for segment in path.split("."):
+        if segment == "*" or segment.isdigit():
+            if not isinstance(table, list) or not table:
+                return None
+            table = table[0 if segment == "*" else min(int(segment), len(table) - 1)]
+            continue
+        if not isinstance(table, Mapping):
+            return None
+        fields, _ = _fields_of(type_name, table)
+        owner = _owner(type_name, table)
+        if segment not in fields:
+            return None
+        field_type, doc = fields[segment]
+        key = f"{owner}.{segment}"
+        type_name, table = field_type, table.get(segment)
+    if key in UNITS:
+        return UNITS[key]
+    match = _UNIT_IN_DOC.search(doc)
+    return match.group(1) if match else None
+
+
 def commented_toml(config: Mapping[str, Any]) -> str:
     """One experiment's config (``ExperimentConfig.to_dict()``) as a commented TOML file that
-    :meth:`cram.ExperimentConfig.from_toml` reads back to the same config."""
+    [`cram.ExperimentConfig.from_toml()`][cram.ExperimentConfig.from_toml] reads back to the same config."""
     out: list[str] = [
         "# A cram experiment: every field may be left out (it takes the paper's value); unknown",
         "# fields are errors. `cram run FILE.toml` runs it.",
@@ -146,4 +203,4 @@ def commented_toml(config: Mapping[str, Any]) -> str:
     return "\n".join(out).replace("\n\n\n", "\n\n") + "\n"
 
 
-__all__ = ["commented_toml", "toml_value", "UNITS"]
+__all__ = ["commented_toml", "toml_value", "field_unit", "UNITS"]

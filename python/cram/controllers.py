@@ -25,7 +25,7 @@ from typing import Any
 
 from . import _cram
 from ._config import merge
-from ._cram import Controller
+from ._cram import ConfigError, Controller
 from .tasks import CatchingTask, Task
 
 #: The labelled schemes of Table II, in the paper's order (from the core).
@@ -34,10 +34,22 @@ SCHEMES: tuple[str, ...] = tuple(_cram.SCHEMES)
 CONTROLLER_KINDS: dict[str, str] = dict(_cram.CONTROLLER_KINDS)
 
 
+def _check(config: dict[str, Any]) -> None:
+    """Raise :class:`cram.ConfigError` naming the field if ``config`` is not a valid
+    controller section (unknown field, wrong type, out of range)."""
+    arm = CONTROLLER_KINDS.get(str(config.get("kind"))) if isinstance(config, dict) else None
+    if arm is None:
+        kinds = ", ".join(CONTROLLER_KINDS)
+        got = config.get("kind") if isinstance(config, dict) else config
+        raise ConfigError(f"controller: `kind` must be one of {kinds}, got {got!r}")
+    _cram.normalize_config({"arm": {"kind": arm}, "controller": config})
+
+
 class ControllerConfig:
     """A controller config section; ``name`` labels it in plots and tables."""
 
     def __init__(self, config: dict[str, Any], name: str):
+        _check(config)  # an unknown or bad field is refused here, where it is given
         self.config = config
         self.name = name
 

@@ -1,7 +1,7 @@
-"""Gymnasium environments (the ``gym`` extra: ``pip install 'cram[gym]'``).
+"""Gymnasium environments (the ``gym`` extra: ``pip install 'cram-control[gym]'``).
 
-``cram/ElasticArmCatch-v0`` (:class:`ElasticArmCatchEnv`): the paper's elastic two-link arm
-on the catching task, one control period per step.
+``cram/ElasticArmCatch-v0`` ([`ElasticArmCatchEnv`][cram.envs.ElasticArmCatchEnv]): the paper's
+elastic two-link arm on the catching task, one control period per step.
 
 - **Observation** (14,): the measured state ``(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`` and the
   desired sample ``(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)`` at the current time.
@@ -16,18 +16,20 @@ on the catching task, one control period per step.
 - ``reset(seed=…)`` starts at rest at the task's start with the link and motor angles
   perturbed by ``initial_noise`` (rad, normal); the same seed gives the same episode.
 
-The arm is integrated by cram's RK4 (:meth:`cram.ElasticArm.step`). The cram controller can
-act as the policy (``examples/gym_scheme_e.py``)::
+The arm is integrated by cram's RK4 ([`cram.ElasticArm.step()`][cram.ElasticArm.step]). The cram
+controller can act as the policy (``examples/gym_scheme_e.py``):
 
-    env = gymnasium.make("cram/ElasticArmCatch-v0")
-    ctl = cram.ElasticController.paper("E").build(env.unwrapped.task, period=env.unwrapped.period)
-    obs, info = env.reset(seed=0)
-    ctl.reset()
-    done = False
-    while not done:
-        u = ctl.step(info["time"], obs[:8], obs[8:])
-        obs, reward, terminated, truncated, info = env.step(u / env.unwrapped.torque_limit)
-        done = terminated or truncated
+```python
+env = gymnasium.make("cram/ElasticArmCatch-v0")
+ctl = cram.ElasticController.paper("E").build(env.unwrapped.task, period=env.unwrapped.period)
+obs, info = env.reset(seed=0)
+ctl.reset()
+done = False
+while not done:
+    u = ctl.step(info["time"], obs[:8], obs[8:])
+    obs, reward, terminated, truncated, info = env.step(u / env.unwrapped.torque_limit)
+    done = terminated or truncated
+```
 """
 
 from __future__ import annotations
@@ -41,8 +43,8 @@ from gymnasium import spaces
 from ._cram import ElasticArm
 from .tasks import CatchingTask, Task
 
-#: The id the environment is registered under.
 ENV_ID = "cram/ElasticArmCatch-v0"
+"""The id the environment is registered under."""
 
 
 class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):

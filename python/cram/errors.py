@@ -1,10 +1,11 @@
 """The exception tree of cram. Every error the native core reports arrives as one of these.
 
-- :class:`CramError` — base of everything cram raises on purpose.
-- :class:`ConfigError` — an invalid parameter, config or input value (also a ``ValueError``).
-- :class:`CheckpointError` — a damaged, foreign or future-version file (also a ``ValueError``).
-- :class:`CapacityError` — a network's memory is full (also a ``RuntimeError``).
-- :class:`BusyError` — a learner is running a trial in another thread (also a ``RuntimeError``).
+- [`CramError`][cram.CramError] — base of everything cram raises on purpose.
+- [`ConfigError`][cram.ConfigError] — an invalid parameter, config or input value (also a ``ValueError``).
+- [`CheckpointError`][cram.CheckpointError] — a damaged, foreign or future-version file (also a
+  ``ValueError``).
+- [`CapacityError`][cram.CapacityError] — a network's memory is full (also a ``RuntimeError``).
+- [`BusyError`][cram.BusyError] — a learner is running a trial in another thread (also a ``RuntimeError``).
 
 Wrong array shapes and non-finite arrays raise plain ``ValueError`` naming the argument;
 non-numeric input raises ``TypeError``; file-system failures raise ``OSError``.

@@ -32,13 +32,14 @@ def _path(name: str, path: Any) -> str:
 class Learner:
     """Runs learning trials of one experiment.
 
-    >>> from cram import ElasticArm
-    >>> learner = Learner(ElasticArm.paper(), CatchingTask.paper(), ElasticController.paper("E"))
-    >>> result = learner.run(trials=2, keep=[2])
-    >>> learner.trials_run, sorted(result.logs)
-    (2, [2])
-    >>> bool(0 < result.rms_tip_error[-1] < 0.01)   # metres: a few mm from the first trial
-    True
+    Examples:
+        >>> from cram import ElasticArm
+        >>> learner = Learner(ElasticArm.paper(), CatchingTask.paper(), ElasticController.paper("E"))
+        >>> result = learner.run(trials=2, keep=[2])
+        >>> learner.trials_run, sorted(result.logs)
+        (2, [2])
+        >>> bool(0 < result.rms_tip_error[-1] < 0.01)   # metres: a few mm from the first trial
+        True
     """
 
     def __init__(
@@ -50,8 +51,8 @@ class Learner:
         trial: dict[str, Any] | None = None,
         name: str | None = None,
     ):
-        """``controller`` is a config (:class:`cram.ElasticController` …) or a built native
-        :class:`cram.Controller`, whose learned memory the learner takes over (and its period
+        """``controller`` is a config ([`cram.ElasticController`][cram.ElasticController] …) or a built native
+        [`cram.Controller`][cram.Controller], whose learned memory the learner takes over (and its period
         and bounds, unless ``trial`` is given). Arm, task and controller reach the core as
         they are, with no config round-trip."""
         controller = controller if controller is not None else ElasticController.paper("E")
@@ -70,7 +71,7 @@ class Learner:
 
     @classmethod
     def from_config(cls, config: dict[str, Any]) -> Learner:
-        """A learner for an experiment config dict (see :class:`cram.ExperimentConfig`)."""
+        """A learner for an experiment config dict (see [`cram.ExperimentConfig`][cram.ExperimentConfig])."""
         self = cls.__new__(cls)
         self._native = _cram.Learner(dict(config))
         return self
@@ -137,7 +138,8 @@ class Learner:
         kept and the result says ``interrupted=True``; the trial in progress is dropped (the
         learner is left as after the last finished trial), and negative ``keep`` entries count
         back from the last finished trial, so its log is kept. A diverged trial ends the run
-        too unless ``stop_on_divergence=False``.
+        too unless ``stop_on_divergence=False``. A run that ends before ``trials`` says so in
+        the result's ``stopped_early`` (how many trials ran, and why) and on the progress line.
         """
         if isinstance(trials, bool) or not isinstance(trials, int) or trials < 0:
             raise ValueError(f"`trials` must be a non-negative integer, got {trials!r}")
@@ -157,6 +159,7 @@ class Learner:
             board = None
         logs: dict[int, TrialLog] = {}
         interrupted = False
+        stopped: str | None = None
         try:
             for k in range(first, last + 1):
                 if stop is not None and stop.is_set():
@@ -173,15 +176,28 @@ class Learner:
                 if board is not None:
                     board.update(self.name, k, metrics["rms_tip_error"])
                 if metrics["status"] != "completed" and stop_on_divergence:
+                    stopped = f"trial {k} {metrics['status']}"
+                    if metrics.get("message"):
+                        stopped += f": {metrics['message']}"
                     break
         except KeyboardInterrupt:
             interrupted = True
         finally:
-            if board is not None and not isinstance(progress, Progress):
-                board.close()
-        ran = self.trials_run
+            ran = self.trials_run
+            if interrupted:
+                stopped = (
+                    f"interrupted after trial {ran}" if ran >= first else "interrupted in its first trial"
+                )
+            if board is not None:
+                if stopped is not None:
+                    board.stop(self.name, stopped.split(":", 1)[0])
+                if not isinstance(progress, Progress):
+                    board.close()
         kept = wanted | keep_set([k for k in keep if k < 0], first, ran)
-        return self.results({k: v for k, v in logs.items() if k in kept}, interrupted)
+        result = self.results({k: v for k, v in logs.items() if k in kept}, interrupted)
+        if stopped is not None:
+            result.stopped_early = f"ran {ran - first + 1} of the {trials} trials asked for: {stopped}"
+        return result
 
     # -- checkpoints -----------------------------------------------------------------------
     def save(self, path: str | Path) -> None:
@@ -192,7 +208,7 @@ class Learner:
 
     @classmethod
     def load(cls, path: str | Path) -> Learner:
-        """Restore a learner saved with :meth:`save`."""
+        """Restore a learner saved with `save()`."""
         return cls._wrap(_cram.Learner.load(_path("path", path)))
 
     def __repr__(self) -> str:

@@ -1,13 +1,13 @@
 """Plots of learning trials: the paper's Figs. 6–10, torques and weight norms.
 
 Every function takes the results as a ``dict[str, Results]`` (name → results, in plotting
-order) or a single :class:`~cram.Results`, draws on the axes given (``ax`` / ``axes``) or on a
-new :class:`matplotlib.figure.Figure`, and returns the figure. Figures are made without
+order) or a single [`Results`][cram.Results], draws on the axes given (``ax`` / ``axes``) or on a
+new `matplotlib.figure.Figure`, and returns the figure. Figures are made without
 pyplot, so nothing global (the backend, the current figure) changes and no display is
 needed: ``fig.savefig("fig6.png")`` works anywhere. matplotlib is imported only when a
-function runs (``pip install cram[plot]``).
+function runs (``pip install 'cram-control[plot]'``).
 
-Styles follow the scheme labels the core lists (:data:`cram.SCHEMES`): the paper's schemes
+Styles follow the scheme labels the core lists ([`cram.SCHEMES`][cram.SCHEMES]): the paper's schemes
 solid in colour, each with its own marker; a scheme that is not the paper's dash-dotted,
 thicker, and labelled so in the legend; the baselines (model-based, PD) dashed in grey.
 On a new figure, experiments are drawn in groups with a scale each, so that the schemes
@@ -30,8 +30,8 @@ from .controllers import SCHEMES
 from .experiment import PAPER_SCHEMES
 from .results import UNITS, Results, TrialLog
 
-#: Controller kinds drawn as baselines (dashed, grey).
 BASELINE_KINDS = ("model_based", "motor_pd", "joint_pd")
+"""Controller kinds drawn as baselines (dashed, grey)."""
 _BASELINE_NAMES = ("model-based", "model_based", "pd", "rigid pd", "rigid_pd")
 
 # tab10: the paper's schemes take the first five in order; other learners the rest.
@@ -50,11 +50,11 @@ _MARKERS = ("o", "s", "^", "v", "D", "*", "P", "X", "h")
 _BASELINE_STYLES = (("#555555", "--"), ("#999999", "-."), ("#333333", ":"), ("#777777", (0, (5, 1, 1, 1))))
 _DESIRED = {"color": "black", "linestyle": ":", "linewidth": 1.3, "label": "desired"}
 _DIVERGED_COLOUR = "#d62728"
-#: The legend suffix of a scheme that is not one of the paper's.
 NOT_THE_PAPERS = "ours, not the paper's"
+"""The legend suffix of a scheme that is not one of the paper's."""
 
-#: Scale and unit shown for each base unit.
 _DISPLAY = {"m": (1e3, "mm"), "m/s": (1e3, "mm/s")}
+"""Scale and unit shown for each base unit."""
 
 
 # -- styles and groups -----------------------------------------------------------------------
@@ -245,9 +245,32 @@ def _metric_label(metric: str) -> str:
 def _group_panels(
     logs: dict[str, tuple[int, TrialLog]], results: dict[str, Results]
 ) -> list[tuple[str, list[str]]]:
-    """:func:`groups` of the experiments that kept the log."""
+    """[`groups()`][cram.plot.groups] of the experiments that kept the log."""
     kept = {n: results[n] for n in logs}
     return [(title, [n for n in names if n in logs]) for title, names in groups(kept)]
+
+
+# -- axes ------------------------------------------------------------------------------------
+def _integer_ticks(axis: Any) -> None:
+    """Ticks at whole numbers only (trial numbers), at steps of 1, 2 or 5 times a power of ten."""
+    from matplotlib.ticker import MaxNLocator
+
+    axis.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10], min_n_ticks=2))
+
+
+def _plain_log_labels(axis: Any) -> None:
+    """Label a log axis with plain numbers (``0.01``, ``3``, ``2000``, not ``1e-02`` or
+    ``3×10⁰``). When the axis spans less than a couple of decades the minor ticks (2, 3, …
+    times a power of ten) are labelled too, so that a narrow axis is not left bare; matplotlib
+    decides that at drawing time, from the final limits."""
+    from matplotlib.ticker import LogFormatter
+
+    class Plain(LogFormatter):
+        def _num_to_string(self, x: float, vmin: float, vmax: float) -> str:
+            return f"{x:.6g}" if 1e-4 <= abs(x) < 1e6 else f"{x:.0e}"
+
+    axis.set_major_formatter(Plain(labelOnlyBase=False))
+    axis.set_minor_formatter(Plain(labelOnlyBase=False, minor_thresholds=(2, 0.5)))
 
 
 # -- Fig. 6 -----------------------------------------------------------------------------------
@@ -265,7 +288,7 @@ def _draw_curves(ax: Any, results: dict[str, Results], names: Sequence[str], met
         x = np.arange(1, len(y) + 1)
         shown = np.where(np.isfinite(y) & ((y > 0) if log else True), y, np.nan)
         label = _display(name, r)
-        if not log and len(y) and np.isfinite(y[-1]):
+        if len(y) and np.isfinite(y[-1]):
             label += f" — {y[-1]:.4g} {unit} at trial {len(y)}".rstrip()
         ax.plot(x, shown, label=label, **_with_markers(styles[name], len(y)))
         if np.any(np.isfinite(shown)):
@@ -281,10 +304,15 @@ def _draw_curves(ax: Any, results: dict[str, Results], names: Sequence[str], met
     if log:
         ax.set_yscale("log", nonpositive="mask")
         ax.grid(True, which="minor", alpha=0.15)
+        _plain_log_labels(ax.yaxis)
+    _integer_ticks(ax.xaxis)
     ax.set_xlabel("trial")
     ax.set_ylabel(_metric_label(metric))
     ax.grid(True, which="major", alpha=0.5)
-    ax.legend(fontsize="small", ncol=2 if len(names) > 4 and log else 1)
+    if log and len(names) > 4:  # a long legend goes below the axes, off the lines
+        ax.legend(fontsize="small", ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14))
+    else:
+        ax.legend(fontsize="small")
 
 
 def learning_curve(results: ResultsLike, ax: Any = None, metric: str = "rms_tip_error") -> Any:
@@ -293,7 +321,7 @@ def learning_curve(results: ResultsLike, ax: Any = None, metric: str = "rms_tip_
     axis when their value is not finite).
 
     On a new figure (``ax=None``): an overview of every experiment on a log scale, then one
-    linear panel per group of learning controllers (:func:`groups`: without and with the
+    linear panel per group of learning controllers ([`groups()`][cram.plot.groups]: without and with the
     robust term), whose legends give each one's value at its last trial, so the ordering
     A > B > C > D > E can be read at a glance. On one ``Axes`` given: the overview alone."""
     results = as_study(results)
@@ -330,10 +358,11 @@ def arm_points(theta: np.ndarray, lengths: Sequence[float] = (1.0, 1.0)) -> np.n
     """Base, elbow and tip of the two-link arm at joint angles ``theta`` ((2,) or (T, 2);
     θ2 relative to link 1): an array (…, 3, 2).
 
-    >>> arm_points([0.0, np.pi / 2]).round(12).tolist()    # straight out, elbow bent 90°
-    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
-    >>> arm_points(np.zeros((5, 2))).shape
-    (5, 3, 2)
+    Examples:
+        >>> arm_points([0.0, np.pi / 2]).round(12).tolist()    # straight out, elbow bent 90°
+        [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
+        >>> arm_points(np.zeros((5, 2))).shape
+        (5, 3, 2)
     """
     theta = np.asarray(theta, dtype=float)
     l1, l2 = lengths
@@ -505,7 +534,7 @@ def _time_grid(
     ylabels: Sequence[str],
 ) -> Any:
     """Rows ``ylabels`` against time: on the two axes given, every experiment; on a new
-    figure, a column per group (:func:`groups`), each panel with its own scale."""
+    figure, a column per group ([`groups()`][cram.plot.groups]), each panel with its own scale."""
     styles = _styles(results)
     if axes is not None:
         fig, axes = _axes_list(axes, len(ylabels), (0, 0))
@@ -535,7 +564,7 @@ def _time_grid(
 def cartesian_time(results: ResultsLike, trial: int, axes: Any = None) -> Any:
     """Fig. 9: tip x(t) and y(t) of ``trial``, desired and actual, in two rows: on the two
     ``axes`` given, or on a new figure with a column per group of experiments
-    (:func:`groups`), each on its own scale."""
+    ([`groups()`][cram.plot.groups]), each on its own scale."""
     results = as_study(results)
     logs = _trial_logs(results, trial)
     first = next(iter(logs.values()))[1]
@@ -552,7 +581,7 @@ def cartesian_time(results: ResultsLike, trial: int, axes: Any = None) -> Any:
 def cartesian_errors(results: ResultsLike, trial: int, axes: Any = None) -> Any:
     """Fig. 10: tip errors x − x_d and y − y_d (mm) of ``trial`` against time, in two rows: on
     the two ``axes`` given, or on a new figure with a column per group of experiments
-    (:func:`groups`), each on its own scale."""
+    ([`groups()`][cram.plot.groups]), each on its own scale."""
     results = as_study(results)
     logs = _trial_logs(results, trial)
 
@@ -604,7 +633,7 @@ def weight_norms(results: ResultsLike, ax: Any = None) -> Any:
     its own marker, so lines that lie on one another can be told apart.
 
     ``ax=None`` gives two rows (weight norm, stored cells) with a column per group of
-    learning controllers (:func:`groups`); a sequence of two axes is used as they are, all
+    learning controllers ([`groups()`][cram.plot.groups]); a sequence of two axes is used as they are, all
     experiments on each; one ``Axes`` shows the weight norm on it and the stored cells
     (dashed) on a twin axis."""
     results = as_study(results)

@@ -33,6 +33,7 @@ class Progress:
         self.totals = dict(totals)
         self.done = {name: 0 for name in totals}
         self.last_value: dict[str, float] = {}
+        self.stopped: dict[str, str] = {}
         self.stream = stream or sys.stderr
         self.enabled = enabled
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -47,13 +48,21 @@ class Progress:
                 self.last_value[name] = value
             self._render(force=False)
 
+    def stop(self, name: str, reason: str) -> None:
+        """Mark the job ``name`` as ended before its total (``reason``: "trial 3 diverged"),
+        shown on the line from now on."""
+        with self._lock:
+            self.stopped[name] = reason
+            self._render(force=False)
+
     def _line(self) -> str:
         parts = []
         for name, total in self.totals.items():
             d = self.done[name]
             v = self.last_value.get(name)
             err = f" {v * 1e3:.3g}mm" if v is not None else ""
-            parts.append(f"{name} {d}/{total}{err}")
+            stopped = f" stopped: {self.stopped[name]}" if name in self.stopped else ""
+            parts.append(f"{name} {d}/{total}{err}{stopped}")
         return f"[{time.perf_counter() - self.started:6.1f}s] " + " | ".join(parts)
 
     def _render(self, force: bool) -> None:

@@ -2,7 +2,7 @@
 a compressed ``.npz`` holding every metric, kept log and config.
 
 ``results`` is a ``dict[str, Results]`` (name → results, in table order) or one
-:class:`~cram.Results`. Trials are 1-based; negative numbers count back from each
+[`Results`][cram.Results]. Trials are 1-based; negative numbers count back from each
 experiment's last trial, so ``trials=(1, 10, -1)`` is the first, the tenth and the last.
 """
 
@@ -21,15 +21,15 @@ from ._files import write_atomic
 from ._study import ResultsLike, as_study
 from .results import METRICS, UNITS, Results, from_arrays
 
-#: Columns of :func:`summary_rows` and of ``summary.csv``, in order.
 COLUMNS = ("name", "trial", "status", *METRICS)
+"""Columns of [`summary_rows()`][cram.report.summary_rows] and of ``summary.csv``, in order."""
 
-#: The header of ``summary.csv``: :data:`COLUMNS` with each metric's SI unit, e.g.
-#: ``rms_tip_error [m]`` (a metric without a unit, such as the weight norm, is bare).
 CSV_HEADER = tuple(f"{c} [{UNITS[c]}]" if UNITS.get(c) else c for c in COLUMNS)
+"""The header of ``summary.csv``: [`COLUMNS`][cram.report.COLUMNS] with each metric's SI unit, e.g.
+``rms_tip_error [m]`` (a metric without a unit, such as the weight norm, is bare)."""
 
-#: Key of the experiment names, in order, in a results ``.npz``.
 NAMES_KEY = "__names__"
+"""Key of the experiment names, in order, in a results ``.npz``."""
 _CONFIG_KEY = "config_toml"
 _INTERRUPTED_KEY = "interrupted"
 
@@ -53,7 +53,7 @@ def _trial_numbers(r: Results, trials: Iterable[int]) -> list[int]:
 # -- rows and CSV ----------------------------------------------------------------------------
 def summary_rows(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) -> list[dict[str, Any]]:
     """One row per experiment and trial: ``name``, ``trial`` (absolute), ``status`` and every
-    metric of :data:`cram.results.METRICS` (SI units, as Python numbers). Trials outside an
+    metric of [`cram.results.METRICS`][cram.METRICS] (SI units, as Python numbers). Trials outside an
     experiment's range are skipped, and a trial named twice (10 and −1 of a 10-trial run)
     appears once."""
     rows: list[dict[str, Any]] = []
@@ -76,7 +76,7 @@ def _csv_value(v: Any) -> str:
 
 
 def write_summary_csv(results: ResultsLike, path: str | Path, trials: Sequence[int] = (1, 10, -1)) -> Path:
-    """Write :func:`summary_rows` as CSV. Floats are written with ``repr``, so
+    """Write [`summary_rows()`][cram.report.summary_rows] as CSV. Floats are written with ``repr``, so
     ``float(cell)`` gives back exactly the results' numbers (``nan`` and ``inf`` included)."""
     text = io.StringIO(newline="")
     writer = csv.writer(text)
@@ -87,9 +87,9 @@ def write_summary_csv(results: ResultsLike, path: str | Path, trials: Sequence[i
 
 
 def read_summary_csv(path: str | Path) -> list[dict[str, Any]]:
-    """Read a CSV written by :func:`write_summary_csv` back into rows with the same keys
-    (:data:`COLUMNS`, the units dropped) and types (trial and integer metrics as ``int``, the
-    other metrics as ``float``)."""
+    """Read a CSV written by [`write_summary_csv()`][cram.report.write_summary_csv] back into rows
+    with the same keys ([`COLUMNS`][cram.report.COLUMNS], the units dropped) and types (trial
+    and integer metrics as ``int``, the other metrics as ``float``)."""
     ints = {"trial", "stored_cells", "steps"}
     rows = []
     with Path(path).open(newline="", encoding="utf-8") as f:
@@ -201,7 +201,7 @@ def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) 
 
 
 def write_summary_md(results: ResultsLike, path: str | Path, trials: Sequence[int] = (1, 10, -1)) -> Path:
-    """Write :func:`summary_markdown` to ``path``."""
+    """Write [`summary_markdown()`][cram.report.summary_markdown] to ``path``."""
     return write_atomic(path, summary_markdown(results, trials).encode("utf-8"))
 
 
@@ -226,7 +226,7 @@ def _config_from_toml(text: str) -> dict[str, Any]:
 def write_results_npz(results: ResultsLike, path: str | Path) -> Path:
     """Write every result (metrics, status, kept logs; keys ``"{name}/…"``), its config as
     TOML (``"{name}/config_toml"``) and the names in order (``"__names__"``) into one
-    compressed ``.npz``. :func:`read_results_npz` reads it back."""
+    compressed ``.npz``. [`read_results_npz()`][cram.report.read_results_npz] reads it back."""
     results = as_study(results)
     arrays: dict[str, Any] = {NAMES_KEY: np.array(list(results), dtype=str)}
     for name, r in results.items():
@@ -247,8 +247,9 @@ def _own_key(rest: str) -> bool:
 
 
 def read_results_npz(path: str | Path) -> dict[str, Results]:
-    """Read a file written by :func:`write_results_npz`: name → :class:`Results`, in the
-    order written, with metrics, status, kept logs, config and the ``interrupted`` flag."""
+    """Read a file written by [`write_results_npz()`][cram.report.write_results_npz]: name →
+    [`Results`][cram.Results], in the order written, with metrics, status, kept logs, config and
+    the ``interrupted`` flag."""
     with np.load(Path(path), allow_pickle=False) as data:
         files = {k: data[k] for k in data.files}
     if NAMES_KEY not in files:

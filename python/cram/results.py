@@ -11,20 +11,20 @@ import numpy as np
 
 from . import _cram
 
-#: Per-trial metrics, in the order tables and files list them (defined in the core).
 METRICS: tuple[str, ...] = tuple(name for name, _, _ in _cram.METRIC_FIELDS)
+"""Per-trial metrics, in the order tables and files list them (defined in the core)."""
 
-#: Units of each metric, for tables and axis labels.
 UNITS: dict[str, str] = {name: unit for name, unit, _ in _cram.METRIC_FIELDS}
+"""Units of each metric, for tables and axis labels."""
 
-#: The metrics that count (periods, cells), held as integers.
 COUNT_METRICS: tuple[str, ...] = tuple(name for name, _, count in _cram.METRIC_FIELDS if count)
+"""The metrics that count (periods, cells), held as integers."""
 
-#: The time series of a trial's log, in the order the core lists them.
 LOG_FIELDS: tuple[str, ...] = tuple(_cram.LOG_FIELDS)
+"""The time series of a trial's log, in the order the core lists them."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class TrialLog:
     """Time series of one trial: ``t`` (T,), per-joint arrays (T, 2), tip arrays (T, 2),
     ``z_norm`` and ``r_norm`` (T, 3)."""
@@ -115,8 +115,12 @@ class TrialLog:
     def __len__(self) -> int:
         return len(self.arrays["t"])
 
+    def __repr__(self) -> str:
+        span = f", t = {self.t[0]:.4g} … {self.t[-1]:.4g} s" if len(self) else ""
+        return f"TrialLog(trial {self.trial}, {len(self)} samples{span})"
 
-@dataclass
+
+@dataclass(repr=False)
 class Results:
     """Metrics of trials ``1 … n`` of one learner, and logs of the kept trials.
 
@@ -131,6 +135,16 @@ class Results:
     messages: list[str | None]
     logs: dict[int, TrialLog] = field(default_factory=dict)
     interrupted: bool = False
+    stopped_early: str | None = None
+
+    def __repr__(self) -> str:
+        last = f", last rms_tip_error={self.rms_tip_error[-1]:.4g} m" if self.trials else ""
+        bad = sum(s != "completed" for s in self.status)
+        flags = f", {bad} not completed" if bad else ""
+        flags += ", interrupted" if self.interrupted else ""
+        flags += f", stopped early ({self.stopped_early})" if self.stopped_early else ""
+        trials = f"{self.trials} trial" + ("" if self.trials == 1 else "s")
+        return f"Results({self.name!r}, {trials}{last}, logs of {sorted(self.logs)}{flags})"
 
     @classmethod
     def from_history(
@@ -228,7 +242,7 @@ class Results:
 
     def trial(self, k: int) -> TrialLog:
         """The log of trial ``k`` (1-based; negative counts from the end). Only kept trials
-        have logs: pass ``keep=[…]`` to :meth:`cram.Learner.run`."""
+        have logs: pass ``keep=[…]`` to [`cram.Learner.run()`][cram.Learner.run]."""
         if k < 0:
             k = self.trials + 1 + k
         if k not in self.logs:
@@ -270,7 +284,8 @@ class Results:
 
 
 def from_arrays(name: str, arrays: dict[str, np.ndarray], config: dict[str, Any] | None = None) -> Results:
-    """Rebuild :class:`Results` from :meth:`Results.to_arrays` output (without prefix)."""
+    """Rebuild [`Results`][cram.Results] from [`Results.to_arrays()`][cram.Results.to_arrays] output
+    (without prefix)."""
     metrics = {m: np.asarray(arrays[m]) for m in METRICS}
     status = [str(s) for s in arrays["status"]]
     logs: dict[int, dict[str, np.ndarray]] = {}

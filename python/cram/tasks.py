@@ -14,6 +14,15 @@ import numpy as np
 from . import _cram
 
 
+def _joint_vector(name: str, value: Any) -> list[float]:
+    """``value`` as one number per joint of the two-link arm; a ``ValueError`` naming
+    ``name`` and the shape it needs otherwise."""
+    array = np.asarray(value, dtype=float)
+    if array.shape != (2,):
+        raise ValueError(f"`{name}` must have shape (2,) (one angle per joint, rad), got {array.shape}")
+    return [float(v) for v in array]
+
+
 class Task:
     """A desired joint trajectory of the two-link arm."""
 
@@ -78,8 +87,8 @@ class PointToPoint(Task):
     ):
         config = {
             "kind": "point_to_point",
-            "start": [float(v) for v in start],
-            "goal": [float(v) for v in goal],
+            "start": _joint_vector("start", start),
+            "goal": _joint_vector("goal", goal),
             "move_time": float(move_time),
             "hold_time": float(hold_time),
             "blend": blend,

@@ -56,6 +56,17 @@ where
 }
 
 /// A parameter dict's optional `kind` must name this arm; it is then removed.
+/// The `kind` argument of a constructor: absent, or the arm's own kind (so that
+/// `ElasticArm(**arm.params())` rebuilds the arm).
+fn check_kind_arg(kind: Option<&str>, expected: &str) -> PyResult<()> {
+    match kind {
+        Some(k) if k != expected => {
+            Err(ConfigError::new_err(format!("arm: `kind` must be {expected:?} for this arm, got {k:?}")))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn check_kind(dict: &Bound<'_, PyDict>, expected: &str) -> PyResult<()> {
     if let Some(kind) = dict.get_item("kind")? {
         let kind: Option<String> = kind.extract().ok();
@@ -247,7 +258,8 @@ impl PyElasticArm {
 
 arm_methods!(PyElasticArm, ElasticState, 8, {
     #[new]
-    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, stiffness=None, damping=None, gravity=0.0))]
+    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, stiffness=None, damping=None, gravity=0.0, kind=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         link_masses: Option<&Bound<'_, PyAny>>,
         tip_masses: Option<&Bound<'_, PyAny>>,
@@ -256,7 +268,9 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
         stiffness: Option<&Bound<'_, PyAny>>,
         damping: Option<&Bound<'_, PyAny>>,
         gravity: f64,
+        kind: Option<&str>,
     ) -> PyResult<Self> {
+        check_kind_arg(kind, "elastic")?;
         let d = ElasticArmParams::<2>::default();
         let params = ElasticArmParams {
             link_masses: param("link_masses", link_masses, d.link_masses)?,
@@ -312,14 +326,16 @@ impl PyRigidArm {
 
 arm_methods!(PyRigidArm, RigidState, 4, {
     #[new]
-    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, gravity=0.0))]
+    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, gravity=0.0, kind=None))]
     fn new(
         link_masses: Option<&Bound<'_, PyAny>>,
         tip_masses: Option<&Bound<'_, PyAny>>,
         lengths: Option<&Bound<'_, PyAny>>,
         motor_inertias: Option<&Bound<'_, PyAny>>,
         gravity: f64,
+        kind: Option<&str>,
     ) -> PyResult<Self> {
+        check_kind_arg(kind, "rigid")?;
         let d = RigidArmParams::<2>::default();
         let params = RigidArmParams {
             link_masses: param("link_masses", link_masses, d.link_masses)?,

@@ -56,6 +56,21 @@ impl PyController {
         &self.config
     }
 
+    /// `t` if the trajectory has a sample there: from 0 to its end (one trial). A time past
+    /// the end (or before 0) is an error unless the caller gives the desired sample itself.
+    fn trajectory_time(&self, t: f64, desired_given: bool) -> PyResult<f64> {
+        let period = self.config.trial.period;
+        let end = self.inner.steps() as f64 * period;
+        if !desired_given && !(0.0..=end + 1e-9 * end.max(1.0)).contains(&t) {
+            return Err(PyValueError::new_err(format!(
+                "`t` = {t} s is outside the trajectory, which runs from 0 to {end} s ({} control periods \
+                 of {period} s); begin the next trial with reset(), or pass `desired` to step past its end",
+                self.inner.steps()
+            )));
+        }
+        Ok(t)
+    }
+
     /// The built controller.
     pub fn built(&self) -> &AnyTaskController {
         &self.inner
@@ -141,7 +156,7 @@ impl PyController {
         x: &Bound<'py, PyAny>,
         desired: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = scalar("t", t)?;
+        let t = self.trajectory_time(scalar("t", t)?, desired.is_some())?;
         let d = read_desired(desired)?;
         let u = match &mut self.inner {
             AnyTaskController::Elastic(c) => {
@@ -166,7 +181,7 @@ impl PyController {
         x: &Bound<'py, PyAny>,
         desired: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = scalar("t", t)?;
+        let t = self.trajectory_time(scalar("t", t)?, desired.is_some())?;
         let d = read_desired(desired)?;
         let u = match &self.inner {
             AnyTaskController::Elastic(c) => {

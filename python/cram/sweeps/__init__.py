@@ -11,7 +11,7 @@ local processes, a Dask cluster or a Ray cluster, with results that survive inte
 From the command line: ``cram sweep SWEEP.toml`` (``--dry-run`` lists the points,
 ``--executor dask|ray``), then ``cram plot-sweep DIR --x AXIS --y METRIC``. A sweep's folder
 holds one result file per finished point, ``sweep.csv`` and ``sweep.npz``; see
-:mod:`cram.sweeps.store`.
+`cram.sweeps.store`.
 """
 
 from __future__ import annotations

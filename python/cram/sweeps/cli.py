@@ -1,4 +1,4 @@
-"""The ``cram sweep`` and ``cram plot-sweep`` commands (registered by :mod:`cram.cli`)."""
+"""The ``cram sweep`` and ``cram plot-sweep`` commands (registered by `cram.cli`)."""
 
 from __future__ import annotations
 
@@ -247,7 +247,7 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise CliError("plots need matplotlib: pip install 'cram[plot]'") from None
+        raise CliError("plots need matplotlib: pip install 'cram-control[plot]'") from None
     from . import plot
 
     try:
@@ -273,18 +273,21 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
         "none": (False, False),
     }
     logx, logy = logs[args.log]
-    if heat:
-        if args.y == args.x:
-            raise CliError("--x and --y name the same axis")
-        if args.by is not None:
-            raise CliError("--by is for line plots; a heatmap's --y is already the second axis")
-        fig = plot.heatmap(results, args.x, args.y, args.metric, trial=args.trial, log=logy)
-        name = plot.default_name(args.metric, args.x, y=args.y, trial=args.trial)
-    else:
-        fig = plot.metric_vs_axis(
-            results, args.x, args.y, lines=args.by, trial=args.trial, band=args.band, logx=logx, logy=logy
-        )
-        name = plot.default_name(args.y, args.x, by=args.by, trial=args.trial)
+    if heat and args.y == args.x:
+        raise CliError("--x and --y name the same axis")
+    if heat and args.by is not None:
+        raise CliError("--by is for line plots; a heatmap's --y is already the second axis")
+    try:  # a trial that no point ran is a ValueError of the results (nothing to draw)
+        if heat:
+            fig = plot.heatmap(results, args.x, args.y, args.metric, trial=args.trial, log=logy)
+            name = plot.default_name(args.metric, args.x, y=args.y, trial=args.trial)
+        else:
+            fig = plot.metric_vs_axis(
+                results, args.x, args.y, lines=args.by, trial=args.trial, band=args.band, logx=logx, logy=logy
+            )
+            name = plot.default_name(args.y, args.x, by=args.by, trial=args.trial)
+    except ValueError as e:
+        raise CliError(str(e)) from None
     path = args.out or (args.folder / name)
     try:
         plot.save(fig, path, dpi=args.dpi)

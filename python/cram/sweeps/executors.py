@@ -1,22 +1,25 @@
 """Where sweep points run: local processes, a Dask cluster or a Ray cluster.
 
-Every backend is used through :class:`concurrent.futures.Executor` (``submit`` returning a
-:class:`concurrent.futures.Future`), so :func:`cram.sweep` takes any executor a user brings:
-a :class:`~concurrent.futures.ProcessPoolExecutor`, a Dask client's ``get_executor()``, or
-:class:`RayExecutor` here. Dask and Ray are imported only when asked for (``pip install
-'cram[dask]'`` or ``'cram[ray]'``).
+Every backend is used through `concurrent.futures.Executor` (``submit`` returning a
+`concurrent.futures.Future`), so [`cram.sweep()`][cram.sweep] takes any executor a user brings:
+a `ProcessPoolExecutor`, a Dask client's ``get_executor()``, or
+[`RayExecutor`][cram.sweeps.RayExecutor] here. Dask and Ray are imported only when asked for (``pip install
+'cram-control[dask]'`` or ``'cram-control[ray]'``).
 """
 
 from __future__ import annotations
 
+import ast
 import logging
 import multiprocessing
 import os
+import sys
 import threading
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from ..errors import CramError
@@ -37,12 +40,13 @@ def _require(module: str, extra: str) -> Any:
         return importlib.import_module(module)
     except ImportError:
         raise ExecutorError(
-            f"the {extra} executor needs {module!r}, which is not installed: pip install 'cram[{extra}]'"
+            f"the {extra} executor needs {module!r}, which is not installed: "
+            f"pip install 'cram-control[{extra}]'"
         ) from None
 
 
 def require_extra(kind: str) -> None:
-    """Raise :class:`ExecutorError` unless the package of executor ``kind`` is installed."""
+    """Raise `ExecutorError` unless the package of executor ``kind`` is installed."""
     if kind == "dask":
         _require("distributed", "dask")
     elif kind == "ray":
@@ -50,11 +54,11 @@ def require_extra(kind: str) -> None:
 
 
 class RayExecutor(Executor):
-    """A :class:`concurrent.futures.Executor` whose calls run as Ray tasks (one CPU each).
+    """A `concurrent.futures.Executor` whose calls run as Ray tasks (one CPU each).
 
     Connects to the cluster at ``address`` (``"auto"``, ``"ray://host:10001"`` …), or starts
     a local Ray with ``num_cpus`` CPUs (all of them by default); a Ray already initialised
-    in this process is used as it is. :meth:`shutdown` stops only a Ray this object
+    in this process is used as it is. `shutdown()` stops only a Ray this object
     started."""
 
     def __init__(self, address: str | None = None, *, num_cpus: int | None = None, **init_kwargs: Any):
@@ -143,7 +147,67 @@ def _dask_threads(client: Any) -> int:
     return sum(int(w.get("nthreads", 1)) for w in workers.values())
 
 
+def _is_main_guard(node: ast.AST) -> bool:
+    """Whether ``node`` is ``if __name__ == "__main__":`` (either way round)."""
+    if not (isinstance(node, ast.If) and isinstance(node.test, ast.Compare)):
+        return False
+    test = node.test
+    if len(test.ops) != 1 or not isinstance(test.ops[0], ast.Eq):
+        return False
+    sides = [test.left, test.comparators[0]]
+    names = [s.id for s in sides if isinstance(s, ast.Name)]
+    texts = [s.value for s in sides if isinstance(s, ast.Constant)]
+    return names == ["__name__"] and texts == ["__main__"]
+
+
+def unguarded_main_line() -> tuple[str, int] | None:
+    """Where the main script calls into this sweep from its top level outside an
+    ``if __name__ == "__main__":`` block, as (file, line); None when the call is guarded, or
+    when the main module is no file (``python -c``, a notebook, an interactive session).
+
+    Local worker processes are spawned: each imports the main script afresh, so an unguarded
+    call would start a sweep again in every worker, which multiprocessing refuses."""
+    main = sys.modules.get("__main__")
+    spec = getattr(main, "__spec__", None)
+    if spec is not None and (spec.name == "__main__" or spec.name.endswith(".__main__")):
+        return None  # `python -m package`: spawned processes do not run a package's __main__
+    path = getattr(main, "__file__", None)
+    frame: FrameType | None = sys._getframe(1)
+    top = None
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals is getattr(main, "__dict__", None):
+            top = frame
+        frame = frame.f_back
+    if not path or top is None:
+        return None
+    try:
+        tree = ast.parse(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, SyntaxError, ValueError):
+        return None
+    line = top.f_lineno
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.If)
+            and _is_main_guard(node)
+            and node.body[0].lineno <= line <= (node.end_lineno or line)
+        ):
+            return None
+    return str(path), line
+
+
+def check_main_guard(what: str) -> None:
+    """Stop with one line (``SystemExit``, status 1) when ``what`` would spawn worker
+    processes from the unguarded top level of the main script (`unguarded_main_line()`)."""
+    where = unguarded_main_line()
+    if where is not None:
+        raise SystemExit(
+            f"cram: {where[0]}, line {where[1]}: {what} starts worker processes, which re-run this script; "
+            f'put the code that starts it under `if __name__ == "__main__":`'
+        )
+
+
 def _local(jobs: int) -> Backend:
+    check_main_guard("a sweep on local processes")
     # Spawned, not forked: a fork of a process that has threads (a user's, Dask's) can hang.
     pool = ProcessPoolExecutor(
         max_workers=jobs,
@@ -177,6 +241,7 @@ def _dask(address: str | None, jobs: int) -> Backend:
         elif address:
             client = distributed.Client(address, timeout="20s")
         else:
+            check_main_guard("a sweep on a local Dask cluster")
             cluster = distributed.LocalCluster(
                 n_workers=jobs,
                 threads_per_worker=1,
@@ -229,7 +294,7 @@ def make_backend(kind: str, *, jobs: int | None = None, address: str | None = No
 def wrap_executor(executor: Executor, workers: int | None = None) -> Backend:
     """A user's executor: used as it is and left running (its owner shuts it down). How
     many points it runs at once is ``workers`` if given, else asked of it: a Dask client's
-    executor counts its cluster's threads, :class:`RayExecutor` its CPUs, a pool its
+    executor counts its cluster's threads, [`RayExecutor`][cram.sweeps.RayExecutor] its CPUs, a pool its
     ``max_workers``; else the CPUs of this machine."""
     client = getattr(executor, "_client", None)  # distributed's ClientExecutor
     capacity: Callable[[], int]
@@ -250,4 +315,12 @@ def wrap_executor(executor: Executor, workers: int | None = None) -> Backend:
     return Backend(executor, capacity, close, type(executor).__name__)
 
 
-__all__ = ["RayExecutor", "ExecutorError", "EXECUTORS", "Backend", "make_backend", "wrap_executor"]
+__all__ = [
+    "RayExecutor",
+    "ExecutorError",
+    "EXECUTORS",
+    "Backend",
+    "make_backend",
+    "wrap_executor",
+    "check_main_guard",
+]

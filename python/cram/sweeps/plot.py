@@ -1,8 +1,8 @@
 """Plots of a sweep: a metric against one axis (a line per value of a second axis, a band
 over every other axis, e.g. seeds) and a heatmap over two axes.
 
-Each function takes :class:`~cram.sweeps.SweepResults` (or a sweep folder), draws on the
-``ax`` given or on a new :class:`matplotlib.figure.Figure` (no pyplot, so no display and no
+Each function takes [`SweepResults`][cram.SweepResults] (or a sweep folder), draws on the
+``ax`` given or on a new `matplotlib.figure.Figure` (no pyplot, so no display and no
 global state), and returns the figure. Only points whose every trial completed are drawn;
 diverged and failed ones are marked with a red cross. Lengths are shown in mm.
 """
@@ -44,6 +44,21 @@ def metric_label(metric: str) -> str:
     scale, unit = _scale(metric)
     name = _NAMES.get(metric, metric.replace("_", " "))
     return f"{name} [{unit}]" if unit else name
+
+
+def axis_label(results: SweepLike, path: str) -> str:
+    """The label of the sweep axis ``path``: the path and its unit, ``trial.period [s]``
+    (the unit from the field's doc comment; none for a count or a flag)."""
+    from ..config_file import field_unit
+    from ..experiment import ExperimentConfig
+
+    res = _results(results)
+    try:
+        config = ExperimentConfig.from_toml(res.base_toml).to_dict() if res.base_toml else {}
+    except ValueError:  # an old folder's base that no longer reads: no unit, still a label
+        config = {}
+    unit = field_unit(config, path) if config else None
+    return f"{path} [{unit}]" if unit else path
 
 
 def _scale(metric: str) -> tuple[float, str]:
@@ -168,7 +183,7 @@ def metric_vs_axis(
         ax.set_xscale("log")
     if logy if logy is not None else _positive_span(ys[ok]) >= 20:
         ax.set_yscale("log", nonpositive="mask")
-    ax.set_xlabel(x)
+    ax.set_xlabel(axis_label(res, x))
     ax.set_ylabel(metric_label(metric))
     title = f"{_NAMES.get(metric, metric)} at {_trial_text(trial)}"
     if aggregated:
@@ -229,8 +244,8 @@ def heatmap(
     image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap="viridis", norm=norm)
     ax.set_xticks(range(len(cols)), [_fmt(v) for v in cols])
     ax.set_yticks(range(len(rows)), [_fmt(v) for v in rows])
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(axis_label(res, x))
+    ax.set_ylabel(axis_label(res, y))
     if annotate if annotate is not None else grid.size <= 64:
         lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
         for i in range(len(rows)):

@@ -91,8 +91,8 @@ def run_sweep(
 
     ``executor`` is ``"local"`` (processes, the default; ``jobs`` of them), ``"dask"`` or
     ``"ray"`` (at ``address``, or started locally with ``jobs`` workers), or any
-    :class:`concurrent.futures.Executor`, which is used as it is and left running. Ctrl-C
-    raises :class:`SweepInterrupted` carrying the results so far."""
+    `concurrent.futures.Executor`, which is used as it is and left running. Ctrl-C
+    raises `SweepInterrupted` carrying the results so far."""
     folder = Path(out) if out is not None else None
     records = finished_records(sweep, folder, retry_failed)
     todo: list[Point] = []
@@ -214,19 +214,21 @@ def sweep(
     retry_failed: bool = False,
     name: str | None = None,
 ) -> SweepResults:
-    """Run a parameter sweep: ``base`` (an :class:`~cram.ExperimentConfig`, a config dict
+    """Run a parameter sweep: ``base`` (an [`ExperimentConfig`][cram.ExperimentConfig], a config dict
     or an experiment file) with each dotted-path field of ``axes`` taking its listed values,
-    combined as a ``"product"`` or ``"zip"``::
+    combined as a ``"product"`` or ``"zip"``:
 
-        res = cram.sweep(cram.ExperimentConfig.paper("E"),
-                         {"controller.epsilon": [0.001, 0.01, 0.1],
-                          "controller.networks.*.layers": [5, 25]},
-                         trials=20, out="eps-layers")
-        res.metric("rms_tip_error", trial="last")      # one value per point
+    ```python
+    res = cram.sweep(cram.ExperimentConfig.paper("E"),
+                     {"controller.epsilon": [0.001, 0.01, 0.1],
+                      "controller.networks.*.layers": [5, 25]},
+                     trials=20, out="eps-layers")
+    res.metric("rms_tip_error", trial="last")      # one value per point
+    ```
 
-    ``executor`` is any :class:`concurrent.futures.Executor` (a
-    :class:`~concurrent.futures.ProcessPoolExecutor`, a Dask client's ``get_executor()``,
-    :class:`cram.sweeps.RayExecutor`), or ``"local"`` (the default), ``"dask"`` or
+    ``executor`` is any `concurrent.futures.Executor` (a
+    `ProcessPoolExecutor`, a Dask client's ``get_executor()``,
+    [`cram.sweeps.RayExecutor`][cram.sweeps.RayExecutor]), or ``"local"`` (the default), ``"dask"`` or
     ``"ray"``. With ``out`` every finished point is written there at once and a rerun skips
     it. Every path and value is checked before anything runs."""
     spec = Sweep(base, axes, combine=combine, trials=trials, name=name)

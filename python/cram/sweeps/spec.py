@@ -2,7 +2,7 @@
 axes combine into points.
 
 A path names a field of the *normalised* experiment config (every default filled in, as
-:func:`cram._cram.normalize_config` returns it), so any field the core knows can be swept
+`cram._cram.normalize_config()` returns it), so any field the core knows can be swept
 and nothing here lists them: ``controller.epsilon``, ``trial.period``, ``arm.tip_masses.1``
 (a list element, counted from 0) or ``controller.networks.*.layers`` (``*``: every element of
 a list or every entry of a table). Every path and every value is checked before anything
@@ -37,7 +37,7 @@ SWEEP_KEYS = ("name", "base", "preset", "trials", "combine", "axes")
 #: Generated value lists an axis may give instead of a list.
 GENERATORS = ("values", "linspace", "logspace", "range")
 
-#: A base experiment: a :class:`cram.ExperimentConfig` (anything with ``to_dict()``), a
+#: A base experiment: a [`cram.ExperimentConfig`][cram.ExperimentConfig] (anything with ``to_dict()``), a
 #: config dict, or the path of an experiment file.
 BaseLike = Union[Any, Mapping[str, Any], str, Path]
 
@@ -82,7 +82,7 @@ def _children(node: Any) -> list[str]:
 
 
 def _check_path(config: Mapping[str, Any], axis: str, segments: Sequence[str]) -> None:
-    """Raise a :class:`ConfigError` naming ``axis`` unless every branch of ``segments``
+    """Raise a [`ConfigError`][cram.ConfigError] naming ``axis`` unless every branch of ``segments``
     reaches an existing field of ``config``."""
     if not segments or any(s == "" for s in segments):
         raise ConfigError(f"axis {axis!r}: not a dotted path of fields (e.g. 'controller.epsilon')")
@@ -127,7 +127,7 @@ def _check_path(config: Mapping[str, Any], axis: str, segments: Sequence[str]) -
 
 def set_path(config: dict[str, Any], segments: Sequence[str], value: Any) -> None:
     """Set the field at ``segments`` (``*`` for every element) to a copy of ``value``, in
-    place. The path must exist (see :func:`_check_path`)."""
+    place. The path must exist (see `_check_path()`)."""
     node: Any = config
     head, last = segments[:-1], segments[-1]
     for i, seg in enumerate(head):

@@ -1,13 +1,15 @@
 """A sweep's files, and its results as arrays.
 
-The folder of a sweep::
+The folder of a sweep:
 
-    base.toml            the base experiment, every default filled in
-    points/KEY.toml      each point's experiment: `cram run points/KEY.toml` repeats it alone
-    points/KEY.npz       each finished point's result, written atomically as it finishes
-    sweep.csv            one row per point: the axis values, status, every metric at trials
-                         1, 10 and the last (units in the column names)
-    sweep.npz            every point's per-trial metrics, padded to the longest run
+```python
+base.toml            the base experiment, every default filled in
+points/KEY.toml      each point's experiment: `cram run points/KEY.toml` repeats it alone
+points/KEY.npz       each finished point's result, written atomically as it finishes
+sweep.csv            one row per point: the axis values, status, every metric at trials
+                     1, 10 and the last (units in the column names)
+sweep.npz            every point's per-trial metrics, padded to the longest run
+```
 
 ``KEY`` is a hash of the point's complete config, so a rerun finds the points already done
 even when the sweep file changed around them.
@@ -124,7 +126,7 @@ def _axis_array(values: Sequence[Any]) -> np.ndarray:
     return np.array([v if isinstance(v, str) else json.dumps(v, sort_keys=True) for v in values], dtype=str)
 
 
-@dataclass
+@dataclass(repr=False)
 class SweepResults:
     """The results of a sweep, one entry per point in the sweep's order.
 
@@ -151,6 +153,16 @@ class SweepResults:
 
     def __len__(self) -> int:
         return len(self.keys)
+
+    def __repr__(self) -> str:
+        counts = ", ".join(f"{n} {s}" for s, n in self.counts.items()) or "no points"
+        most = int(np.max(self.trials_run, initial=0))
+        where = f", folder={str(self.folder)!r}" if self.folder is not None else ""
+        stopped = ", interrupted" if self.interrupted else ""
+        return (
+            f"SweepResults({self.name!r}, axes={list(self.axes)}, {len(self)} points: {counts}; "
+            f"up to {most} trials{stopped}{where})"
+        )
 
     @classmethod
     def from_records(
@@ -203,9 +215,18 @@ class SweepResults:
     # -- access ----------------------------------------------------------------------------
     def metric(self, name: str, trial: int | str = "last") -> np.ndarray:
         """``name`` at ``trial`` (1-based, or ``"last"``: each point's last trial run) of
-        every point, as floats; NaN where a point has no such trial."""
+        every point, as floats; NaN where a point has no such trial (it stopped earlier).
+        A trial past every point's last one is a ``ValueError``."""
         if name not in self.metrics:
             raise KeyError(f"no metric {name!r}: expected one of {', '.join(METRICS)}")
+        if trial not in ("last", -1):
+            if isinstance(trial, bool) or not isinstance(trial, (int, np.integer)) or trial < 1:
+                raise ValueError(f"`trial` must be a trial number (1, 2, …) or 'last', got {trial!r}")
+            most = int(np.max(self.trials_run, initial=0))
+            if trial > most:
+                raise ValueError(
+                    f"trial {trial}: no point of this sweep ran it (the most trials a point ran: {most})"
+                )
         table = self.metrics[name]
         out = np.full(len(self), np.nan)
         for i, n in enumerate(self.trials_run):
@@ -291,7 +312,7 @@ class SweepResults:
         return arrays
 
     def write_npz(self, path: str | Path) -> Path:
-        """sweep.npz (compressed), atomically; :func:`read_sweep` reads it back."""
+        """sweep.npz (compressed), atomically; [`read_sweep()`][cram.read_sweep] reads it back."""
         with atomic_open(path) as f:
             np.savez_compressed(f, **self.to_arrays())  # type: ignore[arg-type]
         return Path(path)

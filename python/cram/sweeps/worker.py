@@ -1,7 +1,7 @@
 """What runs on a worker: one sweep point, from its config to a plain record.
 
 This module imports nothing heavy, so a Dask or Ray worker (or a spawned process) that
-unpickles :func:`run_point` loads only cram itself.
+unpickles `run_point()` loads only cram itself.
 """
 
 from __future__ import annotations
