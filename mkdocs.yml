@@ -72,6 +72,9 @@ plugins:
             members_order: source
             merge_init_into_class: true
             filters: ["!^_"]
+            # The native module is read from its stubs (python/cram/_cram.pyi, which carry the
+            # docstrings), never imported: the reference is the same with or without a build.
+            allow_inspection: false
 markdown_extensions:
   - toc:
       permalink: true

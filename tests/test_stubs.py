@@ -41,3 +41,63 @@ def test_init_repeats_new():
 def test_the_check_can_fail():
     two = ast.parse("def __new__(cls, a: int = 1): ...\ndef __init__(self, a: int = 2): ...").body
     assert _params(two[0]) != _params(two[1])  # type: ignore[arg-type]
+
+
+# -- docstrings: one text, in the binding's doc comments and in the stubs ----------------------
+#: The native classes that `cram` exports: their docstrings are the reference's.
+PUBLIC_NATIVE = ("ElasticArm", "RigidArm", "Cram", "Controller")
+
+
+def _stub_docs() -> dict[tuple[str, str | None], str]:
+    tree = ast.parse(STUB.read_text(encoding="utf-8"))
+    out: dict[tuple[str, str | None], str] = {}
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef):
+            if (doc := ast.get_docstring(node)) is not None:
+                out[(node.name, None)] = doc
+            for f in node.body:
+                if isinstance(f, ast.FunctionDef) and (doc := ast.get_docstring(f)) is not None:
+                    out[(node.name, f.name)] = doc
+    return out
+
+
+def test_stub_docstrings_are_the_runtime_docstrings():
+    """The stubs (read by the API reference and by editors) carry the docstrings of the
+    binding's doc comments (what `help()` shows), word for word, for every public member."""
+    import inspect
+
+    from cram import _cram
+
+    stub = _stub_docs()
+    missing, differ = [], []
+    for cls_name in PUBLIC_NATIVE:
+        cls = getattr(_cram, cls_name)
+        members = [None] + [m for m in vars(cls) if not m.startswith("_")]
+        for member in members:
+            runtime = inspect.getdoc(cls if member is None else getattr(cls, member))
+            written = stub.get((cls_name, member))
+            where = cls_name if member is None else f"{cls_name}.{member}"
+            if written is None:
+                missing.append(where)
+            elif inspect.cleandoc(written) != inspect.cleandoc(runtime or ""):
+                differ.append(where)
+    assert not missing, f"public native members without a docstring in the stubs: {missing}"
+    assert not differ, f"stub docstrings that differ from the runtime's (edit both): {differ}"
+
+
+def test_native_docstrings_have_google_sections():
+    """One docstring style: a member that takes arguments lists them under `Args:`."""
+    stub = _stub_docs()
+    classes = _classes()
+    bare = []
+    for (cls_name, member), doc in stub.items():
+        if cls_name not in PUBLIC_NATIVE or member is None:
+            continue
+        f = classes[cls_name][member]
+        takes = [a.arg for a in f.args.args if a.arg not in ("self", "cls")]
+        if takes and "Args:" not in doc:
+            bare.append(f"{cls_name}.{member}")
+        for arg in takes if "Args:" in doc else ():
+            if f"    {arg}:" not in doc:
+                bare.append(f"{cls_name}.{member}({arg})")
+    assert not bare, f"arguments not documented under Args: {bare}"

@@ -28,6 +28,27 @@ _Path = Union[str, "PathLike[str]"]
 
 @final
 class ElasticArm:
+    """The planar two-link elastic-joint arm: Spong's model, each joint a spring between motor
+    and link.
+
+    State `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`: link angles and rates, then motor angles
+    (after the gear) and rates, rad and rad/s. Every parameter defaults to the paper's arm
+    (Table I); each is one number per link.
+
+    Args:
+        link_masses: Rod masses, kg.
+        tip_masses: Point masses at each link's end, kg.
+        lengths: Link lengths, m.
+        motor_inertias: Motor inertias after the gear, kg·m².
+        stiffness: Joint stiffnesses, N·m/rad.
+        damping: Joint damping, N·m·s/rad.
+        gravity: Gravity along −y, m/s² (0: the horizontal plane, as in the paper).
+        kind: `"elastic"` or absent, so that `ElasticArm(**arm.params())` works.
+
+    Raises:
+        ConfigError: A parameter out of range (a mass or length ≤ 0, …), naming it.
+        ValueError: A parameter of the wrong shape.
+    """
     def __new__(
         cls,
         link_masses: _Vec | None = None,
@@ -51,21 +72,166 @@ class ElasticArm:
         kind: str | None = None,
     ) -> None: ...
     @staticmethod
-    def paper() -> ElasticArm: ...
+    def paper() -> ElasticArm:
+        """The paper's arm (Table I), with the joint damping that gives both elastic modes a damping
+        ratio of 0.0015.
+
+        Returns:
+            The arm.
+        """
     @staticmethod
-    def from_params(params: dict[str, Any]) -> ElasticArm: ...
-    def modes(self, theta: _Vec) -> tuple[np.ndarray, np.ndarray]: ...
-    def derivative(self, state: _Vec, torque: _Vec) -> np.ndarray: ...
-    def step(self, state: _Vec, torque: _Vec, h: float, substeps: int = 1) -> np.ndarray: ...
-    def simulate(self, state0: _Vec, torques: npt.ArrayLike, h: float, substeps: int = 1) -> np.ndarray: ...
-    def mass_matrix(self, theta: _Vec) -> np.ndarray: ...
-    def tip(self, theta: _Vec) -> np.ndarray: ...
-    def jacobian(self, theta: _Vec) -> np.ndarray: ...
-    def energy(self, state: _Vec) -> float: ...
-    def params(self) -> dict[str, Any]: ...
+    def from_params(params: dict[str, Any]) -> ElasticArm:
+        """The arm of a parameter dict.
+
+        Args:
+            params: A dict as `params()` returns it (its `kind`, if there, must be `"elastic"`).
+
+        Returns:
+            The arm.
+
+        Raises:
+            ConfigError: An unknown or invalid field, naming it.
+        """
+    def modes(self, theta: _Vec) -> tuple[np.ndarray, np.ndarray]:
+        """The elastic modes of the arm linearised about rest at `theta`.
+
+        Args:
+            theta: The joint angles `(θ1, θ2)`, rad, at rest.
+
+        Returns:
+            `(frequencies, damping_ratios)`: two arrays, Hz and dimensionless, one entry per elastic
+            mode (rigid-body modes left out).
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+            ConfigError: A configuration where the linearisation is not finite.
+        """
+    def derivative(self, state: _Vec, torque: _Vec) -> np.ndarray:
+        """The state derivative `ẋ = f(x, u)` of the arm's equations of motion.
+
+        Args:
+            state: The arm's state: 8 numbers `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` for the elastic
+                arm, 4 numbers `(θ1, θ2, θ̇1, θ̇2)` for the rigid arm (rad, rad/s).
+            torque: The motor torques `(u1, u2)`, N·m.
+
+        Returns:
+            The derivative, of the state's shape.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+                is not finite.
+        """
+    def step(self, state: _Vec, torque: _Vec, h: float, substeps: int = 1) -> np.ndarray:
+        """One step of the arm's RK4 integrator with the torque held over it (zero-order hold).
+
+        Args:
+            state: The arm's state (8 numbers elastic, 4 rigid; links first, then motors).
+            torque: The motor torques `(u1, u2)`, N·m, held for the whole step.
+            h: The step length, s (> 0): the control period in a control loop.
+            substeps: RK4 steps within `h` (1 to 65536), for a stiff plant at a long period.
+
+        Returns:
+            The state after `h`, of the state's shape.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+                overflowed.
+            ConfigError: `substeps` out of range.
+        """
+    def simulate(self, state0: _Vec, torques: npt.ArrayLike, h: float, substeps: int = 1) -> np.ndarray:
+        """Simulate from `state0` under a sequence of torques, each held for `h`.
+
+        The whole run is in Rust with the GIL released; equal, bit for bit, to repeated `step`.
+
+        Args:
+            state0: The starting state (8 numbers elastic, 4 rigid).
+            torques: The torques, shape (T, 2), N·m: row k is held over step k.
+            h: The step length, s (> 0).
+            substeps: RK4 steps within each `h` (1 to 65536).
+
+        Returns:
+            The states, shape (T + 1, 8) or (T + 1, 4): `state0` first.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+                overflowed.
+            ConfigError: `substeps` out of range.
+        """
+    def mass_matrix(self, theta: _Vec) -> np.ndarray:
+        """The links' mass matrix `M(θ)`.
+
+        Args:
+            theta: The joint angles `(θ1, θ2)`, rad (θ2 relative to link 1).
+
+        Returns:
+            `M(θ)`, shape (2, 2), kg·m².
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def tip(self, theta: _Vec) -> np.ndarray:
+        """The tip position of the arm at joint angles `theta`.
+
+        Args:
+            theta: The joint angles `(θ1, θ2)`, rad.
+
+        Returns:
+            The tip `(x, y)`, m, in the base frame.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def jacobian(self, theta: _Vec) -> np.ndarray:
+        """The tip Jacobian `∂(x, y)/∂θ` at joint angles `theta`.
+
+        Args:
+            theta: The joint angles `(θ1, θ2)`, rad.
+
+        Returns:
+            The Jacobian, shape (2, 2), m/rad: the tip velocity is `J @ θ̇`.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def energy(self, state: _Vec) -> float:
+        """The arm's total energy in `state`: kinetic, spring (elastic arm) and gravity.
+
+        Args:
+            state: The arm's state (8 numbers elastic, 4 rigid).
+
+        Returns:
+            The energy, J.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def params(self) -> dict[str, Any]:
+        """The arm's parameters, the `[arm]` section of an experiment config.
+
+        Returns:
+            A dict with `kind` and every parameter; `ElasticArm(**arm.params())` (or `RigidArm`)
+            rebuilds the arm, and so does `from_params`.
+        """
 
 @final
 class RigidArm:
+    """The planar two-link arm with rigid joints (the paper's Section 2).
+
+    State `(θ1, θ2, θ̇1, θ̇2)`, rad and rad/s; the equations are `(M(θ) + J) θ̈ + f(θ, θ̇) =
+    u`. Every parameter defaults to the paper's arm; each is one number per link.
+
+    Args:
+        link_masses: Rod masses, kg.
+        tip_masses: Point masses at each link's end, kg.
+        lengths: Link lengths, m.
+        motor_inertias: Motor inertias after the gear, kg·m² (they add to `M`).
+        gravity: Gravity along −y, m/s².
+        kind: `"rigid"` or absent, so that `RigidArm(**arm.params())` works.
+
+    Raises:
+        ConfigError: A parameter out of range, naming it.
+        ValueError: A parameter of the wrong shape.
+    """
     def __new__(
         cls,
         link_masses: _Vec | None = None,
@@ -85,20 +251,157 @@ class RigidArm:
         kind: str | None = None,
     ) -> None: ...
     @staticmethod
-    def paper() -> RigidArm: ...
+    def paper() -> RigidArm:
+        """The paper's arm (Table I) with stiff joints; the motor inertias add to `M`.
+
+        Returns:
+            The arm.
+        """
     @staticmethod
-    def from_params(params: dict[str, Any]) -> RigidArm: ...
-    def derivative(self, state: _Vec, torque: _Vec) -> np.ndarray: ...
-    def step(self, state: _Vec, torque: _Vec, h: float, substeps: int = 1) -> np.ndarray: ...
-    def simulate(self, state0: _Vec, torques: npt.ArrayLike, h: float, substeps: int = 1) -> np.ndarray: ...
-    def mass_matrix(self, theta: _Vec) -> np.ndarray: ...
-    def tip(self, theta: _Vec) -> np.ndarray: ...
-    def jacobian(self, theta: _Vec) -> np.ndarray: ...
-    def energy(self, state: _Vec) -> float: ...
-    def params(self) -> dict[str, Any]: ...
+    def from_params(params: dict[str, Any]) -> RigidArm:
+        """The arm of a parameter dict.
+
+        Args:
+            params: A dict as `params()` returns it (its `kind`, if there, must be `"rigid"`).
+
+        Returns:
+            The arm.
+
+        Raises:
+            ConfigError: An unknown or invalid field, naming it.
+        """
+    def derivative(self, state: _Vec, torque: _Vec) -> np.ndarray:
+        """The state derivative `ẋ = f(x, u)` of the arm's equations of motion.
+
+        Args:
+            state: The arm's state: 8 numbers `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` for the elastic
+                arm, 4 numbers `(θ1, θ2, θ̇1, θ̇2)` for the rigid arm (rad, rad/s).
+            torque: The motor torques `(u1, u2)`, N·m.
+
+        Returns:
+            The derivative, of the state's shape.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+                is not finite.
+        """
+    def step(self, state: _Vec, torque: _Vec, h: float, substeps: int = 1) -> np.ndarray:
+        """One step of the arm's RK4 integrator with the torque held over it (zero-order hold).
+
+        Args:
+            state: The arm's state (8 numbers elastic, 4 rigid; links first, then motors).
+            torque: The motor torques `(u1, u2)`, N·m, held for the whole step.
+            h: The step length, s (> 0): the control period in a control loop.
+            substeps: RK4 steps within `h` (1 to 65536), for a stiff plant at a long period.
+
+        Returns:
+            The state after `h`, of the state's shape.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+                overflowed.
+            ConfigError: `substeps` out of range.
+        """
+    def simulate(self, state0: _Vec, torques: npt.ArrayLike, h: float, substeps: int = 1) -> np.ndarray:
+        """Simulate from `state0` under a sequence of torques, each held for `h`.
+
+        The whole run is in Rust with the GIL released; equal, bit for bit, to repeated `step`.
+
+        Args:
+            state0: The starting state (8 numbers elastic, 4 rigid).
+            torques: The torques, shape (T, 2), N·m: row k is held over step k.
+            h: The step length, s (> 0).
+            substeps: RK4 steps within each `h` (1 to 65536).
+
+        Returns:
+            The states, shape (T + 1, 8) or (T + 1, 4): `state0` first.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+                overflowed.
+            ConfigError: `substeps` out of range.
+        """
+    def mass_matrix(self, theta: _Vec) -> np.ndarray:
+        """The links' mass matrix `M(θ)`.
+
+        Args:
+            theta: The joint angles `(θ1, θ2)`, rad (θ2 relative to link 1).
+
+        Returns:
+            `M(θ)`, shape (2, 2), kg·m².
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def tip(self, theta: _Vec) -> np.ndarray:
+        """The tip position of the arm at joint angles `theta`.
+
+        Args:
+            theta: The joint angles `(θ1, θ2)`, rad.
+
+        Returns:
+            The tip `(x, y)`, m, in the base frame.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def jacobian(self, theta: _Vec) -> np.ndarray:
+        """The tip Jacobian `∂(x, y)/∂θ` at joint angles `theta`.
+
+        Args:
+            theta: The joint angles `(θ1, θ2)`, rad.
+
+        Returns:
+            The Jacobian, shape (2, 2), m/rad: the tip velocity is `J @ θ̇`.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def energy(self, state: _Vec) -> float:
+        """The arm's total energy in `state`: kinetic, spring (elastic arm) and gravity.
+
+        Args:
+            state: The arm's state (8 numbers elastic, 4 rigid).
+
+        Returns:
+            The energy, J.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number.
+        """
+    def params(self) -> dict[str, Any]:
+        """The arm's parameters, the `[arm]` section of an experiment config.
+
+        Returns:
+            A dict with `kind` and every parameter; `ElasticArm(**arm.params())` (or `RigidArm`)
+            rebuilds the arm, and so does `from_params`.
+        """
 
 @final
 class Cram:
+    """A CMAC-RBF Associative Memory: a CMAC whose cells carry radial basis functions.
+
+    The index input selects one cell per layer (cells of `cell_sizes`, layers displaced by
+    `offsets`); within a cell an RBF over the state input weights it; the output is the
+    normalised weighted sum. `predict` and `basis` only read the memory; `learn` enters cells
+    (creating them, moving their RBF centres) and takes one LMS step. Cells live in a sparse
+    memory: only those visited are stored.
+
+    Args:
+        index_dim: Inputs that select the cells (the desired trajectory in the controllers).
+        state_dim: Inputs of the RBFs (0: a plain CMAC over the index input).
+        outputs: Outputs per evaluation.
+        cell_sizes: Cell size along each index input (`index_dim` numbers).
+        layers: Layers `L`: the cells active at each input.
+        offsets: `"uniform"` (Albus) or `"asymmetric"` displacement of the layers.
+        basis: `"cram"` (spline × RBF), `"cmac"` (spline alone) or `"binary"` (Albus's cells).
+        sigma: RBF width over the state input.
+        max_cells: The most cells the memory may store; an evaluation past it fails.
+        reserve_cells: Cells preallocated, so that learning allocates nothing until that many exist.
+
+    Raises:
+        ConfigError: A size, width or option out of range, naming it.
+    """
     def __new__(
         cls,
         index_dim: int,
@@ -125,25 +428,98 @@ class Cram:
         max_cells: int = ...,
         reserve_cells: int = 4096,
     ) -> None: ...
-    def config(self) -> dict[str, Any]: ...
-    def predict(self, index_input: npt.ArrayLike, state_input: npt.ArrayLike | None = None) -> np.ndarray: ...
+    def config(self) -> dict[str, Any]:
+        """The network's configuration.
+
+        Returns:
+            A dict of the constructor's arguments.
+        """
+    def predict(self, index_input: npt.ArrayLike, state_input: npt.ArrayLike | None = None) -> np.ndarray:
+        """The output `Γŵ` at an input, changing nothing.
+
+        Cells not stored yet count as fresh: zero weights, centre at the state input.
+
+        Args:
+            index_input: Shape (index_dim,), or (N, index_dim) for N inputs.
+            state_input: Shape (state_dim,) or (N, state_dim); None when `state_dim` is 0.
+
+        Returns:
+            Shape (outputs,), or (N, outputs) for N inputs.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument.
+        """
     def basis(
         self, index_input: npt.ArrayLike, state_input: npt.ArrayLike | None = None
-    ) -> tuple[np.ndarray, np.ndarray]: ...
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The active cells and the normalised basis at one input, changing nothing.
+
+        Args:
+            index_input: Shape (index_dim,).
+            state_input: Shape (state_dim,); None when `state_dim` is 0.
+
+        Returns:
+            `(cells, basis)`: the active cell of each layer (-1 where it is not stored yet) and its
+            basis value, each of shape (layers,).
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument.
+        """
     def learn(
         self,
         index_input: npt.ArrayLike,
         state_input: npt.ArrayLike | None,
         target: npt.ArrayLike,
         rate: float,
-    ) -> np.ndarray: ...
+    ) -> np.ndarray:
+        """One LMS step toward `target` at an input: `w += rate · F̄ (target − Γŵ)`.
+
+        Enters the active cells (creating them, moving their RBF centres). Batched inputs take one
+        step per row, in order.
+
+        Args:
+            index_input: Shape (index_dim,), or (N, index_dim).
+            state_input: Shape (state_dim,) or (N, state_dim); None when `state_dim` is 0.
+            target: Shape (outputs,), or (N, outputs).
+            rate: The learning rate, ≥ 0.
+
+        Returns:
+            The output before the step, shaped as `target`.
+
+        Raises:
+            ValueError: A wrong shape, a non-finite number or a negative `rate`, naming the argument.
+            ConfigError: An update that would overflow (refused).
+            CapacityError: The memory is full (`max_cells`).
+        """
     @property
-    def stored_cells(self) -> int: ...
+    def stored_cells(self) -> int:
+        """Cells stored so far."""
     @property
-    def weight_norm(self) -> float: ...
-    def save(self, path: _Path) -> None: ...
+    def weight_norm(self) -> float:
+        """The Euclidean norm of all weights."""
+    def save(self, path: _Path) -> None:
+        """Write the network to a versioned, checksummed file, atomically.
+
+        Args:
+            path: The file to write.
+
+        Raises:
+            OSError: The file cannot be written.
+        """
     @staticmethod
-    def load(path: _Path) -> Cram: ...
+    def load(path: _Path) -> Cram:
+        """A network saved with `save`, restored exactly.
+
+        Args:
+            path: The file to read.
+
+        Returns:
+            The network.
+
+        Raises:
+            CheckpointError: A damaged, foreign or future-version file.
+            OSError: The file cannot be read.
+        """
 
 @final
 class Trajectory:
@@ -194,10 +570,27 @@ class Learner:
 
 @final
 class Controller:
-    """A controller bound to its task and control period, stepped against any plant.
+    """A controller bound to its trajectory and control period, stepped from any loop that
+    integrates a plant.
 
-    State ``x``: elastic arm ``(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`` (links, then motors);
-    rigid arm ``(θ1, θ2, θ̇1, θ̇2)``. ``desired``: ``(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)``.
+    Built by `ControllerConfig.build` (or from a config dict here). State `x`: elastic arm
+    `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` (links, then motors), rigid arm `(θ1, θ2, θ̇1,
+    θ̇2)`. `step` learns; `evaluate` changes nothing; `reset` begins a trial and keeps what is
+    learned. On the same plant, a loop of `step` and the arm's `step` reproduces `Learner.run`
+    bit for bit.
+
+    Args:
+        config: A controller config dict with its `kind` (a `[controller]` section).
+        task: The trajectory to follow (`Task.native`).
+        period: The control period, s: the torque is held that long.
+        arm: The controller's model of the plant: the tip kinematics of the metrics, the
+            starting state, the model of model-based control (the paper's arm by default).
+        trial: A `[trial]` section: divergence bounds, RK4 substeps.
+        name: A label for plots and tables.
+
+    Raises:
+        ConfigError: An invalid config, naming the field; a controller for the other kind of
+            arm.
     """
 
     def __new__(
@@ -218,32 +611,133 @@ class Controller:
         trial: dict[str, Any] | None = None,
         name: str | None = None,
     ) -> None: ...
-    def reset(self) -> None: ...
-    def step(self, t: float, x: _Vec, desired: _Vec | None = None) -> np.ndarray: ...
-    def evaluate(self, t: float, x: _Vec, desired: _Vec | None = None) -> np.ndarray: ...
-    def initial_state(self) -> np.ndarray: ...
-    def metrics(self) -> dict[str, Any]: ...
+    def reset(self) -> None:
+        """Begin a trial: forget the previous period and restart the metrics; keep what is learned."""
+    def step(self, t: float, x: _Vec, desired: _Vec | None = None) -> np.ndarray:
+        """The torque for the control period starting at `t`, learning from it.
+
+        The period counts in `metrics()`. The desired motion is the trajectory's at `t`, or
+        `desired` when given.
+
+        Args:
+            t: The time in the trial, s, from 0 to the trajectory's end.
+            x: The measured state (8 numbers elastic, 4 rigid; links first, then motors).
+            desired: `(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)` to use in place of the trajectory's
+                sample; with it, `t` may lie past the trajectory's end.
+
+        Returns:
+            The torque `(u1, u2)`, N·m, to hold for one period.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
+                the trajectory without `desired`; a torque that is not finite.
+            CapacityError: A network's memory is full.
+        """
+    def evaluate(self, t: float, x: _Vec, desired: _Vec | None = None) -> np.ndarray:
+        """The torque `step` would return, changing nothing: no learning, no memory of the period, no
+        metrics.
+
+        Copies the networks: slower than `step`.
+
+        Args:
+            t: The time in the trial, s, from 0 to the trajectory's end.
+            x: The measured state (8 numbers elastic, 4 rigid).
+            desired: The desired sample to use in place of the trajectory's, as for `step`.
+
+        Returns:
+            The torque `(u1, u2)`, N·m.
+
+        Raises:
+            ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
+                the trajectory without `desired`.
+        """
+    def initial_state(self) -> np.ndarray:
+        """Where a trial begins: the arm model at rest at the trajectory's first sample (motors at `φ
+        = θ` with no gravity).
+
+        Returns:
+            The state, 8 numbers (elastic) or 4 (rigid).
+        """
+    def metrics(self) -> dict[str, Any]:
+        """The metrics of the trial since `reset()`.
+
+        Returns:
+            A dict with the keys of `Learner.history()` entries: `status`, `message` and every
+            metric of `cram.METRICS`.
+        """
     @property
-    def period(self) -> float: ...
+    def period(self) -> float:
+        """The control period, s."""
     @property
-    def steps(self) -> int: ...
+    def steps(self) -> int:
+        """Control periods in one trial of the trajectory."""
     @property
-    def kind(self) -> str: ...
+    def kind(self) -> str:
+        """The controller kind (`kind` of its config)."""
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The label given at build time."""
     @property
-    def state_size(self) -> int: ...
+    def state_size(self) -> int:
+        """Length of the state vector `x`: 8 for the elastic arm, 4 for the rigid arm."""
     @property
-    def stored_cells(self) -> int: ...
+    def stored_cells(self) -> int:
+        """Cells stored over all networks."""
     @property
-    def weight_norm(self) -> float: ...
-    def networks(self) -> list[Cram]: ...
-    def weights(self) -> list[np.ndarray]: ...
-    def controller_config(self) -> dict[str, Any]: ...
-    def config(self) -> dict[str, Any]: ...
-    def save(self, path: _Path) -> None: ...
+    def weight_norm(self) -> float:
+        """The norm of all weights."""
+    def networks(self) -> list[Cram]:
+        """Copies of the networks, to inspect with `Cram.predict`, `basis` and `stored_cells`.
+
+        Returns:
+            Γ1, Γ2, Γ3 for the elastic schemes; Γ for the rigid one; none for the baselines.
+        """
+    def weights(self) -> list[np.ndarray]:
+        """The weights of each network.
+
+        Returns:
+            One array per network, shape (stored cells, outputs), cells in the order they were
+            created.
+        """
+    def controller_config(self) -> dict[str, Any]:
+        """The controller's config.
+
+        Returns:
+            A dict with its `kind`: the `[controller]` section.
+        """
+    def config(self) -> dict[str, Any]:
+        """The whole experiment config this controller was built from (its arm is the controller's
+        model).
+
+        Returns:
+            A complete experiment config dict.
+        """
+    def save(self, path: _Path) -> None:
+        """Write the config and everything learned, atomically (the learner's checkpoint format,
+        without history).
+
+        Args:
+            path: The file to write.
+
+        Raises:
+            OSError: The file cannot be written.
+        """
     @staticmethod
-    def load(path: _Path) -> Controller: ...
+    def load(path: _Path) -> Controller:
+        """A controller restored from `save` (or from a learner's checkpoint), exactly; it begins a
+        trial.
+
+        Args:
+            path: The file to read.
+
+        Returns:
+            The controller.
+
+        Raises:
+            CheckpointError: A damaged, foreign or future-version file, or one whose config does
+                not match its contents.
+            OSError: The file cannot be read.
+        """
 
 def default_config(preset: str) -> dict[str, Any]: ...
 def config_from_toml(text: str) -> dict[str, Any]: ...

@@ -70,10 +70,21 @@ class ControllerConfig:
         arm: Any = None,
         trial: dict[str, Any] | None = None,
     ) -> Controller:
-        """The native controller for ``task`` (the paper's catching task by default) at the
-        control period ``period``, s. ``arm`` is its model of the plant (tip kinematics for the
-        metrics, the starting state, the model of model-based control; the paper's arm by
-        default); ``trial`` sets divergence bounds (``{"bounds": {...}}``)."""
+        """The controller, bound to a trajectory and a control period, to step from a loop.
+
+        Args:
+            task: The trajectory to follow (the paper's catching task by default).
+            period: The control period, s: the torque `step` returns is held that long.
+            arm: The controller's model of the plant: the tip kinematics of the metrics, the
+                starting state, the model of model-based control (the paper's arm by default).
+            trial: A `[trial]` section: divergence bounds (`{"bounds": {...}}`), RK4 substeps.
+
+        Returns:
+            A [`Controller`][cram.Controller].
+
+        Raises:
+            ConfigError: An invalid argument, naming it; an arm of the other kind.
+        """
         task = task if task is not None else CatchingTask.paper()
         return _cram.Controller(self.config, task.native, period, arm, trial, self.name)
 
@@ -90,9 +101,22 @@ class ElasticController(ControllerConfig):
 
     @classmethod
     def paper(cls, scheme: str = "E", **overrides: Any) -> ElasticController:
-        """Scheme ``A`` … ``E`` of Table II with the paper's gains; keyword arguments override
-        fields (``beta=0.5``, ``modifications={"robust_term": False}``,
-        ``networks=[{...}, {...}, {...}]``)."""
+        """A scheme of the paper's Table II (or our F) with its gains, fields replaced.
+
+        Args:
+            scheme: `"A"` … `"E"` (the paper's), or `"F"` (ours, smooth torques).
+            **overrides: Fields of the `[controller]` section to replace, e.g. `beta=0.5`,
+                `epsilon=0.1`, `modifications={"robust_term": False}`,
+                `networks=[{...}, {...}, {...}]` (nested dicts merge).
+
+        Returns:
+            The controller config.
+
+        Raises:
+            ValueError: An unknown scheme.
+            ConfigError: An unknown or invalid field, naming it (refused here, not at
+                `build`).
+        """
         label = scheme.strip().upper()
         if label not in SCHEMES:
             raise ValueError(f"`scheme` must be one of {', '.join(SCHEMES)}, got {scheme!r}")

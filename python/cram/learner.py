@@ -130,7 +130,7 @@ class Learner:
         stop: threading.Event | None = None,
         stop_on_divergence: bool = True,
     ) -> Results:
-        """Run ``trials`` more trials and return the results of every trial run so far.
+        """Run more trials, learning carried over, and return the results of every trial so far.
 
         ``keep`` lists trial numbers whose time series to keep (1-based over this learner's
         whole life; negative counts back from the last trial of this call). Ctrl-C, or
@@ -140,6 +140,20 @@ class Learner:
         back from the last finished trial, so its log is kept. A diverged trial ends the run
         too unless ``stop_on_divergence=False``. A run that ends before ``trials`` says so in
         the result's ``stopped_early`` (how many trials ran, and why) and on the progress line.
+
+        Args:
+            trials: How many trials to run now.
+            progress: Show a progress line on stderr (or update the `Progress` board given).
+            keep: The trials whose time series to keep (see above); `None` keeps none.
+            stop: An event that ends the run after the trial in progress when set.
+            stop_on_divergence: End the run at the first trial that does not complete.
+
+        Returns:
+            [`Results`][cram.Results] of every trial this learner has run.
+
+        Raises:
+            ValueError: `trials` not a non-negative integer.
+            CapacityError: A network's memory is full.
         """
         if isinstance(trials, bool) or not isinstance(trials, int) or trials < 0:
             raise ValueError(f"`trials` must be a non-negative integer, got {trials!r}")

@@ -64,18 +64,54 @@ class Task:
 
 
 class CatchingTask(Task):
-    """The catching task of the paper's Section 5 (Fig. 5, reconstructed in docs/experiment.md)."""
+    """The catching task of the paper's Section 5, as this project reconstructs it.
+
+    The tip starts at rest at (1.2, 0) m, speeds up along +y to 0.15 m/s, is stopped when it
+    reaches y = 0.75 m, and holds: 7.55 s in all ([The experiment](../experiment.md)).
+    """
 
     @classmethod
     def paper(cls, **overrides: Any) -> CatchingTask:
-        """The paper's task; keyword arguments override single parameters
-        (``start``, ``speed``, ``ramp_time``, ``stop_y``, ``stop_time``, ``hold_time``,
-        ``lengths``, ``elbow_up``)."""
+        """The paper's task, with single parameters replaced.
+
+        Args:
+            **overrides: Any of `start` (the tip's start, m), `speed` (m/s), `ramp_time`
+                (s), `stop_y` (m), `stop_time` (s), `hold_time` (s), `lengths` (the arm's
+                link lengths, m) and `elbow_up`.
+
+        Returns:
+            The task.
+
+        Raises:
+            ConfigError: An unknown or invalid parameter, naming it.
+        """
         return cls(_cram.Trajectory.from_config({"kind": "catching", **overrides}))
 
 
 class PointToPoint(Task):
-    """A joint-space rest-to-rest move, then a hold."""
+    """A joint-space rest-to-rest move, then a hold.
+
+    Each joint goes from `start` to `goal` along a smooth blend in `move_time`, starting and
+    ending at rest, then holds at `goal` for `hold_time` (the final hold of the metrics). A
+    trial starts the arm at rest at `start`.
+
+    Args:
+        start: The joint angles `(θ1, θ2)` at t = 0, rad (θ2 relative to link 1).
+        goal: The joint angles at the end of the move, rad.
+        move_time: The length of the move, s (> 0).
+        hold_time: The length of the hold after it, s (≥ 0).
+        blend: The blend's polynomial: `"septic"` (rest to rest with zero acceleration and
+            jerk at both ends, the default) or `"quintic"`.
+
+    Raises:
+        ValueError: `start` or `goal` not of shape (2,).
+        ConfigError: A time out of range or an unknown blend, naming it.
+
+    Examples:
+        >>> move = PointToPoint([0.0, 1.0], [0.3, 0.7], move_time=2.0, hold_time=1.0)
+        >>> move.duration, move.hold_start
+        (3.0, 2.0)
+    """
 
     def __init__(
         self,
@@ -97,7 +133,23 @@ class PointToPoint(Task):
 
 
 class SampledTrajectory(Task):
-    """A user-supplied trajectory sampled at period ``dt`` (arrays of shape (T, 2))."""
+    """A trajectory of your own, given as samples at a fixed period.
+
+    Between samples the trajectory is interpolated; after the last one it holds its last
+    sample. A trial starts the arm at rest at the first sample, `theta[0]`: a trajectory
+    whose first sample is not at rest begins with a tracking error.
+
+    Args:
+        dt: The sample period, s (> 0): sample k is at t = k·dt.
+        theta: The desired joint angles, shape (T, 2), rad.
+        theta_dot: The desired joint rates, shape (T, 2), rad/s.
+        theta_ddot: The desired joint accelerations, shape (T, 2), rad/s².
+        hold_start: The start of the final hold, s, for the hold metrics (none by default).
+
+    Raises:
+        ValueError: An array not of shape (T, 2), or arrays of different lengths, naming it.
+        ConfigError: Too few samples, a non-finite sample or a `hold_start` past the end.
+    """
 
     def __init__(
         self,

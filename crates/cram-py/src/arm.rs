@@ -125,7 +125,19 @@ macro_rules! arm_methods {
         impl $ty {
             $($extra)*
 
-            /// State derivative `ẋ = f(x, u)`.
+            /// The state derivative `ẋ = f(x, u)` of the arm's equations of motion.
+            ///
+            /// Args:
+            ///     state: The arm's state: 8 numbers `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` for the elastic
+            ///         arm, 4 numbers `(θ1, θ2, θ̇1, θ̇2)` for the rigid arm (rad, rad/s).
+            ///     torque: The motor torques `(u1, u2)`, N·m.
+            ///
+            /// Returns:
+            ///     The derivative, of the state's shape.
+            ///
+            /// Raises:
+            ///     ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+            ///         is not finite.
             fn derivative<'py>(
                 &self,
                 py: Python<'py>,
@@ -137,7 +149,21 @@ macro_rules! arm_methods {
                 flat(py, &self.inner.derivative(&x, &u), "derivative")
             }
 
-            /// One RK4 step of length `h` with `torque` held.
+            /// One step of the arm's RK4 integrator with the torque held over it (zero-order hold).
+            ///
+            /// Args:
+            ///     state: The arm's state (8 numbers elastic, 4 rigid; links first, then motors).
+            ///     torque: The motor torques `(u1, u2)`, N·m, held for the whole step.
+            ///     h: The step length, s (> 0): the control period in a control loop.
+            ///     substeps: RK4 steps within `h` (1 to 65536), for a stiff plant at a long period.
+            ///
+            /// Returns:
+            ///     The state after `h`, of the state's shape.
+            ///
+            /// Raises:
+            ///     ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+            ///         overflowed.
+            ///     ConfigError: `substeps` out of range.
             #[pyo3(signature = (state, torque, h, substeps = 1))]
             fn step<'py>(
                 &self,
@@ -153,8 +179,23 @@ macro_rules! arm_methods {
                 flat(py, &x, "the stepped state")
             }
 
-            /// Simulate from `state0` under `torques` (T, 2), each held for `h`: states (T+1, W).
-            /// The whole run is in Rust with the GIL released.
+            /// Simulate from `state0` under a sequence of torques, each held for `h`.
+            ///
+            /// The whole run is in Rust with the GIL released; equal, bit for bit, to repeated `step`.
+            ///
+            /// Args:
+            ///     state0: The starting state (8 numbers elastic, 4 rigid).
+            ///     torques: The torques, shape (T, 2), N·m: row k is held over step k.
+            ///     h: The step length, s (> 0).
+            ///     substeps: RK4 steps within each `h` (1 to 65536).
+            ///
+            /// Returns:
+            ///     The states, shape (T + 1, 8) or (T + 1, 4): `state0` first.
+            ///
+            /// Raises:
+            ///     ValueError: A wrong shape or a non-finite number, naming the argument; a result that
+            ///         overflowed.
+            ///     ConfigError: `substeps` out of range.
             #[pyo3(signature = (state0, torques, h, substeps = 1))]
             fn simulate<'py>(
                 &self,
@@ -188,35 +229,75 @@ macro_rules! arm_methods {
                 array2(py, out, $width)
             }
 
-            /// Mass matrix `M(θ)` (2, 2) of the links.
+            /// The links' mass matrix `M(θ)`.
+            ///
+            /// Args:
+            ///     theta: The joint angles `(θ1, θ2)`, rad (θ2 relative to link 1).
+            ///
+            /// Returns:
+            ///     `M(θ)`, shape (2, 2), kg·m².
+            ///
+            /// Raises:
+            ///     ValueError: A wrong shape or a non-finite number.
             fn mass_matrix<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
                 let m = self.mass(&svector::<2>("theta", theta)?);
                 finite_result("the mass matrix", m.as_slice())?;
                 array2(py, m.transpose().as_slice().to_vec(), 2)
             }
 
-            /// Tip position `(x, y)`, m.
+            /// The tip position of the arm at joint angles `theta`.
+            ///
+            /// Args:
+            ///     theta: The joint angles `(θ1, θ2)`, rad.
+            ///
+            /// Returns:
+            ///     The tip `(x, y)`, m, in the base frame.
+            ///
+            /// Raises:
+            ///     ValueError: A wrong shape or a non-finite number.
             fn tip<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
                 let tip = self.inner.chain().tip(&svector::<2>("theta", theta)?);
                 finite_result("the tip position", tip.as_slice())?;
                 Ok(array1(py, tip.as_slice()))
             }
 
-            /// Tip Jacobian `∂(x, y)/∂θ` (2, 2).
+            /// The tip Jacobian `∂(x, y)/∂θ` at joint angles `theta`.
+            ///
+            /// Args:
+            ///     theta: The joint angles `(θ1, θ2)`, rad.
+            ///
+            /// Returns:
+            ///     The Jacobian, shape (2, 2), m/rad: the tip velocity is `J @ θ̇`.
+            ///
+            /// Raises:
+            ///     ValueError: A wrong shape or a non-finite number.
             fn jacobian<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
                 let j = self.inner.chain().jacobian(&svector::<2>("theta", theta)?);
                 finite_result("the Jacobian", j.as_slice())?;
                 array2(py, j.transpose().as_slice().to_vec(), 2)
             }
 
-            /// Total energy of `state`, J.
+            /// The arm's total energy in `state`: kinetic, spring (elastic arm) and gravity.
+            ///
+            /// Args:
+            ///     state: The arm's state (8 numbers elastic, 4 rigid).
+            ///
+            /// Returns:
+            ///     The energy, J.
+            ///
+            /// Raises:
+            ///     ValueError: A wrong shape or a non-finite number.
             fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
                 let e = self.inner.energy(&<$state<2> as Flat<$width>>::read("state", state)?);
                 finite_result("the energy", &[e])?;
                 Ok(e)
             }
 
-            /// The parameters as a dict (the `[arm]` section of an experiment config).
+            /// The arm's parameters, the `[arm]` section of an experiment config.
+            ///
+            /// Returns:
+            ///     A dict with `kind` and every parameter; `ElasticArm(**arm.params())` (or `RigidArm`)
+            ///     rebuilds the arm, and so does `from_params`.
             fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
                 let dict = to_python(py, self.inner.params())?;
                 dict.cast::<PyDict>()?.set_item("kind", self.kind())?;
@@ -239,8 +320,26 @@ macro_rules! arm_methods {
     };
 }
 
-/// The planar two-link elastic-joint arm (Spong's model). State
-/// `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`.
+/// The planar two-link elastic-joint arm: Spong's model, each joint a spring between motor
+/// and link.
+///
+/// State `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`: link angles and rates, then motor angles
+/// (after the gear) and rates, rad and rad/s. Every parameter defaults to the paper's arm
+/// (Table I); each is one number per link.
+///
+/// Args:
+///     link_masses: Rod masses, kg.
+///     tip_masses: Point masses at each link's end, kg.
+///     lengths: Link lengths, m.
+///     motor_inertias: Motor inertias after the gear, kg·m².
+///     stiffness: Joint stiffnesses, N·m/rad.
+///     damping: Joint damping, N·m·s/rad.
+///     gravity: Gravity along −y, m/s² (0: the horizontal plane, as in the paper).
+///     kind: `"elastic"` or absent, so that `ElasticArm(**arm.params())` works.
+///
+/// Raises:
+///     ConfigError: A parameter out of range (a mass or length ≤ 0, …), naming it.
+///     ValueError: A parameter of the wrong shape.
 #[pyclass(name = "ElasticArm", module = "cram._cram", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct PyElasticArm {
@@ -284,13 +383,26 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
         Ok(Self { inner: ElasticArm::new(params).or_py()? })
     }
 
-    /// The paper's arm (Table I) with the joint damping of `docs/model.md`.
+    /// The paper's arm (Table I), with the joint damping that gives both elastic modes a damping
+    /// ratio of 0.0015.
+    ///
+    /// Returns:
+    ///     The arm.
     #[staticmethod]
     fn paper() -> Self {
         Self { inner: ElasticArm::paper() }
     }
 
-    /// Build from a parameter dict (as returned by `params()`).
+    /// The arm of a parameter dict.
+    ///
+    /// Args:
+    ///     params: A dict as `params()` returns it (its `kind`, if there, must be `"elastic"`).
+    ///
+    /// Returns:
+    ///     The arm.
+    ///
+    /// Raises:
+    ///     ConfigError: An unknown or invalid field, naming it.
     #[staticmethod]
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
         let dict = params.cast::<PyDict>()?.copy()?;
@@ -299,7 +411,18 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
         Ok(Self { inner: ElasticArm::new(p).or_py()? })
     }
 
-    /// Elastic modes linearised about rest at `theta`: (frequencies in Hz, damping ratios).
+    /// The elastic modes of the arm linearised about rest at `theta`.
+    ///
+    /// Args:
+    ///     theta: The joint angles `(θ1, θ2)`, rad, at rest.
+    ///
+    /// Returns:
+    ///     `(frequencies, damping_ratios)`: two arrays, Hz and dimensionless, one entry per elastic
+    ///     mode (rigid-body modes left out).
+    ///
+    /// Raises:
+    ///     ValueError: A wrong shape or a non-finite number.
+    ///     ConfigError: A configuration where the linearisation is not finite.
     fn modes<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> ArrayPair<'py, f64, f64> {
         let modes = self.inner.modes(&svector::<2>("theta", theta)?).or_py()?;
         let f: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
@@ -308,7 +431,22 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
     }
 });
 
-/// The rigid two-link arm of Section 2. State `(θ1, θ2, θ̇1, θ̇2)`.
+/// The planar two-link arm with rigid joints (the paper's Section 2).
+///
+/// State `(θ1, θ2, θ̇1, θ̇2)`, rad and rad/s; the equations are `(M(θ) + J) θ̈ + f(θ, θ̇) =
+/// u`. Every parameter defaults to the paper's arm; each is one number per link.
+///
+/// Args:
+///     link_masses: Rod masses, kg.
+///     tip_masses: Point masses at each link's end, kg.
+///     lengths: Link lengths, m.
+///     motor_inertias: Motor inertias after the gear, kg·m² (they add to `M`).
+///     gravity: Gravity along −y, m/s².
+///     kind: `"rigid"` or absent, so that `RigidArm(**arm.params())` works.
+///
+/// Raises:
+///     ConfigError: A parameter out of range, naming it.
+///     ValueError: A parameter of the wrong shape.
 #[pyclass(name = "RigidArm", module = "cram._cram", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct PyRigidArm {
@@ -347,13 +485,25 @@ arm_methods!(PyRigidArm, RigidState, 4, {
         Ok(Self { inner: RigidArm::new(params).or_py()? })
     }
 
-    /// The paper's arm (Table I) with stiff joints; the motor inertias add to M.
+    /// The paper's arm (Table I) with stiff joints; the motor inertias add to `M`.
+    ///
+    /// Returns:
+    ///     The arm.
     #[staticmethod]
     fn paper() -> Self {
         Self { inner: RigidArm::paper() }
     }
 
-    /// Build from a parameter dict (as returned by `params()`).
+    /// The arm of a parameter dict.
+    ///
+    /// Args:
+    ///     params: A dict as `params()` returns it (its `kind`, if there, must be `"rigid"`).
+    ///
+    /// Returns:
+    ///     The arm.
+    ///
+    /// Raises:
+    ///     ConfigError: An unknown or invalid field, naming it.
     #[staticmethod]
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
         let dict = params.cast::<PyDict>()?.copy()?;

@@ -41,9 +41,27 @@ fn torque_out<'py>(py: Python<'py>, t: f64, u: SVector<f64, 2>) -> PyResult<Boun
     Ok(array1(py, u.as_slice()))
 }
 
-/// A controller bound to its task and control period, for a loop that integrates its own
-/// plant. Elastic arm: state `x = (θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` (links, then motors);
-/// rigid arm: `x = (θ1, θ2, θ̇1, θ̇2)`. `step` learns; `evaluate` changes nothing.
+/// A controller bound to its trajectory and control period, stepped from any loop that
+/// integrates a plant.
+///
+/// Built by `ControllerConfig.build` (or from a config dict here). State `x`: elastic arm
+/// `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` (links, then motors), rigid arm `(θ1, θ2, θ̇1,
+/// θ̇2)`. `step` learns; `evaluate` changes nothing; `reset` begins a trial and keeps what is
+/// learned. On the same plant, a loop of `step` and the arm's `step` reproduces `Learner.run`
+/// bit for bit.
+///
+/// Args:
+///     config: A controller config dict with its `kind` (a `[controller]` section).
+///     task: The trajectory to follow (`Task.native`).
+///     period: The control period, s: the torque is held that long.
+///     arm: The controller's model of the plant: the tip kinematics of the metrics, the
+///         starting state, the model of model-based control (the paper's arm by default).
+///     trial: A `[trial]` section: divergence bounds, RK4 substeps.
+///     name: A label for plots and tables.
+///
+/// Raises:
+///     ConfigError: An invalid config, naming the field; a controller for the other kind of
+///         arm.
 #[pyclass(name = "Controller", module = "cram._cram")]
 pub struct PyController {
     config: ExperimentConfig,
@@ -145,9 +163,24 @@ impl PyController {
         self.inner.reset();
     }
 
-    /// The torque `(u1, u2)` for the period starting at `t` from the measured state `x`, with
-    /// the desired sample of the task at `t`, or `desired = (θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1,
-    /// θ̈_d2)`. The controller learns, and the period counts in `metrics()`.
+    /// The torque for the control period starting at `t`, learning from it.
+    ///
+    /// The period counts in `metrics()`. The desired motion is the trajectory's at `t`, or
+    /// `desired` when given.
+    ///
+    /// Args:
+    ///     t: The time in the trial, s, from 0 to the trajectory's end.
+    ///     x: The measured state (8 numbers elastic, 4 rigid; links first, then motors).
+    ///     desired: `(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)` to use in place of the trajectory's
+    ///         sample; with it, `t` may lie past the trajectory's end.
+    ///
+    /// Returns:
+    ///     The torque `(u1, u2)`, N·m, to hold for one period.
+    ///
+    /// Raises:
+    ///     ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
+    ///         the trajectory without `desired`; a torque that is not finite.
+    ///     CapacityError: A network's memory is full.
     #[pyo3(signature = (t, x, desired = None))]
     fn step<'py>(
         &mut self,
@@ -171,8 +204,22 @@ impl PyController {
         torque_out(py, t, u)
     }
 
-    /// The torque `step` would return, changing nothing (no learning, no memory of the
-    /// period, no metrics). Copies the networks: slower than `step`.
+    /// The torque `step` would return, changing nothing: no learning, no memory of the period, no
+    /// metrics.
+    ///
+    /// Copies the networks: slower than `step`.
+    ///
+    /// Args:
+    ///     t: The time in the trial, s, from 0 to the trajectory's end.
+    ///     x: The measured state (8 numbers elastic, 4 rigid).
+    ///     desired: The desired sample to use in place of the trajectory's, as for `step`.
+    ///
+    /// Returns:
+    ///     The torque `(u1, u2)`, N·m.
+    ///
+    /// Raises:
+    ///     ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
+    ///         the trajectory without `desired`.
     #[pyo3(signature = (t, x, desired = None))]
     fn evaluate<'py>(
         &self,
@@ -196,7 +243,11 @@ impl PyController {
         torque_out(py, t, u)
     }
 
-    /// The arm model at rest at the task's start, where a built-in trial begins.
+    /// Where a trial begins: the arm model at rest at the trajectory's first sample (motors at `φ
+    /// = θ` with no gravity).
+    ///
+    /// Returns:
+    ///     The state, 8 numbers (elastic) or 4 (rigid).
     fn initial_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         match &self.inner {
             AnyTaskController::Elastic(c) => array1(py, &c.initial_state().to_vec()),
@@ -204,7 +255,11 @@ impl PyController {
         }
     }
 
-    /// The metrics of the trial since `reset()` (the keys of `Learner.history()`).
+    /// The metrics of the trial since `reset()`.
+    ///
+    /// Returns:
+    ///     A dict with the keys of `Learner.history()` entries: `status`, `message` and every
+    ///     metric of `cram.METRICS`.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         metrics_dict(py, &self.inner.metrics())
     }
@@ -215,7 +270,7 @@ impl PyController {
         self.config.trial.period
     }
 
-    /// Control periods in one trial of the task.
+    /// Control periods in one trial of the trajectory.
     #[getter]
     fn steps(&self) -> usize {
         self.inner.steps()
@@ -248,20 +303,25 @@ impl PyController {
         self.inner.stored_cells()
     }
 
-    /// Norm of all weights.
+    /// The norm of all weights.
     #[getter]
     fn weight_norm(&self) -> f64 {
         self.inner.weight_norm()
     }
 
-    /// Copies of the networks (Γ1, Γ2, Γ3 for the elastic schemes; Γ for the rigid one; none
-    /// for the baselines), to inspect with `predict`, `basis`, `stored_cells`.
+    /// Copies of the networks, to inspect with `Cram.predict`, `basis` and `stored_cells`.
+    ///
+    /// Returns:
+    ///     Γ1, Γ2, Γ3 for the elastic schemes; Γ for the rigid one; none for the baselines.
     fn networks(&self) -> Vec<PyCram> {
         self.inner.networks().iter().map(|n| PyCram::from_network(n.clone())).collect()
     }
 
-    /// The weights of each network as an array (stored cells, outputs), cells in the order
-    /// they were created.
+    /// The weights of each network.
+    ///
+    /// Returns:
+    ///     One array per network, shape (stored cells, outputs), cells in the order they were
+    ///     created.
     fn weights<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, numpy::PyArray2<f64>>>> {
         self.inner
             .networks()
@@ -275,24 +335,49 @@ impl PyController {
             .collect()
     }
 
-    /// The controller's config dict (with its `kind`).
+    /// The controller's config.
+    ///
+    /// Returns:
+    ///     A dict with its `kind`: the `[controller]` section.
     fn controller_config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_python(py, &self.config.controller)
     }
 
-    /// The whole experiment config this controller was built from (arm = its model).
+    /// The whole experiment config this controller was built from (its arm is the controller's
+    /// model).
+    ///
+    /// Returns:
+    ///     A complete experiment config dict.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_python(py, &self.config)
     }
 
-    /// Save config and everything learned atomically (the learner's checkpoint format, with
-    /// no history); `load` restores it exactly.
+    /// Write the config and everything learned, atomically (the learner's checkpoint format,
+    /// without history).
+    ///
+    /// Args:
+    ///     path: The file to write.
+    ///
+    /// Raises:
+    ///     OSError: The file cannot be written.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let bytes = self.inner.checkpoint_bytes(&self.config);
         py.detach(|| cram_core::container::write_atomic(&path, &bytes)).or_py()
     }
 
-    /// Restore a controller from `save` (or a learner's checkpoint); it begins a trial.
+    /// A controller restored from `save` (or from a learner's checkpoint), exactly; it begins a
+    /// trial.
+    ///
+    /// Args:
+    ///     path: The file to read.
+    ///
+    /// Returns:
+    ///     The controller.
+    ///
+    /// Raises:
+    ///     CheckpointError: A damaged, foreign or future-version file, or one whose config does
+    ///         not match its contents.
+    ///     OSError: The file cannot be read.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         crate::convert::existing_file(&path)?;

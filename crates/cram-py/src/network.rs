@@ -10,8 +10,28 @@ use pyo3::prelude::*;
 use crate::convert::{array1, array2, rows, scalar, size, to_python, vector, ArrayPair};
 use crate::errors::{IntoPyErr, OrPyErr};
 
-/// A CMAC-RBF associative memory. `predict` and `basis` only read the memory; `learn`
-/// enters cells (creating them, moving RBF centres) and takes one LMS step.
+/// A CMAC-RBF Associative Memory: a CMAC whose cells carry radial basis functions.
+///
+/// The index input selects one cell per layer (cells of `cell_sizes`, layers displaced by
+/// `offsets`); within a cell an RBF over the state input weights it; the output is the
+/// normalised weighted sum. `predict` and `basis` only read the memory; `learn` enters cells
+/// (creating them, moving their RBF centres) and takes one LMS step. Cells live in a sparse
+/// memory: only those visited are stored.
+///
+/// Args:
+///     index_dim: Inputs that select the cells (the desired trajectory in the controllers).
+///     state_dim: Inputs of the RBFs (0: a plain CMAC over the index input).
+///     outputs: Outputs per evaluation.
+///     cell_sizes: Cell size along each index input (`index_dim` numbers).
+///     layers: Layers `L`: the cells active at each input.
+///     offsets: `"uniform"` (Albus) or `"asymmetric"` displacement of the layers.
+///     basis: `"cram"` (spline × RBF), `"cmac"` (spline alone) or `"binary"` (Albus's cells).
+///     sigma: RBF width over the state input.
+///     max_cells: The most cells the memory may store; an evaluation past it fails.
+///     reserve_cells: Cells preallocated, so that learning allocates nothing until that many exist.
+///
+/// Raises:
+///     ConfigError: A size, width or option out of range, naming it.
 #[pyclass(name = "Cram", module = "cram._cram")]
 pub struct PyCram {
     inner: Cram,
@@ -84,13 +104,27 @@ impl PyCram {
         Ok(Self { inner, site })
     }
 
-    /// The configuration as a dict.
+    /// The network's configuration.
+    ///
+    /// Returns:
+    ///     A dict of the constructor's arguments.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_python(py, self.inner.config())
     }
 
-    /// Γŵ at `index_input`, `state_input`: shape (outputs,), or (N, outputs) for (N, ·) inputs.
-    /// Read-only: cells not yet stored count as fresh (zero weights, centre at the state).
+    /// The output `Γŵ` at an input, changing nothing.
+    ///
+    /// Cells not stored yet count as fresh: zero weights, centre at the state input.
+    ///
+    /// Args:
+    ///     index_input: Shape (index_dim,), or (N, index_dim) for N inputs.
+    ///     state_input: Shape (state_dim,) or (N, state_dim); None when `state_dim` is 0.
+    ///
+    /// Returns:
+    ///     Shape (outputs,), or (N, outputs) for N inputs.
+    ///
+    /// Raises:
+    ///     ValueError: A wrong shape or a non-finite number, naming the argument.
     #[pyo3(signature = (index_input, state_input=None))]
     fn predict<'py>(
         &self,
@@ -127,8 +161,18 @@ impl PyCram {
         }
     }
 
-    /// Active cells (one per layer; -1 where the cell is not stored yet) and the normalised
-    /// basis at one input. Read-only.
+    /// The active cells and the normalised basis at one input, changing nothing.
+    ///
+    /// Args:
+    ///     index_input: Shape (index_dim,).
+    ///     state_input: Shape (state_dim,); None when `state_dim` is 0.
+    ///
+    /// Returns:
+    ///     `(cells, basis)`: the active cell of each layer (-1 where it is not stored yet) and its
+    ///     basis value, each of shape (layers,).
+    ///
+    /// Raises:
+    ///     ValueError: A wrong shape or a non-finite number, naming the argument.
     #[pyo3(signature = (index_input, state_input=None))]
     fn basis<'py>(
         &self,
@@ -149,9 +193,24 @@ impl PyCram {
         Ok((PyArray1::from_vec(py, cells), array1(py, &p.basis)))
     }
 
-    /// One LMS step toward `target` at the input (entering cells, moving centres):
-    /// `w += rate · F̄ (target − Γŵ)`. Returns the output before the step. Batched inputs
-    /// take one step per row, in order.
+    /// One LMS step toward `target` at an input: `w += rate · F̄ (target − Γŵ)`.
+    ///
+    /// Enters the active cells (creating them, moving their RBF centres). Batched inputs take one
+    /// step per row, in order.
+    ///
+    /// Args:
+    ///     index_input: Shape (index_dim,), or (N, index_dim).
+    ///     state_input: Shape (state_dim,) or (N, state_dim); None when `state_dim` is 0.
+    ///     target: Shape (outputs,), or (N, outputs).
+    ///     rate: The learning rate, ≥ 0.
+    ///
+    /// Returns:
+    ///     The output before the step, shaped as `target`.
+    ///
+    /// Raises:
+    ///     ValueError: A wrong shape, a non-finite number or a negative `rate`, naming the argument.
+    ///     ConfigError: An update that would overflow (refused).
+    ///     CapacityError: The memory is full (`max_cells`).
     #[pyo3(signature = (index_input, state_input, target, rate))]
     fn learn<'py>(
         &mut self,
@@ -209,18 +268,34 @@ impl PyCram {
         self.inner.stored_cells()
     }
 
-    /// Euclidean norm of all weights.
+    /// The Euclidean norm of all weights.
     #[getter]
     fn weight_norm(&self) -> f64 {
         self.inner.weight_norm()
     }
 
-    /// Save to a versioned, checksummed file (atomically).
+    /// Write the network to a versioned, checksummed file, atomically.
+    ///
+    /// Args:
+    ///     path: The file to write.
+    ///
+    /// Raises:
+    ///     OSError: The file cannot be written.
     fn save(&self, path: PathBuf) -> PyResult<()> {
         self.inner.save(&path).or_py()
     }
 
-    /// Load a network saved with `save`; outputs are reproduced exactly.
+    /// A network saved with `save`, restored exactly.
+    ///
+    /// Args:
+    ///     path: The file to read.
+    ///
+    /// Returns:
+    ///     The network.
+    ///
+    /// Raises:
+    ///     CheckpointError: A damaged, foreign or future-version file.
+    ///     OSError: The file cannot be read.
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Self> {
         crate::convert::existing_file(&path)?;
