@@ -101,3 +101,37 @@ def test_native_docstrings_have_google_sections():
             if f"    {arg}:" not in doc:
                 bare.append(f"{cls_name}.{member}({arg})")
     assert not bare, f"arguments not documented under Args: {bare}"
+
+
+def test_python_api_docstrings_list_their_arguments():
+    """One docstring style across the reference: every public callable of `cram` written in
+    Python that takes arguments lists them under `Args:` (a class may do so for its
+    constructor; a dataclass lists its fields under `Attributes:`)."""
+    import inspect
+
+    import cram
+
+    bare = []
+
+    def check(where: str, fn: object, doc: str | None) -> None:
+        try:
+            params = [p for p in inspect.signature(fn).parameters if p not in ("self", "cls")]  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return
+        if params and "Args:" not in (doc or "") and "Attributes:" not in (doc or ""):
+            bare.append(where)
+
+    for name in cram.__all__:
+        obj = getattr(cram, name)
+        if isinstance(obj, type):
+            if obj.__module__ == "cram._cram" or issubclass(obj, BaseException):
+                continue  # the native classes: test_stub_docstrings_are_the_runtime_docstrings
+            if "__init__" in vars(obj):
+                check(f"{name}()", obj.__init__, (obj.__doc__ or "") + (obj.__init__.__doc__ or ""))
+            for member, value in vars(obj).items():
+                fn = value.__func__ if isinstance(value, (classmethod, staticmethod)) else value
+                if not member.startswith("_") and inspect.isfunction(fn):
+                    check(f"{name}.{member}", fn, fn.__doc__)
+        elif inspect.isfunction(obj):
+            check(name, obj, obj.__doc__)
+    assert not bare, f"public callables whose arguments are not listed under Args: {bare}"

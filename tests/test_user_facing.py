@@ -74,6 +74,12 @@ def test_an_arm_rebuilds_from_its_params():
         cram.ElasticArm(**rigid.params())
 
 
+def test_a_controller_for_the_other_arm_says_which_arm_it_drives():
+    message = "`rigid_neuroadaptive` drives the rigid arm, but the arm is elastic"
+    with pytest.raises(cram.ConfigError, match=message):
+        cram.RigidController().build(arm=cram.ElasticArm.paper())
+
+
 # -- options refused where they are given -----------------------------------------------------
 @pytest.mark.parametrize(
     "make",

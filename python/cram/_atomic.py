@@ -3,7 +3,7 @@ never a torn one.
 
 The data goes to a temporary file in the destination's folder (so the rename stays on one
 file system), is flushed and fsynced, then renamed over the destination with
-:func:`os.replace`. A crash or SIGKILL at any moment leaves the old file or the new one, and
+`os.replace()`. A crash or SIGKILL at any moment leaves the old file or the new one, and
 the fsync makes sure a file that appeared holds its data. (The folder is not fsynced: after
 a power cut a rename may be lost, which costs a redo, never a torn file; it would double the
 cost of a small write, ~4 ms here.)

@@ -1,22 +1,25 @@
 """Controllers: their configuration, and the native controller built from it.
 
-A :class:`ControllerConfig` (:class:`ElasticController` for the neuroadaptive schemes, the
-baselines :class:`ModelBased` and :class:`MotorPD`, the rigid-arm :class:`RigidController` and
-:class:`JointPD`) is plain data, the ``[controller]`` section of an experiment file. Its
-:meth:`~ControllerConfig.build` gives a :class:`Controller`, the native controller bound to a
-task and a control period, to step against any plant::
+A [`ControllerConfig`][cram.ControllerConfig] ([`ElasticController`][cram.ElasticController]
+for the neuroadaptive schemes, the baselines [`ModelBased`][cram.ModelBased] and
+[`MotorPD`][cram.MotorPD], the rigid-arm [`RigidController`][cram.RigidController] and
+[`JointPD`][cram.JointPD]) is plain data, the ``[controller]`` section of an experiment file.
+Its [`build()`][cram.ControllerConfig.build] gives a [`Controller`][cram.Controller], the
+native controller bound to a task and a control period, to step against any plant:
 
-    ctl = cram.ElasticController.paper("E").build(cram.CatchingTask.paper(), period=1e-3)
-    arm = cram.ElasticArm.paper()           # or MuJoCo, or a real arm
-    for trial in range(5):
-        ctl.reset()                         # begins a trial; what is learned stays
-        x = ctl.initial_state()             # (θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)
-        for k in range(ctl.steps):
-            u = ctl.step(k * ctl.period, x)
-            x = arm.step(x, u, ctl.period)
-        print(ctl.metrics()["rms_tip_error"])
+```python
+ctl = cram.ElasticController.paper("E").build(cram.CatchingTask.paper(), period=1e-3)
+arm = cram.ElasticArm.paper()           # or MuJoCo, or a real arm
+for trial in range(5):
+    ctl.reset()                         # begins a trial; what is learned stays
+    x = ctl.initial_state()             # (θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)
+    for k in range(ctl.steps):
+        u = ctl.step(k * ctl.period, x)
+        x = arm.step(x, u, ctl.period)
+    print(ctl.metrics()["rms_tip_error"])
+```
 
-That loop reproduces :meth:`cram.Learner.run` bitwise: both run the core's one control period.
+That loop reproduces [`cram.Learner.run()`][cram.Learner.run] bitwise: both run the core's one control period.
 """
 
 from __future__ import annotations
@@ -28,14 +31,14 @@ from ._config import merge
 from ._cram import ConfigError, Controller
 from .tasks import CatchingTask, Task
 
-#: The labelled schemes of Table II, in the paper's order (from the core).
 SCHEMES: tuple[str, ...] = tuple(_cram.SCHEMES)
-#: Controller kinds (the ``kind`` key of a ``[controller]`` section) and the arm each drives.
+"""The labelled schemes of Table II, in the paper's order (from the core)."""
 CONTROLLER_KINDS: dict[str, str] = dict(_cram.CONTROLLER_KINDS)
+"""Controller kinds (the ``kind`` key of a ``[controller]`` section) and the arm each drives."""
 
 
 def _check(config: dict[str, Any]) -> None:
-    """Raise :class:`cram.ConfigError` naming the field if ``config`` is not a valid
+    """Raise [`cram.ConfigError`][cram.ConfigError] naming the field if ``config`` is not a valid
     controller section (unknown field, wrong type, out of range)."""
     arm = CONTROLLER_KINDS.get(str(config.get("kind"))) if isinstance(config, dict) else None
     if arm is None:
@@ -46,7 +49,15 @@ def _check(config: dict[str, Any]) -> None:
 
 
 class ControllerConfig:
-    """A controller config section; ``name`` labels it in plots and tables."""
+    """A controller config: the `[controller]` section of an experiment file, checked.
+
+    Args:
+        config: The section, with its `kind` (one of `CONTROLLER_KINDS`).
+        name: The label in plots and tables.
+
+    Raises:
+        ConfigError: An unknown kind, or an unknown or invalid field, naming it.
+    """
 
     def __init__(self, config: dict[str, Any], name: str):
         _check(config)  # an unknown or bad field is refused here, where it is given
@@ -59,7 +70,17 @@ class ControllerConfig:
         return CONTROLLER_KINDS[self.config["kind"]]
 
     def with_overrides(self, **overrides: Any) -> ControllerConfig:
-        """A copy with some fields replaced (nested dicts merge)."""
+        """A copy with some fields replaced (nested dicts merge).
+
+        Args:
+            **overrides: The fields to replace.
+
+        Returns:
+            The new config, of the same class and name.
+
+        Raises:
+            ConfigError: An unknown or invalid field, naming it.
+        """
         return type(self)(merge(self.config, overrides), self.name)
 
     def build(
@@ -126,14 +147,32 @@ class ElasticController(ControllerConfig):
 
 class ModelBased(ControllerConfig):
     """Model-based backstepping with the true functions (63)–(65): the tracking a perfect
-    network would give."""
+    network would give.
+
+    Args:
+        config: A whole `[controller]` section to start from (the preset by default).
+        name: The label in plots and tables.
+        **overrides: Fields to replace (nested dicts merge).
+
+    Raises:
+        ConfigError: An unknown or invalid field, naming it.
+    """
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "model-based", **overrides: Any):
         super().__init__(merge(config or _preset_controller("model_based"), overrides), name)
 
 
 class MotorPD(ControllerConfig):
-    """PD on the motor angles: the industrial baseline."""
+    """PD on the motor angles: the industrial baseline (gains `kp`, `kd`).
+
+    Args:
+        config: A whole `[controller]` section to start from (the preset by default).
+        name: The label in plots and tables.
+        **overrides: Fields to replace (nested dicts merge).
+
+    Raises:
+        ConfigError: An unknown or invalid field, naming it.
+    """
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "PD", **overrides: Any):
         super().__init__(merge(config or _preset_controller("pd"), overrides), name)
@@ -141,14 +180,32 @@ class MotorPD(ControllerConfig):
 
 class RigidController(ControllerConfig):
     """Neuroadaptive control of the rigid arm (Section 2) with its variants as options:
-    ``robust={"kind": "saturation", "d_max": 1.0}``, ``dead_band=0.5``, ``online_learning=False``…"""
+    ``robust={"kind": "saturation", "d_max": 1.0}``, ``dead_band=0.5``, ``online_learning=False``…
+
+    Args:
+        config: A whole `[controller]` section to start from (the preset by default).
+        name: The label in plots and tables.
+        **overrides: Fields to replace (nested dicts merge).
+
+    Raises:
+        ConfigError: An unknown or invalid field, naming it.
+    """
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "rigid", **overrides: Any):
         super().__init__(merge(config or _preset_controller("rigid"), overrides), name)
 
 
 class JointPD(ControllerConfig):
-    """PD on the joint angles of the rigid arm."""
+    """PD on the joint angles of the rigid arm.
+
+    Args:
+        config: A whole `[controller]` section to start from (the preset by default).
+        name: The label in plots and tables.
+        **overrides: Fields to replace (nested dicts merge).
+
+    Raises:
+        ConfigError: An unknown or invalid field, naming it.
+    """
 
     def __init__(self, config: dict[str, Any] | None = None, name: str = "rigid PD", **overrides: Any):
         super().__init__(merge(config or _preset_controller("rigid_pd"), overrides), name)

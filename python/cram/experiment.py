@@ -1,8 +1,8 @@
 """Experiments as plain data, and running them: one config → one learner → results.
 
-An :class:`ExperimentConfig` is a complete, validated config dict (arm, trajectory,
+An [`ExperimentConfig`][cram.ExperimentConfig] is a complete, validated config dict (arm, trajectory,
 controller, trial settings, number of trials) that round-trips through TOML, so an
-experiment is a file that reproduces it. :func:`run_experiments` runs several in parallel
+experiment is a file that reproduces it. [`run_experiments()`][cram.run_experiments] runs several in parallel
 threads (each trial releases the GIL) with one progress line.
 """
 
@@ -24,32 +24,62 @@ from .learner import Learner
 from .progress import Progress
 from .results import Results
 
-#: The schemes of the paper's Table II, in plotting order (as the core lists them).
 PAPER_SCHEMES: tuple[str, ...] = tuple(_cram.PAPER_SCHEMES)
-#: What ``cram reproduce`` runs by default: the paper's schemes, then ours (F: smooth torques),
-#: which the figures and tables label as not the paper's.
+"""The schemes of the paper's Table II, in plotting order (as the core lists them)."""
 STUDY_SCHEMES: tuple[str, ...] = tuple(_cram.SCHEMES)
-#: The baselines: model-based backstepping (a perfect model) and PD on the motors.
+"""What ``cram reproduce`` runs by default: the paper's schemes, then ours (F: smooth torques), which the
+figures and tables label as not the paper's."""
 BASELINES = ("model_based", "pd")
+"""The baselines: model-based backstepping (a perfect model) and PD on the motors."""
 
 
 class ExperimentConfig:
-    """A complete experiment config: every default filled in and checked."""
+    """A complete experiment config: every default filled in and checked.
+
+    Sections: `name`, `trials`, `arm`, `trajectory`, `controller`, `trial` (as `cram config E`
+    prints them, every field commented).
+
+    Args:
+        data: A config dict; missing sections and fields take the paper's values.
+
+    Raises:
+        ConfigError: An unknown or invalid field, naming it.
+    """
 
     def __init__(self, data: dict[str, Any] | None = None):
         self._data: dict[str, Any] = _cram.normalize_config(dict(data or {}))
 
     @classmethod
     def paper(cls, preset: str = "E", **overrides: Any) -> ExperimentConfig:
-        """The paper's experiment with a preset controller: ``"A"`` … ``"E"``,
-        ``"model_based"``, ``"pd"``, ``"rigid"`` or ``"rigid_pd"``. Keyword arguments override
-        top-level sections or fields (nested dicts merge): ``trials=10``,
-        ``controller={"beta": 0.5}``."""
+        """The paper's experiment with a preset controller, sections or fields replaced.
+
+        Args:
+            preset: `"A"` … `"F"`, `"model_based"`, `"pd"`, `"rigid"` or `"rigid_pd"`.
+            **overrides: Top-level sections or fields to replace (nested dicts merge):
+                `trials=10`, `controller={"beta": 0.5}`.
+
+        Returns:
+            The experiment config.
+
+        Raises:
+            ConfigError: An unknown preset, or an unknown or invalid field, naming it.
+        """
         return cls(merge(_cram.default_config(preset), overrides))
 
     @classmethod
     def from_toml(cls, source: str | Path) -> ExperimentConfig:
-        """Read one experiment from a TOML file path or TOML text."""
+        """Read one experiment from a TOML file or TOML text.
+
+        Args:
+            source: A path, or the TOML text itself.
+
+        Returns:
+            The experiment config.
+
+        Raises:
+            ConfigError: Not exactly one experiment, or an invalid field (naming the line).
+            OSError: The file cannot be read.
+        """
         configs = load_configs(source)
         if len(configs) != 1:
             raise ConfigError(f"expected one experiment, found {len(configs)} [[experiment]] tables")
@@ -59,11 +89,28 @@ class ExperimentConfig:
         return _cram.config_to_toml(self._data)
 
     def save(self, path: str | Path) -> None:
-        """Write the TOML atomically (a crash leaves the old file or the new one)."""
+        """Write the TOML atomically (a crash leaves the old file or the new one).
+
+        Args:
+            path: The file to write.
+
+        Raises:
+            OSError: The file cannot be written.
+        """
         write_atomic(path, self.to_toml().encode("utf-8"))
 
     def replace(self, **overrides: Any) -> ExperimentConfig:
-        """A copy with sections or fields replaced (nested dicts merge)."""
+        """A copy with sections or fields replaced (nested dicts merge).
+
+        Args:
+            **overrides: Top-level sections or fields: `trials=10`, `controller={...}`.
+
+        Returns:
+            The new config.
+
+        Raises:
+            ConfigError: An unknown or invalid field, naming it.
+        """
         return ExperimentConfig(merge(self._data, overrides))
 
     def to_dict(self) -> dict[str, Any]:
@@ -93,8 +140,18 @@ class ExperimentConfig:
 
 
 def load_configs(source: str | Path) -> list[ExperimentConfig]:
-    """Read a TOML file (or TOML text) holding one experiment or ``[[experiment]]`` tables.
-    Errors name the file, the line and the field."""
+    """Read a TOML file (or TOML text) holding one experiment or `[[experiment]]` tables.
+
+    Args:
+        source: A path, or the TOML text itself.
+
+    Returns:
+        The experiments, in the file's order.
+
+    Raises:
+        ConfigError: An invalid file, naming the file, the line and the field.
+        OSError: The file cannot be read.
+    """
     path: Path | None = None
     if isinstance(source, Path) or (
         isinstance(source, str) and "\n" not in source and source.endswith(".toml")
@@ -117,15 +174,34 @@ def load_configs(source: str | Path) -> list[ExperimentConfig]:
 
 
 def save_configs(configs: Sequence[ExperimentConfig], path: str | Path) -> None:
-    """Write several experiments as ``[[experiment]]`` tables."""
+    """Write several experiments as `[[experiment]]` tables, atomically.
+
+    Args:
+        configs: The experiments.
+        path: The file to write.
+
+    Raises:
+        OSError: The file cannot be written.
+    """
     write_atomic(path, _cram.configs_to_toml([c.to_dict() for c in configs]).encode("utf-8"))
 
 
 def paper_configs(
     schemes: Iterable[str] = STUDY_SCHEMES, baselines: bool = True, trials: int = 100
 ) -> list[ExperimentConfig]:
-    """The paper's study: schemes A–E, our scheme F and, with ``baselines``, model-based and
-    PD."""
+    """The experiments of `cram reproduce`: the paper's schemes, ours, and the baselines.
+
+    Args:
+        schemes: The schemes, `"A"` … `"F"` (all by default).
+        baselines: Add model-based backstepping and PD.
+        trials: Trials of each experiment.
+
+    Returns:
+        The experiment configs, in plotting order.
+
+    Raises:
+        ConfigError: An unknown scheme.
+    """
     presets = [s.strip().upper() for s in schemes] + (list(BASELINES) if baselines else [])
     return [ExperimentConfig.paper(p, trials=trials) for p in presets]
 
@@ -140,7 +216,22 @@ def run_experiments(
 ) -> dict[str, Results]:
     """Run every experiment for its number of trials, ``jobs`` at a time in threads (each
     trial runs in Rust with the GIL released). Ctrl-C stops every run after its current
-    trial; the finished trials are returned, marked ``interrupted``."""
+    trial; the finished trials are returned, marked ``interrupted``.
+
+    Args:
+        configs: The experiments (their names must be unique).
+        jobs: Experiments run at once.
+        progress: Show one progress line on stderr.
+        keep: The trials whose logs to keep (1-based; negative counts from the last).
+        stop: An event that stops every run after its current trial when set.
+
+    Returns:
+        Name → [`Results`][cram.Results], in the order of `configs`.
+
+    Raises:
+        ConfigError: Names that are not unique.
+        ValueError: `jobs` < 1.
+    """
     names = [c.name for c in configs]
     if len(set(names)) != len(names):
         raise ConfigError(f"experiment names must be unique, got {names}")

@@ -51,10 +51,25 @@ class Learner:
         trial: dict[str, Any] | None = None,
         name: str | None = None,
     ):
-        """``controller`` is a config ([`cram.ElasticController`][cram.ElasticController] …) or a built native
-        [`cram.Controller`][cram.Controller], whose learned memory the learner takes over (and its period
-        and bounds, unless ``trial`` is given). Arm, task and controller reach the core as
-        they are, with no config round-trip."""
+        """A learner for an arm, a trajectory and a controller (the paper's by default).
+
+        Arm, task and controller reach the core as they are, with no config round-trip.
+
+        Args:
+            arm: The plant: an [`ElasticArm`][cram.ElasticArm] or [`RigidArm`][cram.RigidArm]
+                (the paper's arm of the controller's kind by default).
+            task: The trajectory of every trial (the paper's catching task by default).
+            controller: A controller config ([`ElasticController`][cram.ElasticController] …;
+                scheme E by default) or a built [`Controller`][cram.Controller], whose learned
+                memory the learner takes over (and its period and bounds, unless `trial` is
+                given).
+            trial: A `[trial]` section: the control period, RK4 substeps, divergence bounds,
+                actuator, sensors, payload.
+            name: The label of the results (the controller's by default).
+
+        Raises:
+            ConfigError: An invalid config, naming the field; an arm of the other kind.
+        """
         controller = controller if controller is not None else ElasticController.paper("E")
         if isinstance(controller, _cram.Controller):
             rigid = controller.state_size == 4
@@ -71,7 +86,17 @@ class Learner:
 
     @classmethod
     def from_config(cls, config: dict[str, Any]) -> Learner:
-        """A learner for an experiment config dict (see [`cram.ExperimentConfig`][cram.ExperimentConfig])."""
+        """A learner for an experiment config.
+
+        Args:
+            config: An experiment config dict (see [`ExperimentConfig`][cram.ExperimentConfig]).
+
+        Returns:
+            A fresh learner.
+
+        Raises:
+            ConfigError: An invalid config, naming the field.
+        """
         self = cls.__new__(cls)
         self._native = _cram.Learner(dict(config))
         return self
@@ -108,7 +133,15 @@ class Learner:
         return self._native.history()
 
     def results(self, logs: dict[int, TrialLog] | None = None, interrupted: bool = False) -> Results:
-        """Results over every trial run so far."""
+        """The results of every trial run so far.
+
+        Args:
+            logs: Time series of trials to attach, by trial number.
+            interrupted: Mark the results as interrupted.
+
+        Returns:
+            The results.
+        """
         return Results.from_history(self.name, self.config(), self.history(), logs, interrupted)
 
     # -- running ---------------------------------------------------------------------------
@@ -117,7 +150,20 @@ class Learner:
     ) -> tuple[dict[str, Any], TrialLog | None]:
         """Run one trial; with ``log=True`` also return its time series. Ctrl-C (raises
         ``KeyboardInterrupt``) or setting ``stop`` (status ``"interrupted"``) ends the trial
-        within a fraction of a second and leaves the learner as it was before it."""
+        within a fraction of a second and leaves the learner as it was before it.
+
+        Args:
+            log: Also return the trial's time series.
+            stop: An event that ends the trial when set.
+
+        Returns:
+            `(metrics, log)`: the trial's metrics (as `Learner.history()` entries) and its
+            [`TrialLog`][cram.TrialLog], or `None` without `log`.
+
+        Raises:
+            KeyboardInterrupt: Ctrl-C during the trial (the learner is left as before it).
+            BusyError: A trial is already running in another thread.
+        """
         metrics, arrays = self._native.run_trial(log, stop)
         return metrics, (TrialLog(self.trials_run, arrays) if arrays is not None else None)
 
@@ -217,12 +263,31 @@ class Learner:
     def save(self, path: str | Path) -> None:
         """Write a checkpoint atomically: config, networks (cells, weights, centres),
         controller memory and the metrics of every trial. Resuming from it gives results
-        bitwise identical to never having stopped."""
+        bitwise identical to never having stopped.
+
+        Args:
+            path: The file to write.
+
+        Raises:
+            BusyError: A trial is running in another thread.
+            OSError: The file cannot be written.
+        """
         self._native.save(_path("path", path))
 
     @classmethod
     def load(cls, path: str | Path) -> Learner:
-        """Restore a learner saved with `save()`."""
+        """A learner restored from `save`, exactly.
+
+        Args:
+            path: The checkpoint file.
+
+        Returns:
+            The learner, ready to run more trials.
+
+        Raises:
+            CheckpointError: A damaged, foreign or future-version file.
+            OSError: The file cannot be read.
+        """
         return cls._wrap(_cram.Learner.load(_path("path", path)))
 
     def __repr__(self) -> str:

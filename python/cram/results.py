@@ -26,8 +26,14 @@ LOG_FIELDS: tuple[str, ...] = tuple(_cram.LOG_FIELDS)
 
 @dataclass(frozen=True, repr=False)
 class TrialLog:
-    """Time series of one trial: ``t`` (T,), per-joint arrays (T, 2), tip arrays (T, 2),
-    ``z_norm`` and ``r_norm`` (T, 3)."""
+    """Time series of one trial: `t` (T,), per-joint arrays (T, 2), tip arrays (T, 2),
+    `z_norm` and `r_norm` (T, 3).
+
+    Attributes:
+        trial: The trial's number.
+        arrays: Every series by name (`t`, `theta`, `tip`, `torque`, …), one row per
+            control period.
+    """
 
     trial: int
     arrays: dict[str, np.ndarray]
@@ -122,10 +128,23 @@ class TrialLog:
 
 @dataclass(repr=False)
 class Results:
-    """Metrics of trials ``1 … n`` of one learner, and logs of the kept trials.
+    """Metrics of trials `1 … n` of one learner, and logs of the kept trials.
 
-    Every metric is an attribute holding an array of shape ``(n,)``:
-    ``results.rms_tip_error[k - 1]`` is trial k's RMS tip error in metres.
+    Every metric is also an attribute holding an array of shape `(n,)`:
+    `results.rms_tip_error[k - 1]` is trial k's RMS tip error in metres.
+
+    Attributes:
+        name: The experiment's label.
+        config: The complete experiment config it ran.
+        metrics: Every metric of [`cram.METRICS`][cram.METRICS], an array `(n,)` each.
+        status: Each trial's outcome: `"completed"`, `"diverged"`, `"failed"` or
+            `"interrupted"`.
+        messages: Why each trial that did not complete stopped (the signal, the bound, the
+            value and the time), `None` for a completed one.
+        logs: The kept trials' time series, by trial number.
+        interrupted: Whether the run was stopped from outside (Ctrl-C, a stop event).
+        stopped_early: How many of the trials asked for ran and why the run ended, when it
+            ended early; `None` otherwise.
     """
 
     name: str
@@ -155,6 +174,18 @@ class Results:
         logs: dict[int, TrialLog] | None = None,
         interrupted: bool = False,
     ) -> Results:
+        """Results from a learner's history.
+
+        Args:
+            name: The experiment's label.
+            config: The experiment config.
+            history: One metrics dict per trial (as `Learner.history()` returns them).
+            logs: The kept trials' time series, by trial number.
+            interrupted: Whether the run was stopped from outside.
+
+        Returns:
+            The results.
+        """
         metrics = {
             m: np.array([h[m] for h in history], dtype=np.int64 if m in COUNT_METRICS else float)
             for m in METRICS
@@ -241,8 +272,18 @@ class Results:
         return any(s != "completed" for s in self.status)
 
     def trial(self, k: int) -> TrialLog:
-        """The log of trial ``k`` (1-based; negative counts from the end). Only kept trials
-        have logs: pass ``keep=[…]`` to [`cram.Learner.run()`][cram.Learner.run]."""
+        """The log of a kept trial.
+
+        Args:
+            k: The trial number, 1-based; negative counts from the end.
+
+        Returns:
+            Its time series.
+
+        Raises:
+            KeyError: Trial `k` was not kept (pass `keep=[k]` to
+                [`Learner.run`][cram.Learner.run]).
+        """
         if k < 0:
             k = self.trials + 1 + k
         if k not in self.logs:
@@ -251,7 +292,17 @@ class Results:
         return self.logs[k]
 
     def at(self, k: int) -> dict[str, float]:
-        """Every metric of trial ``k`` (1-based; negative counts from the end)."""
+        """Every metric of one trial.
+
+        Args:
+            k: The trial number, 1-based; negative counts from the end.
+
+        Returns:
+            Metric name → value, and `status`.
+
+        Raises:
+            IndexError: No such trial.
+        """
         i = k - 1 if k > 0 else self.trials + k
         if not 0 <= i < self.trials:
             raise IndexError(f"trial {k} out of range 1..{self.trials}")
@@ -261,7 +312,14 @@ class Results:
 
     # -- persistence -----------------------------------------------------------------------
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
-        """Flat arrays for ``np.savez``: metrics, status and every kept log."""
+        """Flat arrays for `np.savez`: metrics, status and every kept log.
+
+        Args:
+            prefix: Put before every key (to hold several results in one file).
+
+        Returns:
+            Key → array.
+        """
         out = {f"{prefix}{m}": v for m, v in self.metrics.items()}
         out[f"{prefix}status"] = np.array(self.status)
         for k, log in self.logs.items():
@@ -270,7 +328,14 @@ class Results:
         return out
 
     def save(self, path: str | Path) -> None:
-        """Write ``results.npz``-style file of this one result."""
+        """Write these results to a compressed `.npz` file, atomically.
+
+        Args:
+            path: The file (`.npz` is added when missing).
+
+        Raises:
+            OSError: The file cannot be written.
+        """
         import io
 
         from ._files import write_atomic

@@ -1,6 +1,6 @@
 """Desired trajectories: the paper's catching task, point-to-point moves, sampled arrays.
 
-Each is a thin, immutable wrapper over the native :class:`cram._cram.Trajectory` that also
+Each is a thin, immutable wrapper over the native `cram._cram.Trajectory` that also
 knows its config section, so a learner built from it is a reproducible experiment file.
 """
 
@@ -24,14 +24,29 @@ def _joint_vector(name: str, value: Any) -> list[float]:
 
 
 class Task:
-    """A desired joint trajectory of the two-link arm."""
+    """A desired joint trajectory of the two-link arm (the base of the trajectory classes).
+
+    Args:
+        native: The native trajectory it wraps.
+    """
 
     def __init__(self, native: _cram.Trajectory):
         self._native = native
 
     @classmethod
     def from_config(cls, config: dict[str, Any]) -> Task:
-        """Build from a ``[trajectory]`` config section (with its ``kind`` key)."""
+        """The trajectory of a config section.
+
+        Args:
+            config: A `[trajectory]` section with its `kind`: `"catching"`,
+                `"point_to_point"` or `"sampled"`.
+
+        Returns:
+            The trajectory.
+
+        Raises:
+            ConfigError: An unknown kind, or an unknown or invalid field, naming it.
+        """
         return cls(_cram.Trajectory.from_config(dict(config)))
 
     @property
@@ -53,7 +68,14 @@ class Task:
         return self._native.config()
 
     def sample(self, times: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(θ_d, θ̇_d, θ̈_d) at ``times``, each of shape (len(times), 2)."""
+        """The desired motion at some times.
+
+        Args:
+            times: Times in the trial, s (any shape; read flat).
+
+        Returns:
+            `(θ_d, θ̇_d, θ̈_d)`, each of shape (len(times), 2): rad, rad/s, rad/s².
+        """
         return self._native.sample(np.asarray(times, dtype=float).ravel())
 
     def __repr__(self) -> str:

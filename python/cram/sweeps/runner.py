@@ -230,7 +230,31 @@ def sweep(
     `ProcessPoolExecutor`, a Dask client's ``get_executor()``,
     [`cram.sweeps.RayExecutor`][cram.sweeps.RayExecutor]), or ``"local"`` (the default), ``"dask"`` or
     ``"ray"``. With ``out`` every finished point is written there at once and a rerun skips
-    it. Every path and value is checked before anything runs."""
+    it. Every path and value is checked before anything runs.
+
+    Args:
+        base: The experiment every point starts from.
+        axes: Dotted config paths (`*` for every item of a list) → the values to take.
+        executor: Where the points run (local processes by default).
+        combine: `"product"` (every combination) or `"zip"` (the i-th values together).
+        trials: Trials of every point (the base's by default).
+        out: A folder to write every point into, and to resume from.
+        jobs: Local worker processes (the CPUs by default).
+        address: A Dask scheduler or Ray cluster to connect to.
+        progress: Show a progress bar on stderr.
+        retry_failed: Run again the points a previous run recorded as failed.
+        name: The sweep's label (the base's name by default).
+
+    Returns:
+        The results, one entry per point in the sweep's order.
+
+    Raises:
+        ConfigError: A path that is no field, or a value the core refuses, naming the axis.
+        ExecutorError: An executor that cannot be started or reached.
+        SweepInterrupted: Ctrl-C; its `results` hold the finished points.
+        SystemExit: Local processes started from a script's top level without an
+            `if __name__ == "__main__":` guard (one line, before any process starts).
+    """
     spec = Sweep(base, axes, combine=combine, trials=trials, name=name)
     return run_sweep(
         spec,

@@ -134,7 +134,24 @@ class SweepResults:
     shape (points, trials) — trial k of point i at ``[i, k - 1]`` — padded past a point's
     ``trials_run`` with NaN (integer metrics: -1). ``status`` is ``completed``,
     ``diverged``, ``failed`` or ``pending`` (not run, e.g. after Ctrl-C); ``elapsed_s`` the
-    seconds each point took on its worker (NaN: not run)."""
+    seconds each point took on its worker (NaN: not run).
+
+    Attributes:
+        name: The sweep's label.
+        axes: The axes' dotted config paths, in order.
+        values: Axis → each point's value.
+        keys: Each point's key (its file name in `points/`).
+        status: Each point's status.
+        messages: Why each point that did not complete stopped.
+        trials_run: Trials each point ran.
+        metrics: Metric → array (points, trials).
+        trial_status: Each point's trials' statuses, (points, trials).
+        combine: `"product"` or `"zip"`.
+        base_toml: The base experiment, as TOML.
+        interrupted: Whether the sweep was stopped before every point ran.
+        folder: The folder the results were read from or written to.
+        elapsed_s: Seconds each point took on its worker.
+    """
 
     name: str
     axes: tuple[str, ...]
@@ -168,6 +185,16 @@ class SweepResults:
     def from_records(
         cls, sweep: Sweep, records: Mapping[str, Mapping[str, Any]], *, interrupted: bool = False
     ) -> SweepResults:
+        """The results of a sweep's records.
+
+        Args:
+            sweep: The sweep.
+            records: Point key → the record its worker returned.
+            interrupted: Whether the sweep was stopped before every point ran.
+
+        Returns:
+            The results, in the sweep's order (points without a record pending).
+        """
         points = sweep.points
         width = max([len(r.get("trial_status", [])) for r in records.values()] + [0])
         metrics: dict[str, np.ndarray] = {}
@@ -214,9 +241,19 @@ class SweepResults:
 
     # -- access ----------------------------------------------------------------------------
     def metric(self, name: str, trial: int | str = "last") -> np.ndarray:
-        """``name`` at ``trial`` (1-based, or ``"last"``: each point's last trial run) of
-        every point, as floats; NaN where a point has no such trial (it stopped earlier).
-        A trial past every point's last one is a ``ValueError``."""
+        """A metric at one trial of every point.
+
+        Args:
+            name: A metric of [`cram.METRICS`][cram.METRICS].
+            trial: 1-based, or `"last"` (each point's last trial run).
+
+        Returns:
+            One float per point; NaN where a point has no such trial (it stopped earlier).
+
+        Raises:
+            KeyError: An unknown metric.
+            ValueError: A trial past every point's last one.
+        """
         if name not in self.metrics:
             raise KeyError(f"no metric {name!r}: expected one of {', '.join(METRICS)}")
         if trial not in ("last", -1):
@@ -236,7 +273,17 @@ class SweepResults:
         return out
 
     def axis(self, path: str) -> np.ndarray:
-        """Every point's value of the axis ``path``."""
+        """Every point's value of an axis.
+
+        Args:
+            path: The axis's dotted config path.
+
+        Returns:
+            One value per point.
+
+        Raises:
+            KeyError: Not an axis of this sweep.
+        """
         if path not in self.values:
             raise KeyError(f"no axis {path!r}: the axes are {', '.join(self.axes)}")
         return self.values[path]
@@ -289,7 +336,14 @@ class SweepResults:
         return buffer.getvalue()
 
     def write_csv(self, path: str | Path) -> Path:
-        """sweep.csv, atomically. Floats are written with ``repr`` (they read back exactly)."""
+        """Write `sweep.csv`, atomically. Floats are written with `repr` (they read back exactly).
+
+        Args:
+            path: The file to write.
+
+        Returns:
+            The path written.
+        """
         return atomic_write_text(path, self.csv_text())
 
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -312,12 +366,27 @@ class SweepResults:
         return arrays
 
     def write_npz(self, path: str | Path) -> Path:
-        """sweep.npz (compressed), atomically; [`read_sweep()`][cram.read_sweep] reads it back."""
+        """Write `sweep.npz` (compressed), atomically; [`read_sweep()`][cram.read_sweep] reads it back.
+
+        Args:
+            path: The file to write.
+
+        Returns:
+            The path written.
+        """
         with atomic_open(path) as f:
             np.savez_compressed(f, **self.to_arrays())  # type: ignore[arg-type]
         return Path(path)
 
     def write(self, out: str | Path) -> list[Path]:
+        """Write `sweep.csv` and `sweep.npz` into a folder.
+
+        Args:
+            out: The folder.
+
+        Returns:
+            The paths written.
+        """
         out = Path(out)
         return [self.write_csv(out / "sweep.csv"), self.write_npz(out / "sweep.npz")]
 
@@ -335,7 +404,18 @@ def _cell(v: Any) -> str:
 
 
 def read_sweep(source: str | Path) -> SweepResults:
-    """Read a sweep's results from its folder (or its ``sweep.npz``)."""
+    """Read a sweep's results from its folder (or its `sweep.npz`).
+
+    Args:
+        source: The folder `cram sweep --out` wrote, or its `sweep.npz`.
+
+    Returns:
+        The results.
+
+    Raises:
+        FileNotFoundError: No `sweep.npz` there.
+        ValueError: A damaged or foreign file.
+    """
     path = Path(source)
     folder = path if path.is_dir() else path.parent
     if path.is_dir():

@@ -68,7 +68,7 @@ pub enum ExperimentError {
     #[error("name: {0}")]
     Name(String),
     /// The controller does not drive this kind of arm.
-    #[error("controller `{controller}` needs an {needs} arm, but the arm is {arm}")]
+    #[error("controller `{controller}` drives the {needs} arm, but the arm is {arm}")]
     Mismatch { controller: &'static str, needs: &'static str, arm: &'static str },
     /// A checkpoint could not be read or written.
     #[error("checkpoint: {0}")]
