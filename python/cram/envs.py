@@ -49,7 +49,24 @@ ENV_ID = "cram/ElasticArmCatch-v0"
 
 class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     """The elastic two-link arm on a task (the paper's catching task by default), one control
-    period per step; see the module's documentation for spaces, reward and episode ends."""
+    period per step; see the module's documentation for spaces, reward and episode ends.
+
+    Made by `gymnasium.make("cram/ElasticArmCatch-v0", **options)` with these options.
+
+    Args:
+        task: The trajectory of every episode (the paper's catching task by default).
+        arm: The plant (the paper's elastic arm by default).
+        period: The control period, s: one `step` integrates the arm this long.
+        torque_limit: The torque of an action of ±1, N·m.
+        increment_weight: The weight `c` of the torque increment in the reward.
+        initial_noise: The standard deviation of the perturbation of the starting link and
+            motor angles, rad.
+        max_joint_error: The joint error that ends an episode as diverged, rad.
+        max_rate: The joint rate that ends an episode as diverged, rad/s.
+
+    Raises:
+        ValueError: An option out of range, naming it.
+    """
 
     metadata: dict[str, Any] = {"render_modes": []}
 
