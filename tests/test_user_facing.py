@@ -211,3 +211,17 @@ def test_the_main_guard_check_accepts_a_guarded_call(tmp_path: Path):
     )
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
     assert done.stdout.split() == ["top", "True", "guarded", "None"], done.stdout + done.stderr
+
+
+def test_field_units_come_from_the_field_docs():
+    from cram.config_file import field_unit
+
+    config = cram.ExperimentConfig.paper("E").to_dict()
+    assert field_unit(config, "trial.period") == "s"
+    assert field_unit(config, "controller.g3") == "N·m·s/rad"  # from the table of gain units
+    assert field_unit(config, "arm.stiffness") == "N·m/rad"
+    assert field_unit(config, "arm.tip_masses.1") == "kg"
+    assert field_unit(config, "trajectory.speed") == "m/s"
+    assert field_unit(config, "controller.networks.*.cell_rate") == "rad/s"
+    assert field_unit(config, "controller.networks.*.layers") is None  # a count
+    assert field_unit(config, "controller.no_such_field") is None
