@@ -4,7 +4,8 @@
 
 Each episode is one trial: the controller reads the observation (measured state, then the
 desired sample) and returns the torque, which the environment takes as a fraction of its
-torque limit. The controller keeps learning across episodes, so the return improves.
+torque limit. The controller keeps learning across episodes; each episode starts from its own
+perturbed rest state (seeded), so the return need not rise from one episode to the next.
 """
 
 from __future__ import annotations
