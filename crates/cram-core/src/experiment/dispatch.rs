@@ -87,7 +87,7 @@ dispatch_controller!(
     }
 );
 
-/// A learner of either arm, as built from an [`ExperimentConfig`].
+/// A learner of either arm, as built from an [`ExperimentConfig`](super::ExperimentConfig).
 #[allow(clippy::large_enum_variant)] // one per experiment; inline keeps the trial loop direct
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyLearner {
@@ -170,7 +170,7 @@ impl AnyLearner {
 }
 
 /// A controller of either arm bound to its task and period, as built from an
-/// [`ExperimentConfig`] by [`build_controller`](ExperimentConfig::build_controller).
+/// [`ExperimentConfig`](super::ExperimentConfig) by [`build_controller`](super::ExperimentConfig::build_controller).
 #[allow(clippy::large_enum_variant)] // one per controller; inline keeps the step direct
 #[derive(Debug, Clone)]
 pub enum AnyTaskController {

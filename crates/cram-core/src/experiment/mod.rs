@@ -5,11 +5,11 @@
 //! pieces of [`plant`](crate::plant), [`controller`](crate::controller) and
 //! [`trial`](crate::trial) serve any number of joints.
 //!
-//! One file per job: [`config`](self::config) (the plain data), [`presets`](self::presets)
-//! (the named experiments), [`build`](self::build) (config → built parts, checked and within
-//! the budget), [`dispatch`](self::dispatch) (the built learner and controller of either arm),
-//! [`checkpoint`](self::checkpoint) (saving and restoring what was learned) and
-//! [`toml_errors`](self::toml_errors) (config-file errors that name the line and the field).
+//! One file per job: `config` (the plain data), `presets`
+//! (the named experiments), `build` (config → built parts, checked and within
+//! the budget), `dispatch` (the built learner and controller of either arm),
+//! `checkpoint` (saving and restoring what was learned) and
+//! `toml_errors` (config-file errors that name the line and the field).
 
 mod build;
 mod checkpoint;
