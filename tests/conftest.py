@@ -47,6 +47,31 @@ def assert_finite_arrays(value) -> None:
             assert np.all(np.isfinite(arr)), f"non-finite output: {arr}"
 
 
+#: Metrics over the final hold phase: undefined (NaN) for a trial that stopped before it.
+HOLD_METRICS = ("residual_vibration", "hold_rms_tip_error")
+
+
+def assert_defined_metrics(result) -> None:
+    """The metrics of a :class:`cram.Results` are finite wherever they are defined, and NaN
+    exactly where not: every metric of a trial with no period, the torque increment of a
+    one-period trial; a stopped trial's hold metrics may be either (NaN if it stopped before
+    its hold) and its weight norm is the network's, whatever it became."""
+    for i, status in enumerate(result.status):
+        steps = int(result.steps[i])
+        for m, values in result.metrics.items():
+            v = np.asarray(values[i])
+            if v.dtype.kind != "f":
+                continue
+            if steps == 0:
+                assert np.isnan(v), (m, status, v)
+            elif m == "rms_torque_increment" and steps == 1:
+                assert np.isnan(v), (m, v)
+            elif status != "completed" and (m in HOLD_METRICS or m == "weight_norm"):
+                continue
+            else:
+                assert np.isfinite(v), f"trial {i + 1} ({status}): {m} = {v}"
+
+
 @pytest.fixture(scope="session")
 def paper_arm() -> cram.ElasticArm:
     return cram.ElasticArm.paper()

@@ -10,6 +10,15 @@ import cram
 from cram import _cram
 
 
+def same_metrics(a: dict, b: dict) -> bool:
+    """Equal metric dicts, NaN (an undefined metric) equal to NaN."""
+
+    def nan(v: object) -> bool:
+        return isinstance(v, float) and bool(np.isnan(v))
+
+    return a.keys() == b.keys() and all(a[k] == b[k] or (nan(a[k]) and nan(b[k])) for k in a)
+
+
 def short_task() -> cram.CatchingTask:
     """The catching task with a shorter path and hold (1.6 s), so the tests stay fast."""
     return cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3)
@@ -70,7 +79,7 @@ def test_evaluate_changes_nothing_and_equals_step():
         u_eval = ctl.evaluate(t, x)
         assert ctl.stored_cells == cells
         assert all(np.array_equal(a, b) for a, b in zip(ctl.weights(), weights))
-        assert ctl.metrics() == metrics
+        assert same_metrics(ctl.metrics(), metrics)
         u = ctl.step(t, x)
         np.testing.assert_array_equal(u_eval, u)
         x = arm.step(x, u, ctl.period)
@@ -91,7 +100,7 @@ def test_desired_passed_in_equals_the_task_sample():
         u = a.step(t, x)
         np.testing.assert_array_equal(b.step(t, x, desired), u)
         x = arm.step(x, u, a.period)
-    assert a.metrics() == b.metrics()
+    assert same_metrics(a.metrics(), b.metrics())
 
 
 def test_networks_are_readable():
@@ -151,14 +160,15 @@ def test_a_diverged_trial_matches_too_and_the_torque_keeps_coming():
         x = arm.step(x, u, ctl.period)
         k += 1
     # Stopped where the built-in loop stops: every metric the same.
-    assert ctl.metrics() == built_in and k == built_in["steps"] + 1
+    assert same_metrics(ctl.metrics(), built_in) and k == built_in["steps"] + 1
     # The loop may go on (it decides for itself); the trial's errors and torques stay as they were.
     for j in range(k, k + 10):
         x = arm.step(x, ctl.step(j * ctl.period, x), ctl.period)
     after = ctl.metrics()
-    assert {m: after[m] for m in after if m not in ("stored_cells", "weight_norm")} == {
-        m: built_in[m] for m in built_in if m not in ("stored_cells", "weight_norm")
-    }
+    assert same_metrics(
+        {m: after[m] for m in after if m not in ("stored_cells", "weight_norm")},
+        {m: built_in[m] for m in built_in if m not in ("stored_cells", "weight_norm")},
+    )
 
 
 def test_a_full_memory_raises_capacity_error_and_fails_the_trial():

@@ -378,7 +378,12 @@ def test_every_result_file_is_written_atomically(tmp_path, monkeypatch):
 
     written: list[str] = []
     real = _files._cram.write_atomic
-    monkeypatch.setattr(_files._cram, "write_atomic", lambda p, d: (written.append(Path(p).name), real(p, d)))
+
+    def spy(p, d, durable=True):
+        written.append(Path(p).name)
+        real(p, d, durable)
+
+    monkeypatch.setattr(_files._cram, "write_atomic", spy)
     results = {"short": short_config().learner().run(trials=1, keep=[1])}
     report.write_results_npz(results, tmp_path / "results.npz")
     report.write_summary_csv(results, tmp_path / "summary.csv")

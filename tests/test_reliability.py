@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import cram
-from conftest import assert_finite_arrays, call_cleanly
+from conftest import assert_defined_metrics, assert_finite_arrays, call_cleanly
 from cram.results import LOG_FIELDS, METRICS
 
 T_STEPS = 7550
@@ -207,7 +207,7 @@ def test_corrupted_payload_with_valid_checksum_never_panics(tmp_path, checkpoint
         loaded += 1
         result, exc = call_cleanly(learner.run, trials=1, allowed=(cram.CramError,))
         if result is not None:
-            assert_finite_arrays(result.metrics)
+            assert_defined_metrics(result)
     # most damage is caught by decoding and validation (measured 288 of 300)
     assert loaded < 20
 
@@ -674,7 +674,7 @@ def test_fuzz_experiment_config(preset, values):
     if result is not None:
         assert result.trials == 1
         assert result.status[0] in ("completed", "diverged", "failed")
-        assert_finite_arrays(result.metrics)
+        assert_defined_metrics(result)
 
 
 @settings(FUZZ, max_examples=40)
@@ -683,12 +683,11 @@ def test_fuzz_experiment_config_moderate(preset, values):
     result, exc = _build_and_run(preset, *values)
     assert exc is None, exc
     assert result.status[0] in ("completed", "diverged")
-    metrics = dict(result.metrics)
     if result.status[0] == "diverged":
         assert "t =" in result.messages[0]
-        # a blown-up trial can leave inf/NaN weights: see test_diverged_weights_stay_finite
-        metrics.pop("weight_norm")
-    assert_finite_arrays(metrics)
+    # a blown-up trial can leave inf/NaN weights (see test_diverged_weights_stay_finite) and
+    # has no hold metrics if it stopped before the hold
+    assert_defined_metrics(result)
     log = result.trial(1)
     assert len(log) == result.steps[0]
     assert_finite_arrays(log.arrays)
@@ -958,7 +957,11 @@ def test_divergence_is_reported_with_signal_bound_and_time():
         assert np.all(np.isfinite(v)), f
     t_fail = float(match[1])
     assert log.t[-1] <= t_fail <= log.t[-1] + 2e-3, (t_fail, log.t[-1])
-    assert_finite_arrays(result.metrics)
+    # Diverged long before the hold phase: its hold metrics are undefined (NaN), the rest finite.
+    hold = ("residual_vibration", "hold_rms_tip_error")
+    assert t_fail < cram.CatchingTask.paper().hold_start
+    assert all(np.isnan(result.metrics[m][0]) for m in hold)
+    assert_finite_arrays({m: v for m, v in result.metrics.items() if m not in hold})
 
 
 def test_divergence_does_not_stop_the_run_when_asked():

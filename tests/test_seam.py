@@ -3,11 +3,21 @@ attributes, the binding's own exceptions, and a learner built from native object
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import cram
 from cram import _cram
 from cram.results import LOG_FIELDS, METRICS, Results, TrialLog
+
+
+def same_metrics(a: dict, b: dict) -> bool:
+    """Equal metric dicts, NaN (an undefined metric) equal to NaN."""
+
+    def nan(v: object) -> bool:
+        return isinstance(v, float) and bool(np.isnan(v))
+
+    return a.keys() == b.keys() and all(a[k] == b[k] or (nan(a[k]) and nan(b[k])) for k in a)
 
 
 def test_metric_names_come_from_the_core_and_each_is_a_typed_attribute():
@@ -65,6 +75,6 @@ def test_a_learner_takes_over_a_native_controllers_memory():
     x = ctl.initial_state()
     for k in range(ctl.steps):
         x = arm.step(x, ctl.step(k * ctl.period, x), ctl.period)
-    assert ctl.metrics() == metrics
+    assert same_metrics(ctl.metrics(), metrics)
     with pytest.raises(cram.ConfigError, match="rigid"):
         cram.Learner(cram.RigidArm.paper(), task, ctl)

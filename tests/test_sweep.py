@@ -374,11 +374,14 @@ def wait_for_points(out: Path, at_least: int, proc: subprocess.Popen, timeout: f
 
 
 def children(pid: int) -> list[int]:
-    try:
-        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
-    except OSError:
-        return []
-    return [int(c) for c in text.split()]
+    """The child processes of ``pid``, whichever of its threads started them."""
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return out
 
 
 def alive(pid: int) -> bool:
@@ -533,9 +536,10 @@ def test_table_and_arrays(tiny, tmp_path):
         n = int(row["trials_run"])
         assert float(row["controller.epsilon"]) == tiny.points[i].values[0]
         assert row["rms_tip_error@10 [m]"] == ""  # 3 trials: no tenth
-        for m in METRICS:
-            assert float(row[metric_column(m, 1)]) == npz[f"metric/{m}"][i, 0]
-            assert float(row[metric_column(m, "last")]) == npz[f"metric/{m}"][i, n - 1]
+        for m in METRICS:  # NaN (an undefined metric) reads back as NaN
+            assert np.array_equal(float(row[metric_column(m, 1)]), npz[f"metric/{m}"][i, 0], equal_nan=True)
+            last = float(row[metric_column(m, "last")])
+            assert np.array_equal(last, npz[f"metric/{m}"][i, n - 1], equal_nan=True)
         if row["status"] == "diverged":
             assert n < 3 and npz["trial_status"][i, n - 1] == "diverged"
             assert np.isnan(npz["metric/rms_tip_error"][i, n:]).all()

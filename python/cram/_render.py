@@ -10,6 +10,19 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+#: The figures ``cram run`` writes (:func:`cram.plot.save_all`), by file name: a run removes
+#: the ones it did not write (``--no-plots``, a trial with no log), so that no figure of an
+#: earlier run into the same folder sits beside the new results.
+RUN_FIGURES = (
+    "fig6_learning_curve.png",
+    "fig7_task_space_first.png",
+    "fig8_task_space_last.png",
+    "fig9_cartesian_last.png",
+    "fig10_errors_last.png",
+    "torques_last.png",
+    "weights.png",
+)
+
 #: A figure to write: its file name and a function that draws it (None: nothing to draw).
 Job = tuple[str, Callable[[], Any]]
 

@@ -265,6 +265,7 @@ def _write_outputs(
                 except OSError as e:
                     failed.append(f"figures in {out}: {e.strerror or e}")
         _say(quiet, report.summary_markdown(results, trials=KEEP))
+    _remove_stale_figures(out, written)
     print("wrote:")
     for path in written:
         print(f"  {path}")
@@ -272,6 +273,17 @@ def _write_outputs(
         more = f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""
         raise CliError(f"cannot write {failed[0]}{more}")
     return written
+
+
+def _remove_stale_figures(out: Path, written: Sequence[Path]) -> None:
+    """Remove the figures of an earlier run in ``out`` that this run did not write."""
+    from ._render import RUN_FIGURES
+
+    kept = {p.name for p in written}
+    for name in RUN_FIGURES:
+        if name not in kept:
+            with contextlib.suppress(FileNotFoundError):
+                (out / name).unlink()
 
 
 @contextlib.contextmanager
@@ -408,6 +420,9 @@ COMMANDS = {
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``cram`` command; returns the exit code."""
+    from ._files import repair_streams
+
+    repair_streams()  # a closed stderr or an ASCII-only terminal never stops a command
     parser = build_parser()
     try:
         args = parser.parse_args(None if argv is None else list(argv))

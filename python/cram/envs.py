@@ -12,7 +12,11 @@ elastic two-link arm on the catching task, one control period per step.
 - **Reward**: ``−(‖tip − tip_d‖² + c·‖u − u_prev‖²)`` after the period, tip error in m,
   torque increment in N·m, ``c = increment_weight``.
 - **terminated** when the arm diverges (a joint error beyond ``max_joint_error``, a rate
-  beyond ``max_rate``, or a non-finite state); **truncated** at the end of the task.
+  beyond ``max_rate``, or a state that overflowed); **truncated** at the end of the task.
+  Either way the episode is over: ``step`` then raises until ``reset``. An action that is
+  not two finite numbers is a ``ValueError`` and changes nothing.
+- An episode has at most :data:`MAX_STEPS` periods (the limit of the core's trials); the
+  desired motion is sampled period by period, so nothing is allocated per episode.
 - ``reset(seed=…)`` starts at rest at the task's start with the link and motor angles
   perturbed by ``initial_noise`` (rad, normal); the same seed gives the same episode.
 
@@ -45,6 +49,9 @@ from .tasks import CatchingTask, Task
 
 ENV_ID = "cram/ElasticArmCatch-v0"
 """The id the environment is registered under."""
+
+#: Most control periods of one episode: the most the core runs in one trial.
+MAX_STEPS = 10_000_000
 
 
 class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
@@ -80,7 +87,17 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         initial_noise: float = 1e-3,
         max_joint_error: float = 1.0,
         max_rate: float = 50.0,
+        render_mode: str | None = None,
     ):
+        if render_mode is not None:
+            raise ValueError(
+                f"`render_mode` {render_mode!r}: this environment does not render (it has no render modes)"
+            )
+        if arm is not None and not isinstance(arm, ElasticArm):
+            raise TypeError(
+                f"`arm` must be a cram.ElasticArm (this is the elastic arm's task), got {type(arm).__name__}"
+            )
+        self.render_mode = None
         for name, value in [
             ("period", period),
             ("torque_limit", torque_limit),
@@ -100,17 +117,26 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.initial_noise = float(initial_noise)
         self.max_joint_error = float(max_joint_error)
         self.max_rate = float(max_rate)
+        periods = self.task.duration / self.period
+        if not periods <= MAX_STEPS:
+            raise ValueError(
+                f"`period` = {period:g} s gives {periods:.3g} periods for the {self.task.duration:g} s task, "
+                f"more than the {MAX_STEPS:.0e} an episode may have"
+            )
         #: Control periods in one episode (the task's duration over the period, rounded).
-        self.steps = max(1, round(self.task.duration / self.period))
-        times = np.arange(self.steps + 1) * self.period
-        theta, theta_dot, theta_ddot = self.task.sample(times)
-        self._desired = np.concatenate([theta, theta_dot, theta_ddot], axis=1)
-        self._tip_d = np.array([self.arm.tip(th) for th in theta])
+        self.steps = max(1, round(periods))
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(14,), dtype=np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._x = np.zeros(8)
         self._u = np.zeros(2)
         self._k = 0
+        self._over = True  # until reset
+        self._desired_k = self._sample(0)
+
+    def _sample(self, k: int) -> np.ndarray:
+        """The desired sample (θ_d, θ̇_d, θ̈_d) at period ``k`` (6,)."""
+        theta, theta_dot, theta_ddot = self.task.sample(np.array([k * self.period]))
+        return np.concatenate([theta[0], theta_dot[0], theta_ddot[0]])
 
     @property
     def time(self) -> float:
@@ -118,7 +144,7 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return self._k * self.period
 
     def _observation(self) -> np.ndarray:
-        return np.concatenate([self._x, self._desired[self._k]])
+        return np.concatenate([self._x, self._desired_k])
 
     def _info(self) -> dict[str, Any]:
         return {"time": self.time, "torque": self._u.copy()}
@@ -127,34 +153,43 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        theta0 = self._desired[0, :2]
+        self._desired_k = self._sample(0)
+        theta0 = self._desired_k[:2]
         noise = (
             self.np_random.normal(0.0, self.initial_noise, size=4) if self.initial_noise > 0 else np.zeros(4)
         )
         self._x = np.concatenate([theta0 + noise[:2], np.zeros(2), theta0 + noise[2:], np.zeros(2)])
         self._u = np.zeros(2)
         self._k = 0
+        self._over = False
         return self._observation(), self._info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._k >= self.steps:
-            raise RuntimeError("the episode has ended: call reset()")
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
-        u = a * self.torque_limit
+        if self._over:
+            raise RuntimeError("the episode has ended (or not started): call reset()")
+        try:
+            a = np.asarray(action, dtype=np.float64).reshape(2)
+        except (TypeError, ValueError):
+            raise ValueError(f"the action must be 2 numbers, got {action!r}") from None
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"the action must be finite, got {a}")
+        u = np.clip(a, -1.0, 1.0) * self.torque_limit
         try:
             x = self.arm.step(self._x, u, self.period)
-            finite = True
-        except ValueError:  # the state overflowed: the episode ends on the last finite state
-            x, finite = self._x, False
+            overflowed = False
+        except ValueError:  # the inputs are finite: the state overflowed; keep the last finite one
+            x, overflowed = self._x, True
         self._k += 1
+        self._desired_k = self._sample(self._k)
         increment = u - self._u
         self._x, self._u = x, u
-        tip_error = self.arm.tip(x[:2]) - self._tip_d[self._k]
+        tip_error = self.arm.tip(x[:2]) - self.arm.tip(self._desired_k[:2])
         reward = -float(tip_error @ tip_error + self.increment_weight * (increment @ increment))
-        joint_error = np.max(np.abs(x[:2] - self._desired[self._k, :2]))
+        joint_error = np.max(np.abs(x[:2] - self._desired_k[:2]))
         rate = max(np.max(np.abs(x[2:4])), np.max(np.abs(x[6:8])))
-        terminated = bool(not finite or joint_error > self.max_joint_error or rate > self.max_rate)
+        terminated = bool(overflowed or joint_error > self.max_joint_error or rate > self.max_rate)
         truncated = bool(self._k >= self.steps and not terminated)
+        self._over = terminated or truncated
         return self._observation(), reward, terminated, truncated, self._info()
 
 
@@ -165,4 +200,4 @@ def _register() -> None:
 
 _register()
 
-__all__ = ["ElasticArmCatchEnv", "ENV_ID"]
+__all__ = ["ElasticArmCatchEnv", "ENV_ID", "MAX_STEPS"]

@@ -18,7 +18,7 @@ from typing import Any
 
 from . import _cram
 from ._config import merge
-from ._files import write_atomic
+from ._files import read_text, write_atomic
 from .errors import ConfigError
 from .learner import Learner
 from .progress import Progress
@@ -157,12 +157,7 @@ def load_configs(source: str | Path) -> list[ExperimentConfig]:
         isinstance(source, str) and "\n" not in source and source.endswith(".toml")
     ):
         path = Path(source)
-        data = path.read_bytes()
-        try:
-            text = data.decode("utf-8")
-        except UnicodeDecodeError as e:
-            line = data[: e.start].count(b"\n") + 1
-            raise ConfigError(f"{path}: line {line}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+        text = read_text(path, "config file")
     else:
         text = str(source)
     try:

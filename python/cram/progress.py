@@ -3,11 +3,12 @@ place; plain lines every few seconds when stderr is not a terminal."""
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from collections.abc import Callable
 from typing import Any, TextIO
+
+from ._files import usable_stream
 
 
 def _show(stream: Any, tty: bool, text: Callable[[], str], force: bool, last: float) -> float:
@@ -34,7 +35,7 @@ class Progress:
         self.done = {name: 0 for name in totals}
         self.last_value: dict[str, float] = {}
         self.stopped: dict[str, str] = {}
-        self.stream = stream or sys.stderr
+        self.stream = usable_stream(stream)
         self.enabled = enabled
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.started = time.perf_counter()
@@ -90,7 +91,7 @@ class SweepProgress:
         self.skipped = done  # finished before this run: left out of the rate
         self.running = 0
         self.failed = 0
-        self.stream = stream or sys.stderr
+        self.stream = usable_stream(stream)
         self.enabled = enabled
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.started = time.perf_counter()

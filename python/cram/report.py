@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ._files import write_atomic
+from ._files import CorruptFileError, load_npz, write_atomic
 from ._study import ResultsLike, as_study
 from .results import METRICS, UNITS, Results, from_arrays
 
@@ -250,10 +250,9 @@ def read_results_npz(path: str | Path) -> dict[str, Results]:
     """Read a file written by [`write_results_npz()`][cram.report.write_results_npz]: name →
     [`Results`][cram.Results], in the order written, with metrics, status, kept logs, config and
     the ``interrupted`` flag."""
-    with np.load(Path(path), allow_pickle=False) as data:
-        files = {k: data[k] for k in data.files}
+    files = load_npz(path, "results file")
     if NAMES_KEY not in files:
-        raise ValueError(f"{path}: not a cram results file (no {NAMES_KEY!r} entry)")
+        raise CorruptFileError(f"{path}: not a cram results file (no {NAMES_KEY!r} entry)")
     out: dict[str, Results] = {}
     for name in (str(n) for n in files[NAMES_KEY]):
         prefix = f"{name}/"

@@ -27,9 +27,10 @@ pub enum ContainerError {
     /// The payload did not decode.
     #[error("{kind} payload does not decode: {reason}")]
     Decode { kind: &'static str, reason: String },
-    /// An I/O error, with the path.
+    /// An I/O error, with the path (the target's, also when a temporary file beside it
+    /// failed) and the operating system's error number when it gave one.
     #[error("{path}: {reason}")]
-    Io { path: String, reason: String },
+    Io { path: String, reason: String, errno: Option<i32> },
 }
 
 /// FNV-1a, 64 bit: offset basis 0xcbf29ce484222325, prime 0x100000001b3.
@@ -128,38 +129,52 @@ fn remove_stale_temps(dir: &Path, name: &std::ffi::OsStr) {
 /// write, so concurrent saves never share one, and short, so any legal target name works),
 /// fsync, rename, then a best-effort sync of the directory. A crash leaves either the old file
 /// or the new one; the temporary files a killed writer left are removed by the next write to
-/// the same path.
+/// the same path. The file is created with the process umask, like any other file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ContainerError> {
+    write_atomic_with(path, bytes, true)
+}
+
+/// [`write_atomic`], with the fsyncs only when `durable` (a file every run makes again needs
+/// atomicity, not durability). Errors name `path`, the target, whichever step failed.
+pub fn write_atomic_with(path: &Path, bytes: &[u8], durable: bool) -> Result<(), ContainerError> {
     static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let io = |what: &str, p: &Path, e: std::io::Error| ContainerError::Io {
-        path: p.display().to_string(),
+    let io = |what: &str, e: std::io::Error| ContainerError::Io {
+        path: path.display().to_string(),
         reason: format!("{what}: {e}"),
+        errno: e.raw_os_error(),
     };
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| io("not a file path", path, std::io::Error::other("no file name")))?;
+    let name = path.file_name().ok_or_else(|| io("not a file path", std::io::Error::other("no file name")))?;
     remove_stale_temps(dir, name);
     let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let tmp = dir.join(temp_name(name, std::process::id(), n));
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp).map_err(|e| io("cannot create", &tmp, e))?;
-        f.write_all(bytes).map_err(|e| io("cannot write", &tmp, e))?;
-        f.sync_all().map_err(|e| io("cannot sync", &tmp, e))?;
+        let mut f = std::fs::File::create(&tmp).map_err(|e| io("cannot create a temporary file beside it", e))?;
+        f.write_all(bytes).map_err(|e| io("cannot write", e))?;
+        if durable {
+            f.sync_all().map_err(|e| io("cannot sync", e))?;
+        }
         drop(f);
-        std::fs::rename(&tmp, path).map_err(|e| io("cannot rename the temporary file over it", path, e))
+        std::fs::rename(&tmp, path).map_err(|e| io("cannot rename the temporary file over it", e))
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
         return result;
     }
     // Make the rename durable; not every platform can open a directory, so best effort.
-    if let Ok(d) = std::fs::File::open(dir) {
-        let _ = d.sync_all();
+    if durable {
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
     }
     Ok(())
 }
 
 /// Read a whole file (refusing one over the memory budget), naming the path in the error.
 pub fn read(path: &Path) -> Result<Vec<u8>, ContainerError> {
-    crate::budget::read_file(path)
-        .map_err(|e| ContainerError::Io { path: path.display().to_string(), reason: e.to_string() })
+    crate::budget::read_file(path).map_err(|e| ContainerError::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+        errno: e.raw_os_error(),
+    })
 }

@@ -23,6 +23,7 @@ mod field_defaults;
 pub mod integrator;
 pub mod network;
 pub mod plant;
+pub mod serial;
 pub mod trajectory;
 pub mod validate;
 

@@ -36,13 +36,13 @@ fn simulate_flat<A, const W: usize>(
     h: f64,
     substeps: usize,
     interrupt: &mut dyn FnMut() -> bool,
+    mut out: Vec<f64>,
 ) -> Option<Vec<f64>>
 where
     A: Dynamics<Input = SVector<f64, 2>>,
     A::State: Flat<W>,
 {
-    let steps = torques.len() / 2;
-    let mut out = vec![0.0; (steps + 1) * W];
+    debug_assert_eq!(out.len(), (torques.len() / 2 + 1) * W);
     x.write(&mut out[..W]);
     let poll_every = (POLL_STEPS / substeps).max(1);
     for (k, u) in torques.chunks_exact(2).enumerate() {
@@ -213,8 +213,10 @@ macro_rules! arm_methods {
                     .and_then(|()| budget::check_memory("torques", || format!("{rows} states"), budget::bytes(&[(rows + 1, 8 * $width)])))
                     .map_err(|e| ConfigError::new_err(e.to_string()))?;
                 let arm = self.inner;
-                let (out, stopped) =
-                    detach_interruptible(py, None, move |hook| simulate_flat::<_, $width>(&arm, x0, &u, h, substeps, hook));
+                let buffer = crate::convert::zeros("torques", rows + 1, $width)?;
+                let (out, stopped) = detach_interruptible(py, None, move |hook| {
+                    simulate_flat::<_, $width>(&arm, x0, &u, h, substeps, hook, buffer)
+                });
                 let out = match (out, stopped) {
                     (Some(out), None) => out,
                     (_, Some(Stopped::Raised(e))) => return Err(e),

@@ -353,15 +353,19 @@ impl PyController {
     }
 
     /// Write the config and everything learned, atomically (the learner's checkpoint format,
-    /// without history).
+    /// without history). The bytes are taken first and the controller let go before the file
+    /// is written (with the GIL released), so another thread may step it meanwhile: the file
+    /// holds the state at the call.
     ///
     /// Args:
     ///     path: The file to write.
     ///
     /// Raises:
     ///     OSError: The file cannot be written.
-    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        let bytes = self.inner.checkpoint_bytes(&self.config);
+    fn save(slf: PyRef<'_, Self>, path: PathBuf) -> PyResult<()> {
+        let py = slf.py();
+        let bytes = slf.inner.checkpoint_bytes(&slf.config);
+        drop(slf);
         py.detach(|| cram_core::container::write_atomic(&path, &bytes)).or_py()
     }
 

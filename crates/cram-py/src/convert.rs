@@ -40,12 +40,37 @@ pub fn size(name: &str, value: i128) -> PyResult<usize> {
     })
 }
 
+/// An empty buffer with room for `n` numbers, or `MemoryError` naming `what`. Every buffer
+/// whose size a caller chooses is allocated through here (or [`zeros`]), never by an
+/// infallible `vec!` or `to_vec`, which abort the whole process when the memory (say, an
+/// address-space limit) runs out, where NumPy raises `MemoryError`.
+pub fn with_capacity(what: &str, n: usize) -> PyResult<Vec<f64>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        let mib = n as f64 * std::mem::size_of::<f64>() as f64 / (1u64 << 20) as f64;
+        pyo3::exceptions::PyMemoryError::new_err(format!("`{what}`: cannot allocate {n} numbers ({mib:.1} MiB)"))
+    })?;
+    Ok(v)
+}
+
+/// `n` zeros (`n` = `count × width`, checked), or `MemoryError` naming `what`.
+pub fn zeros(what: &str, count: usize, width: usize) -> PyResult<Vec<f64>> {
+    let n = count.checked_mul(width).ok_or_else(|| {
+        pyo3::exceptions::PyMemoryError::new_err(format!("`{what}`: {count} × {width} numbers is too many"))
+    })?;
+    let mut v = with_capacity(what, n)?;
+    v.resize(n, 0.0);
+    Ok(v)
+}
+
 /// A 1-D float array of any length.
 pub fn vector(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     real(name, obj)?;
     let arr: PyArrayLike1<'_, f64, AllowTypeChange> =
         obj.extract().map_err(|_| PyValueError::new_err(format!("`{name}` must be a 1-D array of numbers")))?;
-    let v = arr.as_array().to_vec();
+    let view = arr.as_array();
+    let mut v = with_capacity(name, view.len())?;
+    v.extend(view.iter().copied());
     finite(name, &v)?;
     Ok(v)
 }
@@ -96,7 +121,9 @@ pub fn matrix(name: &str, obj: &Bound<'_, PyAny>, cols: usize) -> PyResult<(Vec<
     if shape[1] != cols {
         return Err(PyValueError::new_err(format!("`{name}` must have shape (T, {cols}), got {shape:?}")));
     }
-    let v: Vec<f64> = arr.as_array().iter().copied().collect();
+    let view = arr.as_array();
+    let mut v = with_capacity(name, view.len())?;
+    v.extend(view.iter().copied());
     finite(name, &v)?;
     Ok((v, shape[0]))
 }

@@ -104,6 +104,8 @@ impl IntoPyErr for TrajectoryError {
 impl IntoPyErr for ContainerError {
     fn into_py_err(self) -> PyErr {
         match self {
+            // errno, text, file name: Python's OSError then reads as `[Errno 28] …: 'path'`.
+            ContainerError::Io { path, reason, errno: Some(errno) } => PyOSError::new_err((errno, reason, path)),
             ContainerError::Io { .. } => PyOSError::new_err(self.to_string()),
             other => CheckpointError::new_err(other.to_string()),
         }
@@ -114,6 +116,7 @@ impl IntoPyErr for NetworkError {
     fn into_py_err(self) -> PyErr {
         match &self {
             NetworkError::MemoryFull { .. } => CapacityError::new_err(self.to_string()),
+            NetworkError::OutOfMemory { .. } => pyo3::exceptions::PyMemoryError::new_err(self.to_string()),
             NetworkError::Format(_) => CheckpointError::new_err(self.to_string()),
             NetworkError::Io(_) => PyOSError::new_err(self.to_string()),
             _ => ConfigError::new_err(self.to_string()),

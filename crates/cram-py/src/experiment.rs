@@ -308,9 +308,11 @@ impl PyLearner {
     }
 }
 
-/// Write `data` to `path` atomically (a short temporary name beside it, fsync, rename; the
-/// temporary files of killed writers to that path are removed first), for every result file.
+/// Write `data` to `path` atomically (a short temporary name beside it, created with the
+/// process umask, fsync when `durable`, rename; the temporary files of killed writers to that
+/// path are removed first), for every file cram writes.
 #[pyfunction]
-pub fn write_atomic(py: Python<'_>, path: PathBuf, data: &[u8]) -> PyResult<()> {
-    py.detach(|| cram_core::container::write_atomic(&path, data)).or_py()
+#[pyo3(signature = (path, data, durable = true))]
+pub fn write_atomic(py: Python<'_>, path: PathBuf, data: &[u8], durable: bool) -> PyResult<()> {
+    py.detach(|| cram_core::container::write_atomic_with(&path, data, durable)).or_py()
 }

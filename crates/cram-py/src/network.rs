@@ -146,8 +146,8 @@ impl PyCram {
             None => return Err(PyValueError::new_err(format!("`state_input` with {ds} columns is required"))),
         };
         let net = &self.inner;
+        let mut out = crate::convert::zeros("index_input", n, no)?;
         let out = py.detach(|| -> Result<Vec<f64>, cram_core::network::NetworkError> {
-            let mut out = vec![0.0; n * no];
             for k in 0..n {
                 net.predict(&idx[k * di..(k + 1) * di], &st[k * ds..(k + 1) * ds], &mut out[k * no..(k + 1) * no])?;
             }
@@ -236,9 +236,9 @@ impl PyCram {
             return Err(PyValueError::new_err(format!("`index_input`, `state_input` and `target` must have {n} rows")));
         }
         let (net, site) = (&mut self.inner, &mut self.site);
+        let mut out = crate::convert::zeros("index_input", n, no)?;
         // Err(Ok(network error)) or Err(Err(refused update)).
         let out = py.detach(|| -> Result<Vec<f64>, Result<cram_core::network::NetworkError, String>> {
-            let mut out = vec![0.0; n * no];
             for k in 0..n {
                 net.evaluate(site, &idx[k * di..(k + 1) * di], &st[k * ds..(k + 1) * ds]).map_err(Ok)?;
                 let (y, target) = (&mut out[k * no..(k + 1) * no], &tg[k * no..(k + 1) * no]);

@@ -4,7 +4,7 @@ use cram_core::trajectory::{AnyTrajectory, Sampled, Trajectory, TrajectoryConfig
 use numpy::PyArray2;
 use pyo3::prelude::*;
 
-use crate::convert::{array2, from_python, matrix, positive, to_python, vector};
+use crate::convert::{array2, from_python, matrix, positive, to_python, vector, with_capacity};
 use crate::errors::OrPyErr;
 
 /// A desired joint trajectory (θ_d, θ̇_d, θ̈_d) of the two-link arm.
@@ -68,8 +68,9 @@ impl PyTrajectory {
         times: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
         let ts = vector("times", times)?;
+        let n = ts.len().saturating_mul(2);
         let (mut a, mut b, mut c) =
-            (Vec::with_capacity(ts.len() * 2), Vec::with_capacity(ts.len() * 2), Vec::with_capacity(ts.len() * 2));
+            (with_capacity("times", n)?, with_capacity("times", n)?, with_capacity("times", n)?);
         for &t in &ts {
             let d = self.inner.sample(t);
             a.extend_from_slice(d.theta.as_slice());

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from .._files import printable
 from ..errors import ConfigError
 from .executors import EXECUTORS, ExecutorError
 
@@ -177,7 +178,7 @@ def _print_points(sweep: Any, done: dict[str, Any]) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ..cli import EXIT_INTERRUPTED, CliError
-    from .runner import SweepInterrupted, finished_records, run_sweep
+    from .runner import SweepInterrupted, SweepWriteError, finished_records, run_sweep
 
     sweep = _load(args)
     out: Path = args.out or Path(f"{args.sweep_file.stem}-results")
@@ -187,7 +188,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         done = finished_records(sweep, out) if (out / "points").is_dir() else {}
         axes = ", ".join(f"{a.path} ({len(a.values)})" for a in sweep.axes)
         print(
-            f"sweep {sweep.name}: {len(sweep)} points, the {sweep.combine} of {axes}; "
+            f"sweep {printable(sweep.name)}: {len(sweep)} points, the {sweep.combine} of {axes}; "
             f"{sweep.trials} trials each"
         )
         if done:
@@ -199,6 +200,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except OSError as e:
         raise CliError(f"cannot create the output folder {out}: {e.strerror or e}") from None
     interrupted = False
+    write_error: SweepWriteError | None = None
     try:
         with _sigterm_as_interrupt():
             results = run_sweep(
@@ -213,17 +215,26 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except SweepInterrupted as e:
         results = e.results
         interrupted = True
+    except SweepWriteError as e:
+        if e.results is None:
+            raise
+        results, write_error = e.results, e
     except ExecutorError as e:
         raise CliError(str(e)) from None
     counts = results.counts
     summary = ", ".join(f"{n} {s}" for s, n in counts.items())
     if not args.quiet:
-        print(f"sweep {sweep.name}: {len(results)} points: {summary}")
+        print(f"sweep {printable(sweep.name)}: {len(results)} points: {summary}")
         bad = [(i, s, m) for i, (s, m) in enumerate(zip(results.status, results.messages)) if s in BAD]
         for i, s, m in bad[:SHOWN_BAD]:
             print(f"  point {i} {s}: {m}")
         if len(bad) > SHOWN_BAD:
             print(f"  … and {len(bad) - SHOWN_BAD} more (see sweep.csv)")
+    if write_error is not None:
+        raise CliError(
+            f"{write_error.filename}: {write_error.strerror}; the sweep stopped "
+            f"({counts.get('pending', 0)} points not run, the finished ones kept where they could be written)"
+        )
     print("wrote:")
     for name in ("sweep.csv", "sweep.npz", "points"):
         print(f"  {out / name}" + ("/" if name == "points" else ""))
@@ -290,7 +301,7 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
         raise CliError(str(e)) from None
     path = args.out or (args.folder / name)
     try:
-        plot.save(fig, path, dpi=args.dpi)
+        path = plot.save(fig, path, dpi=args.dpi)
     except (OSError, ValueError) as e:
         raise CliError(f"cannot write {path}: {e}") from None
     print(f"wrote: {path}")

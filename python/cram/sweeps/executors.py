@@ -10,13 +10,14 @@ a `ProcessPoolExecutor`, a Dask client's ``get_executor()``, or
 from __future__ import annotations
 
 import ast
+import collections
 import logging
 import multiprocessing
 import os
 import sys
 import threading
 from collections.abc import Callable
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -43,6 +44,58 @@ def _require(module: str, extra: str) -> Any:
             f"the {extra} executor needs {module!r}, which is not installed: "
             f"pip install 'cram-control[{extra}]'"
         ) from None
+
+
+#: How long an executor's address may take to answer a connection, s.
+CONNECT_TIMEOUT_S = 10.0
+
+
+def _probe(address: str, what: str) -> None:
+    """Raise :class:`ExecutorError` at once unless something accepts a TCP connection at
+    ``address`` (``host:port``, ``ray://host:port``, ``tcp://host:port``); names that are
+    not a host and port (``auto``, a scheduler file) are left to the executor."""
+    import socket
+    from urllib.parse import urlsplit
+
+    target = address if "://" in address else f"tcp://{address}"
+    try:
+        parts = urlsplit(target)
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        return
+    if not host or port is None:
+        return
+    try:
+        with socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S):
+            pass
+    except OSError as e:
+        reason = e.strerror or type(e).__name__
+        raise ExecutorError(
+            f"cannot reach the {what} at {address}: {reason} (is it running, is the port right?)"
+        ) from None
+
+
+def check_address(kind: str, address: str | None) -> None:
+    """Raise :class:`ExecutorError` at once if ``address`` of a ``"dask"`` or ``"ray"``
+    executor is a host and port where nothing listens (before any slow start-up)."""
+    if address and kind in ("dask", "ray") and not address.endswith(".json"):
+        _probe(address, "Ray cluster" if kind == "ray" else "Dask scheduler")
+
+
+def _signal_handlers() -> dict[int, Any]:
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _restore_signal_handlers(handlers: dict[int, Any]) -> None:
+    import signal
+
+    for signum, handler in handlers.items():
+        if handler is not None and signal.getsignal(signum) is not handler:
+            signal.signal(signum, handler)
 
 
 def require_extra(kind: str) -> None:
@@ -78,14 +131,20 @@ class RayExecutor(Executor):
             }
             if address:
                 kwargs["address"] = address
+                _probe(address, "Ray cluster")  # ray.init waits for ever on a dead address
             elif num_cpus is not None:
                 kwargs["num_cpus"] = int(num_cpus)
             kwargs.update(init_kwargs)
+            # ray.init installs its own SIGTERM handler (exit without cleanup): keep the
+            # caller's, so that a batch scheduler's SIGTERM stops a sweep as Ctrl-C does.
+            handlers = _signal_handlers()
             try:
                 ray.init(**kwargs)
             except Exception as e:
                 where = f"the Ray cluster at {address}" if address else "a local Ray"
                 raise ExecutorError(f"cannot start or reach {where}: {type(e).__name__}: {e}") from None
+            finally:
+                _restore_signal_handlers(handlers)
             self._started = True
 
     @property
@@ -206,26 +265,235 @@ def check_main_guard(what: str) -> None:
         )
 
 
+class WorkerDied(RuntimeError):
+    """The process running a call died before it answered (killed, out of memory, aborted)."""
+
+
+def _serve(conn: Any, initializer: Callable[..., Any] | None, initargs: tuple[Any, ...]) -> None:
+    """A :class:`LocalPool` worker: run the calls that come down ``conn`` one at a time and
+    send back ``(True, result)`` or ``(False, exception)``, until ``None`` arrives."""
+    if initializer is not None:
+        initializer(*initargs)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        fn, args, kwargs = task
+        try:
+            answer: tuple[bool, Any] = (True, fn(*args, **kwargs))
+        except BaseException as e:  # the call's error goes back to its future
+            answer = (False, e)
+        try:
+            conn.send(answer)
+        except Exception as e:  # an unpicklable result or error: say so instead
+            conn.send(
+                (False, RuntimeError(f"the call's answer cannot be sent back: {type(e).__name__}: {e}"))
+            )
+
+
+class LocalPool(Executor):
+    """A pool of local worker processes (spawned) that survives its workers.
+
+    Each worker runs one call at a time, so the pool knows which call a worker was running:
+    a worker that dies (SIGKILL, the kernel's OOM killer, an abort) fails that call alone,
+    with :class:`WorkerDied`, and is replaced; every other call runs on. (The standard
+    :class:`~concurrent.futures.ProcessPoolExecutor` instead breaks as a whole: every pending
+    call fails with ``BrokenProcessPool`` and it takes no more.)"""
+
+    def __init__(
+        self,
+        max_workers: int,
+        *,
+        initializer: Callable[..., Any] | None = None,
+        initargs: tuple[Any, ...] = (),
+    ):
+        self._max_workers = max(1, int(max_workers))
+        self._context = multiprocessing.get_context("spawn")
+        self._initializer, self._initargs = initializer, initargs
+        self._lock = threading.Lock()
+        self._queue: collections.deque[tuple[Future, Callable[..., Any], tuple, dict]] = collections.deque()
+        self._workers: list[_Worker] = []
+        self._closing = False
+        #: Calls whose worker died while running them.
+        self.lost = 0
+        self._wake_r, self._wake_w = self._context.Pipe(duplex=False)
+        self._thread = threading.Thread(target=self._manage, name="cram-local-pool", daemon=True)
+        self._thread.start()
+
+    # -- Executor --------------------------------------------------------------------------
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        future: Future = Future()
+        with self._lock:
+            if self._closing:
+                raise RuntimeError("cannot submit to a LocalPool after shutdown")
+            self._queue.append((future, fn, args, kwargs))
+        self._wake()
+        return future
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._closing = True
+            if cancel_futures:
+                while self._queue:
+                    self._queue.popleft()[0].cancel()
+        self._wake()
+        if wait:
+            self._thread.join()
+
+    def terminate(self) -> None:
+        """Stop now: cancel the queued calls and end the workers (their calls fail)."""
+        self.shutdown(wait=False, cancel_futures=True)
+        with self._lock:
+            workers = list(self._workers)
+        for w in workers:
+            w.process.terminate()
+        for w in workers:
+            w.process.join(5)
+        self._thread.join(10)
+
+    @property
+    def pids(self) -> list[int]:
+        """Process ids of the live workers (for tests and monitoring)."""
+        with self._lock:
+            return [w.process.pid for w in self._workers if w.process.pid is not None]
+
+    # -- the manager thread ----------------------------------------------------------------
+    def _wake(self) -> None:
+        try:
+            self._wake_w.send_bytes(b"!")
+        except OSError:  # closing: the manager is gone
+            pass
+
+    def _spawn(self) -> _Worker:
+        mine, theirs = self._context.Pipe()
+        process = self._context.Process(
+            target=_serve, args=(theirs, self._initializer, self._initargs), daemon=True
+        )
+        process.start()
+        theirs.close()
+        return _Worker(process, mine)
+
+    def _manage(self) -> None:
+        from multiprocessing.connection import wait
+
+        try:
+            while True:
+                with self._lock:
+                    closing, queued = self._closing, bool(self._queue)
+                    busy = [w for w in self._workers if w.future is not None]
+                if closing and not queued and not busy:
+                    break
+                self._dispatch()
+                with self._lock:
+                    workers = list(self._workers)
+                waitables: list[Any] = [self._wake_r]
+                for w in workers:
+                    waitables += [w.conn, w.process.sentinel]
+                for ready in wait(waitables, timeout=1.0):
+                    if ready is self._wake_r:
+                        while self._wake_r.poll():
+                            self._wake_r.recv_bytes()
+                for w in workers:
+                    self._collect(w)
+        finally:
+            self._stop_workers()
+
+    def _dispatch(self) -> None:
+        """Give queued calls to idle workers, starting workers up to ``max_workers``."""
+        while True:
+            with self._lock:
+                if not self._queue:
+                    return
+                idle = next((w for w in self._workers if w.future is None), None)
+                if idle is None and len(self._workers) >= self._max_workers:
+                    return
+                future, fn, args, kwargs = self._queue.popleft()
+            if not future.set_running_or_notify_cancel():
+                continue  # cancelled while queued
+            if idle is None:
+                idle = self._spawn()
+                with self._lock:
+                    self._workers.append(idle)
+            try:
+                idle.conn.send((fn, args, kwargs))
+            except Exception as e:  # unpicklable arguments, or the worker already gone
+                future.set_exception(e)
+                continue
+            idle.future = future
+
+    def _collect(self, w: _Worker) -> None:
+        """The answer of worker ``w`` if it has one; a dead worker's call fails and the
+        worker is dropped (a new one starts when a call needs it)."""
+        answer: tuple[bool, Any] | None = None
+        try:
+            if w.conn.poll():
+                answer = w.conn.recv()
+        except (EOFError, OSError):
+            answer = None
+        if answer is not None:
+            future, w.future = w.future, None
+            if future is not None:
+                ok, value = answer
+                if ok:
+                    future.set_result(value)
+                else:
+                    future.set_exception(value)
+            return
+        if w.process.is_alive():
+            return
+        w.process.join()
+        future, w.future = w.future, None
+        if future is not None:
+            code = w.process.exitcode
+            how = (
+                f"was killed by signal {-code}"
+                if code is not None and code < 0
+                else f"exited with code {code}"
+            )
+            self.lost += 1
+            future.set_exception(WorkerDied(f"worker process {w.process.pid} {how} while running this point"))
+        w.conn.close()
+        with self._lock:
+            self._workers.remove(w)
+
+    def _stop_workers(self) -> None:
+        with self._lock:
+            workers, self._workers = list(self._workers), []
+        for w in workers:
+            try:
+                w.conn.send(None)
+            except OSError:
+                pass
+        for w in workers:
+            w.process.join(5)
+            if w.process.is_alive():
+                w.process.terminate()
+                w.process.join(5)
+            if w.future is not None:
+                w.future.set_exception(WorkerDied(f"worker process {w.process.pid} was stopped"))
+            w.conn.close()
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Any
+    future: Future | None = None
+
+
 def _local(jobs: int) -> Backend:
     check_main_guard("a sweep on local processes")
     # Spawned, not forked: a fork of a process that has threads (a user's, Dask's) can hang.
-    pool = ProcessPoolExecutor(
-        max_workers=jobs,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=init_local_worker,
-        initargs=(os.getpid(),),
-    )
+    pool = LocalPool(jobs, initializer=init_local_worker, initargs=(os.getpid(),))
 
     def close(abandon: bool) -> None:
+        # Its workers ignore SIGINT (Ctrl-C is the sweep's): after one, end them here rather
+        # than wait for their points.
         if abandon:
-            # The pool has no public way to stop a running call; its workers ignore SIGINT,
-            # so end them here rather than wait for their points.
-            processes = list(getattr(pool, "_processes", {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for p in processes:
-                p.terminate()
-            for p in processes:
-                p.join(5)
+            pool.terminate()
         else:
             pool.shutdown(wait=True)
 
@@ -236,9 +504,12 @@ def _dask(address: str | None, jobs: int) -> Backend:
     distributed = _require("distributed", "dask")
     cluster = None
     try:
-        if address and address.endswith(".json") and Path(address).is_file():
+        if address and address.endswith(".json"):
+            if not Path(address).is_file():
+                raise ExecutorError(f"no Dask scheduler file {address}")
             client = distributed.Client(scheduler_file=address, timeout="20s")
         elif address:
+            _probe(address, "Dask scheduler")
             client = distributed.Client(address, timeout="20s")
         else:
             check_main_guard("a sweep on a local Dask cluster")
@@ -250,6 +521,8 @@ def _dask(address: str | None, jobs: int) -> Backend:
                 silence_logs=logging.ERROR,
             )
             client = distributed.Client(cluster)
+    except ExecutorError:
+        raise
     except Exception as e:
         where = f"the Dask scheduler at {address}" if address else "a local Dask cluster"
         raise ExecutorError(f"cannot start or reach {where}: {type(e).__name__}: {e}") from None
@@ -316,6 +589,8 @@ def wrap_executor(executor: Executor, workers: int | None = None) -> Backend:
 
 
 __all__ = [
+    "LocalPool",
+    "WorkerDied",
     "RayExecutor",
     "ExecutorError",
     "EXECUTORS",

@@ -269,9 +269,15 @@ def heatmap(
 
 
 def save(fig: Any, path: str | Path, dpi: int = 120) -> Path:
-    """Write a figure (PNG, SVG, PDF by suffix)."""
+    """Write a figure (PNG, SVG, PDF by suffix; ``.png`` added to a name without one) and
+    return the path written."""
+    from .._files import open_atomic
+
     path = Path(path)
-    fig.savefig(path, dpi=dpi)
+    if not path.suffix:
+        path = path.with_name(path.name + ".png")
+    with open_atomic(path) as f:
+        fig.savefig(f, dpi=dpi, format=path.suffix.lstrip("."))
     return path
 
 

@@ -18,9 +18,9 @@ from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any, TextIO
 
-from .._atomic import atomic_write_text
+from .._files import usable_stream, write_text
 from ..progress import SweepProgress
-from .executors import Backend, make_backend, require_extra, wrap_executor
+from .executors import Backend, check_address, make_backend, require_extra, wrap_executor
 from .spec import Axis, BaseLike, Point, Sweep
 from .store import SweepResults, read_point_result, write_point_config, write_point_result
 from .worker import run_point
@@ -30,6 +30,21 @@ from .worker import run_point
 QUEUE_PER_WORKER = 1
 #: How often the executor is asked how many workers it has, s.
 CAPACITY_EVERY_S = 2.0
+#: How many times a point whose worker died (or whose result was lost) is run again before
+#: it is recorded as failed: a worker killed from outside (a preempted node, the OOM killer
+#: after another process) costs a rerun; a point that kills its worker every time fails.
+LOST_RETRIES = 1
+
+
+class SweepWriteError(OSError):
+    """A point's result (or the table) could not be written (a full disk, a lost mount):
+    the sweep stopped submitting, finished the points in flight and kept every result in its
+    table where it could; ``results`` holds them all."""
+
+    def __init__(self, error: OSError, results: SweepResults | None = None):
+        where = error.filename or ""
+        super().__init__(error.errno, error.strerror or str(error), where)
+        self.results = results
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -44,7 +59,7 @@ class SweepInterrupted(KeyboardInterrupt):
 def prepare_folder(sweep: Sweep, out: Path) -> None:
     """Create ``out``, its ``base.toml`` and every point's ``points/KEY.toml``."""
     (out / "points").mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "base.toml", sweep.base_toml(), durable=False)
+    write_text(out / "base.toml", sweep.base_toml(), durable=False)
     for p in sweep.points:
         write_point_config(out, p)
 
@@ -102,6 +117,7 @@ def run_sweep(
             todo.append(p)
             seen.add(p.key)
     interrupted = False
+    write_error: OSError | None = None
     backend: Backend | None = None
     board: SweepProgress | None = None
     try:
@@ -109,15 +125,16 @@ def run_sweep(
         if todo:
             if progress and executor in ("dask", "ray"):  # their start-up takes seconds
                 require_extra(str(executor))
+                check_address(str(executor), address)
                 where = f"at {address}" if address else "on this machine"
-                (stream or sys.stderr).write(f"starting the {executor} executor ({where})...\n")
+                usable_stream(stream).write(f"starting the {executor} executor ({where})...\n")
             backend = _backend(executor, jobs, address)
         if folder is not None:
             prepare_folder(sweep, folder)
         if backend is not None:
             done = _done(sweep, records)
             board = SweepProgress(len(sweep.points), done=done, stream=stream, enabled=progress)
-            _drive(sweep, backend, todo, records, folder, board)
+            write_error = _drive(sweep, backend, todo, records, folder, board)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -132,9 +149,14 @@ def run_sweep(
     results = SweepResults.from_records(sweep, records, interrupted=interrupted)
     results.folder = folder
     if folder is not None:
-        results.write(folder)
+        try:
+            results.write(folder)
+        except OSError as e:
+            write_error = write_error or e
     if interrupted:
         raise SweepInterrupted(results)
+    if write_error is not None:
+        raise SweepWriteError(write_error, results)
     return results
 
 
@@ -162,21 +184,45 @@ def _drive(
     records: dict[str, dict[str, Any]],
     folder: Path | None,
     board: SweepProgress,
-) -> None:
+) -> OSError | None:
+    """Run ``todo`` on ``backend`` into ``records`` (and the point files). Whatever happens
+    to one point — it raises, its worker dies, its result does not come back, the executor
+    refuses it — becomes that point's record, and the others go on. The first error writing
+    a point's file (a full disk) stops the submitting; the points in flight still finish into
+    ``records``, and the error is returned."""
     queue = collections.deque(todo)
     in_flight: dict[cf.Future, Point] = {}
+    lost: collections.Counter[str] = collections.Counter()
+    write_error: OSError | None = None
     # Points per key (two axis values may give one config), to count points, not keys.
     share = collections.Counter(p.key for p in sweep.points)
     done = sum(share[k] for k in records)
     failed = sum(share[k] for k, r in records.items() if r["status"] == "failed")
     workers, asked = backend.workers, time.monotonic()
+
+    def finish(p: Point, record: dict[str, Any]) -> None:
+        nonlocal done, failed, write_error
+        if folder is not None and not record.get("transient") and write_error is None:
+            try:
+                write_point_result(folder, p, record)
+            except OSError as e:  # a full disk: keep the record, stop submitting
+                write_error = e
+        records[p.key] = record
+        done += share[p.key]
+        failed += share[p.key] if record["status"] == "failed" else 0
+
     try:
         while queue or in_flight:
+            if write_error is not None:
+                queue.clear()
             if time.monotonic() - asked > CAPACITY_EVERY_S:  # a cluster may have grown or shrunk
                 workers, asked = backend.workers, time.monotonic()
             while queue and len(in_flight) < workers * (1 + QUEUE_PER_WORKER):
                 p = queue.popleft()
-                in_flight[backend.executor.submit(run_point, p.config)] = p
+                try:
+                    in_flight[backend.executor.submit(run_point, p.config)] = p
+                except Exception as e:  # the executor refuses work (broken, shut down)
+                    finish(p, _lost(e))
             board.update(done, min(len(in_flight), workers), failed)
             finished, _ = cf.wait(list(in_flight), timeout=0.5, return_when=cf.FIRST_COMPLETED)
             for future in finished:
@@ -184,20 +230,21 @@ def _drive(
                 try:
                     record = future.result()
                 except Exception as e:  # the worker died, or the result did not come back
+                    if lost[p.key] < LOST_RETRIES and write_error is None:
+                        lost[p.key] += 1
+                        queue.appendleft(p)
+                        continue
                     record = _lost(e)
                 if record["status"] == "interrupted":  # stopped from outside: not a result
                     queue.append(p)
                     continue
-                if folder is not None and not record.get("transient"):
-                    write_point_result(folder, p, record)
-                records[p.key] = record
-                done += share[p.key]
-                failed += share[p.key] if record["status"] == "failed" else 0
+                finish(p, record)
             board.update(done, min(len(in_flight), workers), failed)
     except BaseException:
         for future in in_flight:
             future.cancel()
         raise
+    return write_error
 
 
 def sweep(
@@ -268,4 +315,4 @@ def sweep(
     )
 
 
-__all__ = ["sweep", "run_sweep", "SweepInterrupted", "prepare_folder", "finished_records"]
+__all__ = ["sweep", "run_sweep", "SweepInterrupted", "SweepWriteError", "prepare_folder", "finished_records"]

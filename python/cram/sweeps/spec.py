@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any, Union
 
 from .. import _cram
+from .._files import read_text
 from ..errors import ConfigError
 
 if sys.version_info >= (3, 11):
@@ -36,6 +37,9 @@ COMBINES = ("product", "zip")
 SWEEP_KEYS = ("name", "base", "preset", "trials", "combine", "axes")
 #: Generated value lists an axis may give instead of a list.
 GENERATORS = ("values", "linspace", "logspace", "range")
+#: Most points (and most values of one axis) a sweep may have: checked before any value or
+#: point is made, so a typo such as ``{range = [0, 1000000]}`` is an error at once.
+MAX_POINTS = 10_000
 
 #: A base experiment: a [`cram.ExperimentConfig`][cram.ExperimentConfig] (anything with ``to_dict()``), a
 #: config dict, or the path of an experiment file.
@@ -125,6 +129,46 @@ def _check_path(config: Mapping[str, Any], axis: str, segments: Sequence[str]) -
     walk(config, 0, [])
 
 
+def concrete_paths(config: Mapping[str, Any], segments: Sequence[str]) -> list[tuple[str, ...]]:
+    """Every field ``segments`` sets in ``config``, its wildcards expanded (the path must
+    exist, see :func:`_check_path`)."""
+    out: list[tuple[str, ...]] = []
+
+    def walk(node: Any, i: int, prefix: tuple[str, ...]) -> None:
+        if i == len(segments):
+            out.append(prefix)
+            return
+        seg = segments[i]
+        if seg == "*":
+            keys = [str(k) for k in node] if isinstance(node, Mapping) else [str(j) for j in range(len(node))]
+        else:
+            keys = [seg]
+        for k in keys:
+            child = node[int(k)] if isinstance(node, list) else node[k]
+            walk(child, i + 1, (*prefix, k))
+
+    walk(config, 0, ())
+    return out
+
+
+def _check_disjoint(config: Mapping[str, Any], axes: Sequence[Axis]) -> None:
+    """Raise a :class:`ConfigError` if two axes set the same field (the same path, one inside
+    the other, or wildcards meeting): the later would silently overwrite the earlier, and
+    points whose rows differ would be one experiment."""
+    fields = [(path, a.path) for a in axes for path in concrete_paths(config, a.segments)]
+    owner: dict[tuple[str, ...], str] = {}
+    for path, axis in fields:
+        if owner.setdefault(path, axis) != axis:
+            raise ConfigError(f"axes {owner[path]!r} and {axis!r} overlap: both set {'.'.join(path)}")
+    for path, axis in fields:
+        for k in range(1, len(path)):
+            other = owner.get(path[:k])
+            if other is not None and other != axis:
+                raise ConfigError(
+                    f"axes {other!r} and {axis!r} overlap: {'.'.join(path)} is inside {'.'.join(path[:k])}"
+                )
+
+
 def set_path(config: dict[str, Any], segments: Sequence[str], value: Any) -> None:
     """Set the field at ``segments`` (``*`` for every element) to a copy of ``value``, in
     place. The path must exist (see `_check_path()`)."""
@@ -148,7 +192,11 @@ def set_path(config: dict[str, Any], segments: Sequence[str], value: Any) -> Non
 
 
 # -- values ----------------------------------------------------------------------------------
-def _generated(axis: str, spec: Mapping[str, Any]) -> tuple[Any, ...]:
+def _too_many(axis: str, count: int) -> ConfigError:
+    return ConfigError(f"axis {axis!r}: {count} values, more than the {MAX_POINTS} a sweep may have")
+
+
+def _generated(axis: str, spec: Mapping[str, Any], unique: bool = True) -> tuple[Any, ...]:
     kinds = [k for k in spec if k in GENERATORS]
     unknown = [k for k in spec if k not in GENERATORS]
     if unknown or len(kinds) != 1:
@@ -159,7 +207,7 @@ def _generated(axis: str, spec: Mapping[str, Any]) -> tuple[Any, ...]:
     kind = kinds[0]
     args = spec[kind]
     if kind == "values":
-        return _values(axis, args)
+        return _values(axis, args, unique)
     if not isinstance(args, list) or not all(
         isinstance(a, (int, float)) and not isinstance(a, bool) for a in args
     ):
@@ -169,32 +217,46 @@ def _generated(axis: str, spec: Mapping[str, Any]) -> tuple[Any, ...]:
             raise ConfigError(f"axis {axis!r}: range takes [start, stop] or [start, stop, step] integers")
         if len(args) == 3 and args[2] == 0:
             raise ConfigError(f"axis {axis!r}: range step must not be 0")
-        return _values(axis, list(range(*args)))
+        values = range(*args)
+        if len(values) > MAX_POINTS:
+            raise _too_many(axis, len(values))
+        return _values(axis, list(values), unique)
     if len(args) != 3 or not isinstance(args[2], int) or args[2] < 1:
         raise ConfigError(f"axis {axis!r}: {kind} takes [start, stop, count] with a positive integer count")
     start, stop, count = float(args[0]), float(args[1]), int(args[2])
+    if count > MAX_POINTS:
+        raise _too_many(axis, count)
     if not (math.isfinite(start) and math.isfinite(stop)):
         raise ConfigError(f"axis {axis!r}: {kind} bounds must be finite, got {args!r}")
     steps = [start + (stop - start) * i / (count - 1) if count > 1 else start for i in range(count)]
     if kind == "logspace":  # exponents of ten, as numpy.logspace
+        if max(abs(start), abs(stop)) > 307:
+            raise ConfigError(
+                f"axis {axis!r}: logspace exponents must be within ±307 (floats end near 1e308), got {args}"
+            )
         steps = [float(10.0**s) for s in steps]
     return tuple(steps)
 
 
-def _values(axis: str, values: Any) -> tuple[Any, ...]:
+def _values(axis: str, values: Any, unique: bool = True) -> tuple[Any, ...]:
+    """An axis's values as plain data; with ``unique`` (a product's axis) no value twice
+    (a zip's axis may repeat values: its points are the tuples, checked by the sweep)."""
     if isinstance(values, Mapping):
-        return _generated(axis, values)
+        return _generated(axis, values, unique)
     if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
         raise ConfigError(f"axis {axis!r}: expected a list of values, got {values!r}")
     out = tuple(_plain(axis, v) for v in values)
     if not out:
         raise ConfigError(f"axis {axis!r}: no values")
-    seen: list[str] = []
-    for v in out:
-        text = json.dumps(v, sort_keys=True)
-        if text in seen:
-            raise ConfigError(f"axis {axis!r}: the value {text} is listed twice")
-        seen.append(text)
+    if len(out) > MAX_POINTS:
+        raise _too_many(axis, len(out))
+    if unique:
+        seen: set[str] = set()
+        for v in out:
+            text = json.dumps(v, sort_keys=True)
+            if text in seen:
+                raise ConfigError(f"axis {axis!r}: the value {text} is listed twice")
+            seen.add(text)
     return out
 
 
@@ -284,10 +346,11 @@ class Sweep:
         if trials is not None:
             raw["trials"] = trials
         self.base: dict[str, Any] = _normalise(raw, "base experiment")
+        unique = combine == "product"
         if isinstance(axes, Mapping):
-            axis_list = [Axis(str(p), _values(str(p), v)) for p, v in axes.items()]
+            axis_list = [Axis(str(p), _values(str(p), v, unique)) for p, v in axes.items()]
         else:
-            axis_list = [Axis(a.path, _values(a.path, a.values)) for a in axes]
+            axis_list = [Axis(a.path, _values(a.path, a.values, unique)) for a in axes]
         if not axis_list:
             raise ConfigError("a sweep needs at least one axis")
         paths = [a.path for a in axis_list]
@@ -298,11 +361,25 @@ class Sweep:
         self.name = name or str(self.base.get("name", "sweep"))
         for a in self.axes:
             _check_path(self.base, a.path, a.segments)
+        _check_disjoint(self.base, self.axes)
         if combine == "zip":
             lengths = {a.path: len(a.values) for a in self.axes}
             if len(set(lengths.values())) != 1:
                 shown = ", ".join(f"{p} has {n}" for p, n in lengths.items())
                 raise ConfigError(f"zipped axes need the same number of values: {shown}")
+            seen: dict[str, int] = {}
+            for i, values in enumerate(zip(*(a.values for a in self.axes))):
+                text = json.dumps(values, sort_keys=True)
+                if text in seen:
+                    raise ConfigError(f"zipped points {seen[text]} and {i} are the same: {text}")
+                seen[text] = i
+        else:
+            count = math.prod(len(a.values) for a in self.axes)
+            if count > MAX_POINTS:
+                sizes = " × ".join(str(len(a.values)) for a in self.axes)
+                raise ConfigError(
+                    f"the product of the axes has {sizes} = {count} points, more than {MAX_POINTS}"
+                )
         self.points: tuple[Point, ...] = tuple(self._build_points())
 
     def _combinations(self) -> Iterator[tuple[Any, ...]]:
@@ -311,8 +388,9 @@ class Sweep:
         return itertools.product(*(a.values for a in self.axes))
 
     def _build_points(self) -> Iterator[Point]:
+        base = json.dumps(self.base)  # a JSON copy: the base is plain data, and this is faster
         for index, values in enumerate(self._combinations()):
-            config = copy.deepcopy(self.base)
+            config = json.loads(base)
             for a, v in zip(self.axes, values):
                 set_path(config, a.segments, v)
             try:
@@ -360,10 +438,7 @@ class Sweep:
         path: Path | None = None
         if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source):
             path = Path(source)
-            try:
-                text = path.read_text(encoding="utf-8")
-            except UnicodeDecodeError as e:
-                raise ConfigError(f"{path}: not UTF-8 text ({e.reason})") from None
+            text = read_text(path, "sweep file")
         else:
             text = str(source)
         where = f"{path}: " if path is not None else ""
@@ -396,7 +471,7 @@ class Sweep:
                 raise ConfigError(f'preset must be a string such as "E", got {preset!r}')
             try:
                 base = _cram.default_config(preset.upper() if len(preset) == 1 else preset)
-            except ConfigError as e:
+            except ValueError as e:  # ConfigError too
                 raise ConfigError(f"preset: {e}") from None
         elif isinstance(data["base"], str):
             base_path = folder / data["base"]

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .. import _cram
-from .._atomic import atomic_open, atomic_write_text
+from .._files import CorruptFileError, load_npz, open_atomic, write_text
 from ..results import COUNT_METRICS, METRICS, UNITS
 from .spec import Point, Sweep, value_text
 
@@ -62,7 +62,7 @@ def write_point_config(out: Path, point: Point) -> Path:
     path = points_folder(out) / f"{point.key}.toml"
     text = point.config_toml()
     if not (path.is_file() and path.read_text(encoding="utf-8") == text):
-        atomic_write_text(path, text, durable=False)  # made again by every run: no fsync
+        write_text(path, text, durable=False)  # made again by every run: no fsync
     return path
 
 
@@ -84,7 +84,7 @@ def write_point_result(out: Path, point: Point, record: Mapping[str, Any]) -> Pa
         dtype = np.int64 if m in INT_METRICS else np.float64
         arrays[f"metric/{m}"] = np.asarray(metrics.get(m, []), dtype=dtype)
     path = points_folder(out) / f"{point.key}.npz"
-    with atomic_open(path) as f:
+    with open_atomic(path) as f:
         np.savez_compressed(f, **arrays)
     return path
 
@@ -95,8 +95,7 @@ def read_point_result(out: Path, point: Point) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        with np.load(path, allow_pickle=False) as data:
-            files = {k: data[k] for k in data.files}
+        files = load_npz(path, "point result")
         if str(files["config_toml"]) != point.config_toml():
             return None  # a hash collision or a hand-edited file: run the point again
         messages = [str(m) or None for m in files["trial_messages"]]
@@ -110,7 +109,7 @@ def read_point_result(out: Path, point: Point) -> dict[str, Any] | None:
             "worker": str(files["worker"]),
             "cram_version": str(files["cram_version"]),
         }
-    except (OSError, ValueError, KeyError, EOFError):
+    except (CorruptFileError, OSError, ValueError, KeyError):
         return None  # torn or foreign: treated as not done (atomic writes make this rare)
 
 
@@ -344,7 +343,7 @@ class SweepResults:
         Returns:
             The path written.
         """
-        return atomic_write_text(path, self.csv_text())
+        return write_text(path, self.csv_text())
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         arrays: dict[str, np.ndarray] = {
@@ -374,7 +373,7 @@ class SweepResults:
         Returns:
             The path written.
         """
-        with atomic_open(path) as f:
+        with open_atomic(path) as f:
             np.savez_compressed(f, **self.to_arrays())  # type: ignore[arg-type]
         return Path(path)
 
@@ -422,9 +421,8 @@ def read_sweep(source: str | Path) -> SweepResults:
         path = path / "sweep.npz"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no sweep results here (run `cram sweep` first)")
+    files = load_npz(path, "sweep results file")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            files = {k: data[k] for k in data.files}
         axes = tuple(str(a) for a in files["axes"])
         return SweepResults(
             name=str(files["name"]),
@@ -442,7 +440,7 @@ def read_sweep(source: str | Path) -> SweepResults:
             elapsed_s=files.get("elapsed_s", np.full(len(files["key"]), np.nan)),
         )
     except KeyError as e:
-        raise ValueError(f"{path}: not a cram sweep file (no {e.args[0]!r} entry)") from None
+        raise CorruptFileError(f"{path}: not a cram sweep file (no {e.args[0]!r} entry)") from None
 
 
 __all__ = ["SweepResults", "read_sweep", "metric_column", "TABLE_TRIALS"]

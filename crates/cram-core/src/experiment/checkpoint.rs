@@ -26,8 +26,9 @@ struct Checkpoint {
 
 impl Checkpoint {
     fn encode(&self) -> Vec<u8> {
-        // JSON (exact floats): the config's tagged enums need a self-describing format.
-        let mut value = serde_json::to_value(self).expect("checkpoint serialises");
+        // JSON (exact floats, non-finite ones too: `serial`): the config's tagged enums need a
+        // self-describing format.
+        let mut value = crate::serial::to_json(self).expect("checkpoint serialises");
         reset_derived(&mut value, false);
         let payload = serde_json::to_vec(&value).expect("checkpoint serialises");
         container::frame(CHECKPOINT_MAGIC, CHECKPOINT_VERSION, &payload)
@@ -39,7 +40,6 @@ impl Checkpoint {
 }
 
 /// A checkpoint as read: the state still as data, to be checked against the config.
-#[derive(Deserialize)]
 struct StoredCheckpoint {
     config: ExperimentConfig,
     state: serde_json::Value,
@@ -105,6 +105,14 @@ fn rebuild(
     };
     match role {
         Role::Derived => return Ok(fresh.clone()),
+        Role::Learned if crate::serial::json_float(fresh).is_some() => {
+            // A float (finite or tagged non-finite) is learned as any float.
+            return if crate::serial::json_float(stored).is_some() {
+                Ok(stored.clone())
+            } else {
+                disagree(path, format!("stored {stored}, expected a value like {fresh}"))
+            };
+        }
         Role::Learned if !matches!((fresh, stored), (Value::Object(_), _) | (Value::Array(_), _)) => {
             return if std::mem::discriminant(fresh) == std::mem::discriminant(stored) {
                 Ok(stored.clone())
@@ -115,6 +123,13 @@ fn rebuild(
         _ => {}
     }
     match (fresh, stored) {
+        (f, s) if crate::serial::is_tagged_float(f) || crate::serial::is_tagged_float(s) => {
+            // A float that follows from the config, one side non-finite: equal bits or differ.
+            match (crate::serial::json_float(f), crate::serial::json_float(s)) {
+                (Some(a), Some(b)) if a.to_bits() == b.to_bits() => Ok(s.clone()),
+                _ => disagree(path, format!("stored {s}, the config gives {f}")),
+            }
+        }
         (Value::Object(f), Value::Object(s)) => {
             if let Some(extra) = s.keys().find(|k| !f.contains_key(*k)) {
                 return disagree(path, format!("unexpected field `{extra}`"));
@@ -162,15 +177,28 @@ fn rebuild(
 impl StoredCheckpoint {
     fn decode(bytes: &[u8]) -> Result<Self, ExperimentError> {
         let (_, payload) = container::unframe("learner checkpoint", CHECKPOINT_MAGIC, CHECKPOINT_VERSION, bytes)?;
-        serde_json::from_slice(payload).map_err(|e| decode_error(e.to_string()))
+        let value: serde_json::Value = serde_json::from_slice(payload).map_err(|e| decode_error(e.to_string()))?;
+        let serde_json::Value::Object(mut parts) = value else {
+            return Err(decode_error("the payload is not a JSON object".into()));
+        };
+        let mut take = |key: &str| parts.remove(key).ok_or_else(|| decode_error(format!("missing field `{key}`")));
+        let (config, state, history) = (take("config")?, take("state")?, take("history")?);
+        if let Some(extra) = parts.keys().next() {
+            return Err(decode_error(format!("unknown field `{extra}`")));
+        }
+        Ok(Self {
+            config: crate::serial::from_json(config).map_err(|e| decode_error(format!("config: {e}")))?,
+            state,
+            history: crate::serial::from_json(history).map_err(|e| decode_error(format!("history: {e}")))?,
+        })
     }
 
     /// The stored state, checked field by field against `fresh` (what the checkpoint's config
     /// builds) and rebuilt: the one way a checkpoint's state is restored.
     fn state(&self, fresh: LearnedState) -> Result<LearnedState, ExperimentError> {
-        let fresh = serde_json::to_value(fresh).map_err(|e| decode_error(e.to_string()))?;
+        let fresh = crate::serial::to_json(&fresh).map_err(decode_error)?;
         let merged = rebuild(&fresh, &self.state, &mut String::from("state"), Role::Config).map_err(decode_error)?;
-        serde_json::from_value(merged).map_err(|e| decode_error(format!("state: {e}")))
+        crate::serial::from_json(merged).map_err(|e| decode_error(format!("state: {e}")))
     }
 }
 

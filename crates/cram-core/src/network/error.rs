@@ -29,7 +29,7 @@ pub enum NetworkError {
         field: &'static str,
     },
     /// An index input is finite but so far out that it is `> INDEX_LIMIT` cells from the origin.
-    #[error("`{field}` component {component} = {value} is out of range (|value| must be <= {limit})")]
+    #[error("`{field}` component {component} = {value:.6e} is out of range (|value| must be <= {limit:.6e})")]
     OutOfRange {
         /// The offending input.
         field: &'static str,
@@ -39,6 +39,13 @@ pub enum NetworkError {
         value: f64,
         /// The largest accepted magnitude for this component (`INDEX_LIMIT · cell_size`).
         limit: f64,
+    },
+    /// The process has no memory for one more cell (an address-space limit below what
+    /// `max_cells` allows): the allocation failed and nothing changed.
+    #[error("CRAM memory: no memory left to store cell {cells} (lower max_cells or raise the process's memory limit)")]
+    OutOfMemory {
+        /// Cells stored.
+        cells: usize,
     },
     /// Creating one more cell would exceed `max_cells`.
     #[error("CRAM memory full: max_cells = {max_cells} cells are stored")]

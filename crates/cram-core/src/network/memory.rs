@@ -297,8 +297,15 @@ impl Memory {
         if n >= self.max_cells {
             return Err(NetworkError::MemoryFull { max_cells: self.max_cells });
         }
+        // Every allocation a new cell may need is made first and fallibly: a failed one (an
+        // address-space limit) is an error, never an abort, and leaves the memory as it was.
+        let oom = |_| NetworkError::OutOfMemory { cells: n };
+        self.layers.try_reserve(1).map_err(oom)?;
+        self.coords.try_reserve(self.index_dim).map_err(oom)?;
+        self.weights.try_reserve(self.outputs).map_err(oom)?;
+        self.centres.try_reserve(self.state_dim).map_err(oom)?;
         if (n + 1) * 2 > self.slots.len() {
-            self.grow();
+            self.grow().map_err(oom)?;
             slot = match self.probe(hash, layer, coords) {
                 Probe::Vacant(s) => s,
                 Probe::Found(_) => unreachable!("key absent before growing"),
@@ -317,8 +324,9 @@ impl Memory {
     }
 
     /// Double the table and re-insert every cell (allocates; only called when a cell is created).
-    fn grow(&mut self) {
+    fn grow(&mut self) -> Result<(), std::collections::TryReserveError> {
         let len = self.slots.len() * 2;
+        self.slots.try_reserve_exact(len - self.slots.len())?;
         self.slots.clear();
         self.slots.resize(len, EMPTY);
         let mask = len - 1;
@@ -330,6 +338,7 @@ impl Memory {
             }
             self.slots[i] = (hash >> 32) << 32 | u64::from(id);
         }
+        Ok(())
     }
 
     /// Append a cell with given contents (used when rebuilding from serialized data).

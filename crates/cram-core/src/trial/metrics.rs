@@ -141,20 +141,25 @@ impl Accumulator {
         self.steps += 1;
     }
 
+    /// The metrics. One over no periods is undefined and NaN, never a perfect 0: every
+    /// metric of a trial with no period (one that diverged at t = 0, a controller not stepped
+    /// yet), the hold metrics of a trial that stopped before its hold phase (or has none),
+    /// the torque increment of a single period.
     pub fn finish(&self, status: TrialStatus, stored_cells: usize, weight_norm: f64) -> TrialMetrics {
-        let mean = |sum: f64, n: usize| if n == 0 { 0.0 } else { (sum / n as f64).sqrt() };
+        let mean = |sum: f64, n: usize| if n == 0 { f64::NAN } else { (sum / n as f64).sqrt() };
+        let peak = |x: f64| if self.steps == 0 { f64::NAN } else { x };
         TrialMetrics {
             status,
             steps: self.steps,
             rms_tip_error: mean(self.tip_error_sq, self.steps),
-            peak_tip_error: self.peak_tip_error,
+            peak_tip_error: peak(self.peak_tip_error),
             rms_tip_velocity_error: mean(self.tip_velocity_error_sq, self.steps),
             residual_vibration: mean(self.hold_velocity_error_sq, self.hold_steps),
             hold_rms_tip_error: mean(self.hold_error_sq, self.hold_steps),
             rms_torque: mean(self.torque_sq, self.steps),
             rms_torque_increment: mean(self.increment_sq, self.steps.saturating_sub(1)),
-            peak_torque: self.peak_torque,
-            saturated_fraction: if self.steps == 0 { 0.0 } else { self.limited_steps as f64 / self.steps as f64 },
+            peak_torque: peak(self.peak_torque),
+            saturated_fraction: if self.steps == 0 { f64::NAN } else { self.limited_steps as f64 / self.steps as f64 },
             stored_cells,
             // Saturated so that metrics stay finite (and checkpoints encodable) whatever happened.
             weight_norm: weight_norm.min(f64::MAX),

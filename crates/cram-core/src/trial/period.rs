@@ -97,6 +97,30 @@ fn check<const N: usize>(
 }
 
 /// The running part of one trial: its metrics so far, the previous torque, and how it ended.
+/// How a controller's error ends a trial: the one place that tells a diverged trial from a
+/// failed one. A trial *diverged* when the plant's state left the finite numbers or the
+/// controller's inputs left every range it can represent (a non-finite or out-of-range network
+/// input: the state blew up, whatever the controller); it *failed* when the controller could
+/// not run for another reason (a full network memory, an invalid parameter), which a rerun
+/// with other settings may fix. So a non-finite state is "diverged" under every controller.
+fn stopped_by(t: f64, state_finite: bool, error: &ControllerError) -> TrialStatus {
+    use crate::network::NetworkError;
+    let blew_up = !state_finite
+        || matches!(
+            error,
+            ControllerError::Network { source: NetworkError::NonFinite { .. } | NetworkError::OutOfRange { .. }, .. }
+        );
+    if !state_finite {
+        // Word for word what the bounds check says of a non-finite state under any controller.
+        TrialStatus::Diverged { time: t, message: format!("state became non-finite at t = {t:.4} s") }
+    } else if blew_up {
+        let message = format!("the controller's inputs left its range at t = {t:.4} s ({error})");
+        TrialStatus::Diverged { time: t, message }
+    } else {
+        TrialStatus::Failed { time: t, message: error.to_string() }
+    }
+}
+
 /// [`step`](Self::step) is the control period of every trial, built-in or external.
 #[derive(Debug, Clone)]
 pub struct TrialMonitor<const N: usize> {
@@ -192,7 +216,7 @@ impl<const N: usize> TrialMonitor<N> {
             Ok(u) => u,
             Err(e) => {
                 if self.is_running() {
-                    self.status = TrialStatus::Failed { time: t, message: e.to_string() };
+                    self.status = stopped_by(t, A::is_finite(x) && A::is_finite(measured), &e);
                 }
                 return Err(e);
             }
