@@ -91,7 +91,10 @@ fn evaluate_changes_nothing_and_matches_step() {
         let before = (c.controller.clone(), c.metrics());
         let evaluated = c.evaluate(t, &x, None).unwrap();
         assert_eq!(c.controller, before.0, "evaluate changed the controller");
-        assert_eq!(c.metrics(), before.1, "evaluate changed the metrics");
+        // Bitwise (an undefined metric is NaN before the first step, and NaN != NaN).
+        let bits =
+            |m: &cram_core::trial::TrialMetrics| format!("{:?} {:?}", m.status, m.values().map(|v| format!("{v:?}")));
+        assert_eq!(bits(&c.metrics()), bits(&before.1), "evaluate changed the metrics");
         let u = c.step(t, &x, None).unwrap();
         assert_eq!(evaluated, u);
         arm.advance(&mut x, &u, c.period(), 1);

@@ -398,6 +398,15 @@ class LocalPool(Executor):
                             self._wake_r.recv_bytes()
                 for w in workers:
                     self._collect(w)
+        except BaseException as e:  # the pool itself broke (a bug, a failed spawn): fail every call
+            with self._lock:
+                self._closing = True
+                waiting = [item[0] for item in self._queue]
+                self._queue.clear()
+            for future in waiting:
+                if future.set_running_or_notify_cancel():
+                    future.set_exception(RuntimeError(f"the local pool stopped: {type(e).__name__}: {e}"))
+            raise
         finally:
             self._stop_workers()
 
