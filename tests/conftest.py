@@ -52,7 +52,7 @@ HOLD_METRICS = ("residual_vibration", "hold_rms_tip_error")
 
 
 def assert_defined_metrics(result) -> None:
-    """The metrics of a :class:`cram.Results` are finite wherever they are defined, and NaN
+    """The metrics of a `cram.Results` are finite wherever they are defined, and NaN
     exactly where not: every metric of a trial with no period, the torque increment of a
     one-period trial; a stopped trial's hold metrics may be either (NaN if it stopped before
     its hold) and its weight norm is the network's, whatever it became."""

@@ -98,12 +98,13 @@ def test_a_sweep_with_a_worker_killed_at_random_completes_its_table(tmp_path, un
     killed: list[int] = []
 
     def kill_one() -> None:
-        # after 1 to 8 finished points, a random worker, mid-point (the two are always busy)
+        # after 1 to 8 finished points, a random one of the workers running a point
         target = rng.randint(1, 8)
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            if len(list((out / "points").glob("*.npz"))) >= target and pool.pids:
-                pid = rng.choice(pool.pids)
+            running = pool.running_pids
+            if len(list((out / "points").glob("*.npz"))) >= target and running:
+                pid = rng.choice(running)
                 os.kill(pid, signal.SIGKILL)
                 killed.append(pid)
                 return

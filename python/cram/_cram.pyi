@@ -714,7 +714,9 @@ class Controller:
         """
     def save(self, path: _Path) -> None:
         """Write the config and everything learned, atomically (the learner's checkpoint format,
-        without history).
+        without history). The bytes are taken first and the controller let go before the file
+        is written (with the GIL released), so another thread may step it meanwhile: the file
+        holds the state at the call.
 
         Args:
             path: The file to write.

@@ -1,18 +1,18 @@
 """The output layer: every file cram writes or reads back, and every line it prints.
 
-- **Files** are written atomically by one writer (:func:`write_atomic`, the core's): a short
+- **Files** are written atomically by one writer (`write_atomic()`, the core's): a short
   temporary file beside the target, created with the process umask (like any file a program
   writes: 0644 under the usual umask 022), fsynced, renamed over the target. A crash, a kill
   or a full disk leaves the old file or the new one, never a torn one, and the temporary
   files a killed writer left for a path are removed by the next write to it. Errors are
   ``OSError`` naming the target.
 - **Files read back** (``.npz`` results, config and sweep files) go through
-  :func:`load_npz` and :func:`read_text`: a torn, truncated or foreign file is a
-  :class:`CorruptFileError` naming it (never a bare ``BadZipFile``), and a text file longer
-  than :data:`MAX_TEXT_BYTES` is refused before it is read (``/dev/zero`` included).
-- **Streams**: :func:`usable_stream` gives a stream that can always be written to, whatever
+  `load_npz()` and `read_text()`: a torn, truncated or foreign file is a
+  `CorruptFileError` naming it (never a bare ``BadZipFile``), and a text file longer
+  than `MAX_TEXT_BYTES` is refused before it is read (``/dev/zero`` included).
+- **Streams**: `usable_stream()` gives a stream that can always be written to, whatever
   the process was started with (a closed ``stderr`` is a ``None`` in Python, a terminal that
-  cannot encode ``≤`` an ``UnicodeEncodeError``); :func:`printable` escapes the control
+  cannot encode ``≤`` an ``UnicodeEncodeError``); `printable()` escapes the control
   characters of a user's text (names, paths) before it is printed.
 """
 
@@ -62,7 +62,7 @@ def open_atomic(path: str | os.PathLike[str], *, durable: bool = True) -> Iterat
 
 def load_npz(path: str | os.PathLike[str], what: str = "results file") -> dict[str, Any]:
     """Every array of the ``.npz`` file at ``path``; a file that cannot be decoded whole (torn,
-    bit-flipped, not a zip, a missing or mangled entry) is a :class:`CorruptFileError` naming
+    bit-flipped, not a zip, a missing or mangled entry) is a `CorruptFileError` naming
     it. A missing file is ``FileNotFoundError``."""
     import numpy as np
 

@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-#: The figures ``cram run`` writes (:func:`cram.plot.save_all`), by file name: a run removes
+#: The figures ``cram run`` writes (`cram.plot.save_all()`), by file name: a run removes
 #: the ones it did not write (``--no-plots``, a trial with no log), so that no figure of an
 #: earlier run into the same folder sits beside the new results.
 RUN_FIGURES = (

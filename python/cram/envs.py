@@ -15,7 +15,7 @@ elastic two-link arm on the catching task, one control period per step.
   beyond ``max_rate``, or a state that overflowed); **truncated** at the end of the task.
   Either way the episode is over: ``step`` then raises until ``reset``. An action that is
   not two finite numbers is a ``ValueError`` and changes nothing.
-- An episode has at most :data:`MAX_STEPS` periods (the limit of the core's trials); the
+- An episode has at most `MAX_STEPS` periods (the limit of the core's trials); the
   desired motion is sampled period by period, so nothing is allocated per episode.
 - ``reset(seed=…)`` starts at rest at the task's start with the link and motor angles
   perturbed by ``initial_noise`` (rad, normal); the same seed gives the same episode.
@@ -62,7 +62,7 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     Args:
         task: The trajectory of every episode (the paper's catching task by default).
-        arm: The plant (the paper's elastic arm by default).
+        arm: The plant (the paper's elastic arm by default; an elastic arm).
         period: The control period, s: one `step` integrates the arm this long.
         torque_limit: The torque of an action of ±1, N·m.
         increment_weight: The weight `c` of the torque increment in the reward.
@@ -70,9 +70,13 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             motor angles, rad.
         max_joint_error: The joint error that ends an episode as diverged, rad.
         max_rate: The joint rate that ends an episode as diverged, rad/s.
+        render_mode: Must be None: the environment has no render modes (given for
+            ``gymnasium.make(..., render_mode=...)``, which passes it on).
 
     Raises:
-        ValueError: An option out of range, naming it.
+        ValueError: An option out of range (a period giving more than `MAX_STEPS`
+            periods, a render mode), naming it.
+        TypeError: An arm that is not a `cram.ElasticArm`.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}

@@ -51,7 +51,7 @@ CONNECT_TIMEOUT_S = 10.0
 
 
 def _probe(address: str, what: str) -> None:
-    """Raise :class:`ExecutorError` at once unless something accepts a TCP connection at
+    """Raise `ExecutorError` at once unless something accepts a TCP connection at
     ``address`` (``host:port``, ``ray://host:port``, ``tcp://host:port``); names that are
     not a host and port (``auto``, a scheduler file) are left to the executor."""
     import socket
@@ -76,7 +76,7 @@ def _probe(address: str, what: str) -> None:
 
 
 def check_address(kind: str, address: str | None) -> None:
-    """Raise :class:`ExecutorError` at once if ``address`` of a ``"dask"`` or ``"ray"``
+    """Raise `ExecutorError` at once if ``address`` of a ``"dask"`` or ``"ray"``
     executor is a host and port where nothing listens (before any slow start-up)."""
     if address and kind in ("dask", "ray") and not address.endswith(".json"):
         _probe(address, "Ray cluster" if kind == "ray" else "Dask scheduler")
@@ -270,7 +270,7 @@ class WorkerDied(RuntimeError):
 
 
 def _serve(conn: Any, initializer: Callable[..., Any] | None, initargs: tuple[Any, ...]) -> None:
-    """A :class:`LocalPool` worker: run the calls that come down ``conn`` one at a time and
+    """A `LocalPool` worker: run the calls that come down ``conn`` one at a time and
     send back ``(True, result)`` or ``(False, exception)``, until ``None`` arrives."""
     if initializer is not None:
         initializer(*initargs)
@@ -299,8 +299,8 @@ class LocalPool(Executor):
 
     Each worker runs one call at a time, so the pool knows which call a worker was running:
     a worker that dies (SIGKILL, the kernel's OOM killer, an abort) fails that call alone,
-    with :class:`WorkerDied`, and is replaced; every other call runs on. (The standard
-    :class:`~concurrent.futures.ProcessPoolExecutor` instead breaks as a whole: every pending
+    with `WorkerDied`, and is replaced; every other call runs on. (The standard
+    `concurrent.futures.ProcessPoolExecutor` instead breaks as a whole: every pending
     call fails with ``BrokenProcessPool`` and it takes no more.)"""
 
     def __init__(
@@ -359,6 +359,12 @@ class LocalPool(Executor):
         """Process ids of the live workers (for tests and monitoring)."""
         with self._lock:
             return [w.process.pid for w in self._workers if w.process.pid is not None]
+
+    @property
+    def running_pids(self) -> list[int]:
+        """Process ids of the workers running a call now."""
+        with self._lock:
+            return [w.process.pid for w in self._workers if w.future is not None and w.process.pid]
 
     # -- the manager thread ----------------------------------------------------------------
     def _wake(self) -> None:

@@ -131,7 +131,7 @@ def _check_path(config: Mapping[str, Any], axis: str, segments: Sequence[str]) -
 
 def concrete_paths(config: Mapping[str, Any], segments: Sequence[str]) -> list[tuple[str, ...]]:
     """Every field ``segments`` sets in ``config``, its wildcards expanded (the path must
-    exist, see :func:`_check_path`)."""
+    exist, see `_check_path()`)."""
     out: list[tuple[str, ...]] = []
 
     def walk(node: Any, i: int, prefix: tuple[str, ...]) -> None:
@@ -152,7 +152,7 @@ def concrete_paths(config: Mapping[str, Any], segments: Sequence[str]) -> list[t
 
 
 def _check_disjoint(config: Mapping[str, Any], axes: Sequence[Axis]) -> None:
-    """Raise a :class:`ConfigError` if two axes set the same field (the same path, one inside
+    """Raise a `ConfigError` if two axes set the same field (the same path, one inside
     the other, or wildcards meeting): the later would silently overwrite the earlier, and
     points whose rows differ would be one experiment."""
     fields = [(path, a.path) for a in axes for path in concrete_paths(config, a.segments)]

@@ -59,8 +59,10 @@ impl TrialStatus {
     }
 }
 
-/// What one trial measured. Errors are Cartesian, at the tip.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// What one trial measured. Errors are Cartesian, at the tip. Two are equal when they hold
+/// the same bits (`==` compares floats by their bits, so an undefined metric's NaN equals
+/// itself: equality means "the same result", as determinism and checkpoint tests need).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrialMetrics {
     /// How it ended.
     pub status: TrialStatus,
@@ -90,6 +92,17 @@ pub struct TrialMetrics {
     pub stored_cells: usize,
     /// Norm of all weights at the end of the trial.
     pub weight_norm: f64,
+}
+
+impl PartialEq for TrialMetrics {
+    fn eq(&self, other: &Self) -> bool {
+        let same = |a: &MetricValue, b: &MetricValue| match (a, b) {
+            (MetricValue::Count(x), MetricValue::Count(y)) => x == y,
+            (MetricValue::Real(x), MetricValue::Real(y)) => x.to_bits() == y.to_bits(),
+            _ => false,
+        };
+        self.status == other.status && self.values().iter().zip(other.values().iter()).all(|(a, b)| same(a, b))
+    }
 }
 
 /// Running sums for [`TrialMetrics`].
