@@ -34,6 +34,7 @@ FILES = (
     "fig10_errors_last.png",
     "torques_last.png",
     "weights.png",
+    "summary_bands.csv",  # D, E and F run as 3 realizations by default
 )
 
 
@@ -82,6 +83,17 @@ def test_reproduce_outputs_agree(reproduced):
     assert [c.name for c in configs] == PAPER_NAMES
     assert all(c.trials == 3 for c in configs)
     assert configs[2] == cram.ExperimentConfig.paper("C", trials=3)
+    # The chaotic schemes as 3 realizations, realization 0 the single run; the others once.
+    assert [c.realizations for c in configs] == [1, 1, 1, 3, 3, 3, 1, 1]
+    for name in ("D", "E", "F"):
+        runs = results[name].realizations
+        assert len(runs) == 3 and runs[0] is results[name]
+        assert not np.array_equal(runs[1].rms_tip_error, runs[2].rms_tip_error)
+    single = cram.ExperimentConfig.paper("E", trials=3).learner().run(3)
+    np.testing.assert_array_equal(results["E"].rms_tip_error, single.rms_tip_error)
+    bands = list(csv.DictReader((out / "summary_bands.csv").open(newline="")))
+    assert {r["name"] for r in bands} == {"D", "E", "F"}
+    assert "## Realizations" in md
 
 
 def test_run_repeats_reproduce(reproduced, tmp_path, capsys):
@@ -97,6 +109,7 @@ def test_run_repeats_reproduce(reproduced, tmp_path, capsys):
         "results.npz",
         "summary.csv",
         "summary.md",
+        "summary_bands.csv",
     ]
     first = report.read_results_npz(out / "results.npz")
     second = report.read_results_npz(again / "results.npz")

@@ -50,12 +50,39 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                       'damping': ('SVector', 'Joint damping, the diagonal of D, N·m·s/rad.')},
  'ExperimentConfig': {'name': ('String', 'Label used in plots and tables.'),
                       'trials': ('usize', 'Number of learning trials.'),
+                      'realizations': ('usize',
+                                       'Independent realizations to run, 1 to 1000: realization k repeats '
+                                       'the experiment with `trial.realization.index = k`, a perturbation of '
+                                       'the initial states far below any sensor, so the results of a chaotic '
+                                       'scheme come as a median and a band (1: one run).'),
                       'arm': ('ArmConfig', 'The plant.'),
                       'trajectory': ('TrajectoryConfig', 'The desired trajectory of every trial.'),
                       'controller': ('ControllerConfig', 'The controller.'),
                       'trial': ('TrialConfig', 'Control period, RK4 substeps and divergence bounds.')},
+ 'HighGainConfig': {'bandwidth': ('f64',
+                                  "The observer's poles are all at −bandwidth, rad/s (bandwidth × period at "
+                                  'most 0.5, for the Euler step to stay accurate).'),
+                    'predict': ('bool',
+                                "Predict the estimate over the sensors' delay, so it stands for the present "
+                                'period.')},
  'JointPdConfig': {'kp': ('SVector', 'Proportional gain per joint, N·m/rad.'),
                    'kd': ('SVector', 'Derivative gain per joint, N·m·s/rad.')},
+ 'KalmanConfig': {'process_noise': ('f64',
+                                    'Spectral density q of the white jerk that drives the model, rad²/s⁵: '
+                                    "larger follows faster motion, smaller smooths more (the filter's "
+                                    'bandwidth is about (q/R)^(1/6) rad/s, R the measurement variance).'),
+                  'measurement_noise': ('f64',
+                                        'Standard deviation of an angle measurement, rad; 0 takes it from '
+                                        'the sensor model (noise² + step²/12 of each signal).'),
+                  'predict': ('bool',
+                              "Predict the estimate over the sensors' delay, so it stands for the present "
+                              'period.')},
+ 'LevantConfig': {'lipschitz': ('f64',
+                                'Bound L on |d³θ/dt³| of the signal (the differentiator is exact for any '
+                                'signal within it), rad/s³.'),
+                  'predict': ('bool',
+                              "Predict the estimate over the sensors' delay, so it stands for the present "
+                              'period.')},
  'ModelBasedElasticConfig': {'lambda': ('SVector', 'Λ (diagonal) of `z1 = Λe1 + e2`.'),
                              'g1': ('SVector', 'G1 (diagonal), feedback on z1 in x3*.'),
                              'g2': ('SVector', 'G2 (diagonal), feedback on z2 in x4*.'),
@@ -66,6 +93,10 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                        'The arm the controller believes it drives; absent: exactly the '
                                        'plant. A model that differs from the plant (or a payload the model '
                                        'does not know) shows what model error costs the baseline.')},
+ 'ModelObserverConfig': {'bandwidth': ('f64',
+                                       'Natural frequency ω of the correction, rad/s (ω × period at most '
+                                       '0.5): the estimate error of a right model decays like a critically '
+                                       'damped pair at −ω.')},
  'Modifications': {'optimal_factor': ('bool', 'Optimal control factor `s_i` of (84) on the network terms.'),
                    'online_learning': ('bool',
                                        "On-line, direct learning: the `η‖z_i‖Γ'_iᵀr_i` term of the weight "
@@ -98,7 +129,18 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                      'Ours: the optimal factor ramps over the cosine between `z_i` and '
                                      '`Γ_iŵ_i` (`−factor_width < cos ≤ 0`) instead of over `z_iᵀΓ_iŵ_i` with '
                                      'a tiny γ_i, so it turns the network term on and off gradually, '
-                                     'whatever the scale of `z_i`.')},
+                                     'whatever the scale of `z_i`.'),
+                   'applied_torque_error': ('bool',
+                                            'Ours, anti-windup: `r3` compares the network with the torque '
+                                            'the actuator applied (as the trial loop reports it) rather than '
+                                            'the one commanded, so a saturated command does not teach Γ3 a '
+                                            'torque the plant never received.'),
+                   'limited_robust_torque': ('bool',
+                                             "Ours: the torque's robust term only uses the headroom the rest "
+                                             "of the torque leaves under the actuator's torque limit L: with "
+                                             '`u = u_n − robust`, `−(L − u_n)⁺ ≤ robust ≤ (L + u_n)⁺` per '
+                                             'joint, so it never drives the command into saturation (no '
+                                             'effect without a limit).')},
  'MotorPdConfig': {'kp': ('SVector', 'Proportional gain per joint, N·m/rad.'),
                    'kd': ('SVector', 'Derivative gain per joint, N·m·s/rad.')},
  'NetworkParams': {'cell_theta': ('f64', 'Cell size along each θ_d input, rad (Table III: 0.4–3.0).'),
@@ -174,6 +216,18 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                         'blend': ('Blend', 'Shape of the move.')},
  'Quantization': {'theta': ('f64', 'Step of the link-angle encoders, rad.'),
                   'phi': ('f64', 'Step of the motor-angle encoders, rad (elastic arm only).')},
+ 'RealizationConfig': {'index': ('u64',
+                                 'Which realization: 0 starts every trial from the exact initial state (a '
+                                 "single run's bits); k ≥ 1 adds a perturbation drawn from its own stream of "
+                                 '`seed`.'),
+                       'seed': ('u64',
+                                'Seed of the perturbations: trial `j` of realization `k` draws from a stream '
+                                'of `(seed, k, j)`, so a realization is reproducible and independent of the '
+                                'others.'),
+                       'size': ('f64',
+                                'Standard deviation of the perturbation added to every component of the '
+                                "initial state (rad, rad/s; at most 1e-6), far below any encoder's "
+                                'resolution.')},
  'RigidArmParams': {'link_masses': ('SVector', 'Mass of each uniform rod, kg.'),
                     'tip_masses': ('SVector', 'Point mass at the end of each link, kg.'),
                     'lengths': ('SVector', 'Length of each link, m.'),
@@ -212,7 +266,14 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                  'bounds': ('Bounds', 'Divergence bounds.'),
                  'actuator': ('ActuatorConfig', 'Torque and torque-rate limits of the motors.'),
                  'sensors': ('SensorConfig', 'Noise, quantisation and delay of the measurements.'),
-                 'payload': ('PayloadConfig', 'A tip mass added during the trial.')}}
+                 'estimator': ('EstimatorConfig',
+                               'The estimator between sensors and controller (none: the controller sees the '
+                               'measurements; otherwise position-only sensing, rates estimated from the '
+                               'angles).'),
+                 'payload': ('PayloadConfig', 'A tip mass added during the trial.'),
+                 'realization': ('RealizationConfig',
+                                 'Which realization this run is (a seeded perturbation of the initial states '
+                                 'far below any sensor; realization 0 is exact).')}}
 
 # Tagged enum -> kind -> (its doc, the payload: a type, a table of fields, or None).
 TAGGED: dict[str, dict[str, tuple[str, Any]]] = {'ArmConfig': {'elastic': ('The elastic-joint arm (Section 3).', 'ElasticArmParams'),
@@ -227,6 +288,19 @@ TAGGED: dict[str, dict[str, tuple[str, Any]]] = {'ArmConfig': {'elastic': ('The 
                       'rigid_neuroadaptive': ('Neuroadaptive control of the rigid arm (Section 2).',
                                               'NeuroadaptiveRigidConfig'),
                       'joint_pd': ('PD on the joint angles of the rigid arm.', 'JointPdConfig')},
+ 'EstimatorConfig': {'none': ('None: the controller sees the measurements as the sensors give them, rates '
+                              'included.',
+                              None),
+                     'kalman': ('Position-only sensing, a Kalman filter per angle on the '
+                                'constant-acceleration model.',
+                                'KalmanConfig'),
+                     'levant': ("Position-only sensing, Levant's robust exact differentiator per angle.",
+                                'LevantConfig'),
+                     'high_gain': ('Position-only sensing, a high-gain observer per angle.',
+                                   'HighGainConfig'),
+                     'model': ("Position-only sensing, an observer on the arm's model driven by the applied "
+                               'torque.',
+                               'ModelObserverConfig')},
  'RobustTerm': {'none': ('None: (8), (24), (39).', None),
                 'min_max': ('Min-max control `d_max z/‖z‖` (14).',
                             {'d_max': ('f64', 'Bound on the modelling error, N·m.')}),

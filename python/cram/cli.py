@@ -32,6 +32,12 @@ EXIT_USAGE = 2
 
 #: Trials whose time series are kept (first, tenth and last): the figures and tables use them.
 KEEP = (1, 10, -1)
+#: The schemes whose results are chaotic (a change in the last bit moves them by percent):
+#: `cram reproduce` runs them as several realizations.
+CHAOTIC_SCHEMES = ("D", "E", "F")
+#: Realizations of each chaotic scheme in `cram reproduce`: 3 is the fewest with a median,
+#: and keeps the default study (8 experiments) at 14 runs, under twice one run of each.
+REPRODUCE_REALIZATIONS = 3
 #: Preset names (`cram config NAME`) and the schemes' labels, both defined in the core.
 PRESETS: tuple[str, ...] = tuple(_cram.PRESETS)
 SCHEMES: tuple[str, ...] = tuple(_cram.SCHEMES)
@@ -159,6 +165,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="also run the baselines: model-based backstepping (a perfect model) and PD on the motor "
         "angles (default: on; --no-baselines to skip them)",
     )
+    p.add_argument(
+        "--realizations",
+        metavar="K",
+        type=_positive_int,
+        default=REPRODUCE_REALIZATIONS,
+        help="realizations of each chaotic scheme (D, E, F): K runs whose initial states differ by "
+        "1e-12, summarised as median and 10–90 %% band (the other experiments run once; default: "
+        f"{REPRODUCE_REALIZATIONS}, which keeps the study within about twice a single run's time)",
+    )
     _add_output_options(p)
 
     p = sub.add_parser(
@@ -176,6 +191,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_int,
         default=None,
         help="run N trials of every experiment instead of the `trials` of the file",
+    )
+    p.add_argument(
+        "--realizations",
+        metavar="K",
+        type=_positive_int,
+        default=None,
+        help="run K realizations of every experiment (initial states perturbed by 1e-12, results "
+        "as median and 10–90 %% band) instead of the `realizations` of the file",
     )
     _add_output_options(p)
 
@@ -248,6 +271,11 @@ def _write_outputs(
         attempt("summary.csv", lambda: report.write_summary_csv(results, out / "summary.csv", trials=KEEP))
         attempt("summary.md", lambda: report.write_summary_md(results, out / "summary.md", trials=KEEP))
         attempt("results.npz", lambda: report.write_results_npz(results, out / "results.npz"))
+        if any(r.realizations for r in results.values()):
+            attempt(
+                "summary_bands.csv",
+                lambda: report.write_band_csv(results, out / "summary_bands.csv", trials=KEEP),
+            )
         if plots and not failed:
             try:
                 import matplotlib  # noqa: F401
@@ -340,6 +368,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiment import paper_configs
 
     configs = paper_configs(args.schemes, baselines=args.baselines, trials=args.trials)
+    configs = [c.replace(realizations=args.realizations) if c.name in CHAOTIC_SCHEMES else c for c in configs]
     return _run(configs, args)
 
 
@@ -362,6 +391,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.trials is not None:
         try:
             configs = [c.replace(trials=args.trials) for c in configs]
+        except ConfigError as e:
+            raise CliError(f"{path}: {e}") from None
+    if args.realizations is not None:
+        try:
+            configs = [c.replace(realizations=args.realizations) for c in configs]
         except ConfigError as e:
             raise CliError(f"{path}: {e}") from None
     return _run(configs, args)

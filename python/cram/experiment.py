@@ -124,8 +124,20 @@ class ExperimentConfig:
     def trials(self) -> int:
         return int(self._data["trials"])
 
+    @property
+    def realizations(self) -> int:
+        """How many realizations :func:`run_experiments` runs (1: one run)."""
+        return int(self._data["realizations"])
+
+    def realization(self, k: int) -> ExperimentConfig:
+        """The single run that is realization ``k`` of this experiment: its initial states
+        perturbed with ``trial.realization.index = k`` (0: exact), the seed and size kept."""
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ValueError(f"`k` must be a non-negative integer, got {k!r}")
+        return self.replace(realizations=1, trial={"realization": {"index": k}})
+
     def learner(self) -> Learner:
-        """A fresh learner for this experiment."""
+        """A fresh learner for this experiment (one realization: ``trial.realization``)."""
         return Learner.from_config(self._data)
 
     def __getitem__(self, key: str) -> Any:
@@ -213,6 +225,12 @@ def run_experiments(
     trial runs in Rust with the GIL released). Ctrl-C stops every run after its current
     trial; the finished trials are returned, marked ``interrupted``.
 
+    An experiment with ``realizations = K > 1`` runs K times, realization k with
+    ``trial.realization.index = k`` (0 is the single run's bits), all in the same pool; its
+    result is realization 0's with every realization in `Results.realizations`, from which
+    `Results.median` and `Results.band` are taken. Logs are kept for
+    realization 0 only.
+
     Args:
         configs: The experiments (their names must be unique).
         jobs: Experiments run at once.
@@ -233,20 +251,27 @@ def run_experiments(
     if jobs < 1:
         raise ValueError(f"`jobs` must be >= 1, got {jobs}")
     stop = stop or threading.Event()
-    board = Progress({c.name: c.trials for c in configs}, enabled=progress)
+    # One job per realization, named apart on the progress line.
+    runs: dict[str, tuple[str, int, ExperimentConfig]] = {}
+    for c in configs:
+        k_total = c.realizations
+        for k in range(k_total):
+            label = c.name if k_total == 1 else f"{c.name} #{k}"
+            runs[label] = (c.name, k, c if k_total == 1 else c.realization(k).replace(name=label))
+    board = Progress({label: c.trials for label, (_, _, c) in runs.items()}, enabled=progress)
     keep = tuple(keep)
 
-    def one(config: ExperimentConfig) -> Results:
-        return config.learner().run(config.trials, progress=board, keep=keep, stop=stop)
+    def one(config: ExperimentConfig, k: int) -> Results:
+        return config.learner().run(config.trials, progress=board, keep=keep if k == 0 else (), stop=stop)
 
-    results: dict[str, Results] = {}
+    done: dict[str, Results] = {}
     pool = ThreadPoolExecutor(max_workers=jobs)
     try:
-        futures = {c.name: pool.submit(one, c) for c in configs}
-        for name, future in futures.items():
+        futures = {label: pool.submit(one, c, k) for label, (_, k, c) in runs.items()}
+        for label, future in futures.items():
             while True:
                 try:
-                    results[name] = future.result(timeout=0.1)
+                    done[label] = future.result(timeout=0.1)
                     break
                 except FutureTimeout:
                     continue
@@ -254,16 +279,29 @@ def run_experiments(
         stop.set()
         # Every running trial now stops within a fraction of a second; wait for them, and
         # keep every finished result however often Ctrl-C comes again meanwhile.
-        for name, future in futures.items():
-            while name not in results:
+        for label, future in futures.items():
+            while label not in done:
                 try:
-                    results[name] = future.result()
-                    results[name].interrupted = True
+                    done[label] = future.result()
+                    done[label].interrupted = True
                 except KeyboardInterrupt:
                     continue
     finally:
         pool.shutdown(wait=True)
         board.close()
+    results: dict[str, Results] = {}
+    for c in configs:
+        parts = [done[label] for label, (name, _, _) in runs.items() if name == c.name and label in done]
+        if len(parts) != c.realizations:
+            continue
+        if c.realizations > 1:
+            for r in parts:
+                r.name = c.name
+            first = parts[0]
+            first.config = c.to_dict()
+            first.realizations = parts
+            first.interrupted = any(r.interrupted for r in parts)
+        results[c.name] = parts[0]
     return {n: results[n] for n in names if n in results}
 
 

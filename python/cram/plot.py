@@ -284,18 +284,44 @@ def _draw_curves(ax: Any, results: dict[str, Results], names: Sequence[str], met
         r = results[name]
         if metric not in r.metrics:
             raise KeyError(f"unknown metric {metric!r}; expected one of {sorted(r.metrics)}")
-        y = np.asarray(r.metrics[metric], dtype=float) * scale
+        multi = bool(r.realizations)
+        if multi:
+            # The median over the realizations, and their 10-90 % band around it.
+            y = r.median(metric) * scale
+            low, high = (b * scale for b in r.band(metric))
+        else:
+            y = np.asarray(r.metrics[metric], dtype=float) * scale
         x = np.arange(1, len(y) + 1)
         shown = np.where(np.isfinite(y) & ((y > 0) if log else True), y, np.nan)
         label = _display(name, r)
+        if multi:
+            label += f" (median, 10–90 % band of {len(r.realizations)})"
         if len(y) and np.isfinite(y[-1]):
             label += f" — {y[-1]:.4g} {unit} at trial {len(y)}".rstrip()
-        ax.plot(x, shown, label=label, **_with_markers(styles[name], len(y)))
+        style = _with_markers(styles[name], len(y))
+        (line,) = ax.plot(x, shown, label=label, **style)
+        if multi:
+            ok = np.isfinite(low) & np.isfinite(high) & ((low > 0) if log else True)
+            ax.fill_between(
+                x,
+                np.where(ok, low, np.nan),
+                np.where(ok, high, np.nan),
+                color=line.get_color(),
+                alpha=0.2,
+                linewidth=0,
+            )
+            finite_max = max(finite_max, float(np.nanmax(np.where(ok, high, np.nan))) if ok.any() else 0.0)
         if np.any(np.isfinite(shown)):
             finite_max = max(finite_max, float(np.nanmax(shown)))
-        bad = np.array([s != "completed" for s in r.status[: len(y)]], dtype=bool)
-        if bad.any():
-            bad_points.append((x[bad], shown[bad]))
+        if multi:
+            first_bad = [t for t in r.divergence_trials() if t is not None and t <= len(y)]
+            if first_bad:
+                xb = np.array(first_bad)
+                bad_points.append((xb, np.full(len(xb), np.nan)))
+        else:
+            bad = np.array([s != "completed" for s in r.status[: len(y)]], dtype=bool)
+            if bad.any():
+                bad_points.append((x[bad], shown[bad]))
     if bad_points:
         top = finite_max * (2.0 if log else 1.1) if finite_max > 0 else 1.0
         xs = np.concatenate([p[0] for p in bad_points])

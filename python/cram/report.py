@@ -32,6 +32,8 @@ NAMES_KEY = "__names__"
 """Key of the experiment names, in order, in a results ``.npz``."""
 _CONFIG_KEY = "config_toml"
 _INTERRUPTED_KEY = "interrupted"
+#: ``"{name}/realization{k}/{metric}"``: the metrics of realization k ≥ 1.
+_REALIZATION_KEY = "realization"
 
 
 def _resolve(r: Results, k: int) -> int | None:
@@ -180,12 +182,12 @@ def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) 
         cells = [name.replace("|", "\\|"), str(r.trials)]
         for k in trials:
             a = _resolve(r, k)
-            cells.append(_fmt(r.metrics["rms_tip_error"][a - 1], 1e3) if a is not None else "—")
+            cells.append(_fmt(_value(r, "rms_tip_error", a), 1e3) if a is not None else "—")
         a = _resolve(r, final)
         if a is None:
             cells += ["—"] * 7
         else:
-            m = r.at(a)
+            m = {metric: _value(r, metric, a) for metric in METRICS}
             cells += [
                 _fmt(m["peak_tip_error"], 1e3),
                 _fmt(m["rms_tip_velocity_error"], 1e3),
@@ -197,6 +199,124 @@ def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) 
             ]
         cells.append(_status_text(r, a))
         lines.append("| " + " | ".join(cells) + " |")
+    multi = {n: r for n, r in results.items() if r.realizations}
+    if multi:
+        lines += ["", *band_markdown(multi, trials).splitlines()]
+    return "\n".join(lines) + "\n"
+
+
+def _value(r: Results, metric: str, trial: int) -> float:
+    """Trial ``trial``'s ``metric``: the single run's, or the median over the realizations."""
+    if r.realizations:
+        return float(r.median(metric)[trial - 1])
+    return float(r.metrics[metric][trial - 1])
+
+
+#: The metrics :func:`band_markdown` and :func:`band_rows` give median and band of.
+BAND_METRICS = (
+    "rms_tip_error",
+    "peak_tip_error",
+    "rms_torque_increment",
+    "peak_torque",
+    "saturated_fraction",
+    "residual_vibration",
+)
+
+
+def band_rows(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) -> list[dict[str, Any]]:
+    """For every experiment with realizations, trial of ``trials`` and metric of
+    :data:`cram.results.METRICS`: ``name``, ``trial``, ``metric``, ``realizations`` (K),
+    ``completed`` (how many completed the trial), ``median``, ``p10`` and ``p90`` over the
+    realizations that completed it."""
+    rows: list[dict[str, Any]] = []
+    for name, r in as_study(results).items():
+        if not r.realizations:
+            continue
+        runs = r.runs
+        n = max(x.trials for x in runs)
+        done = r.completed()
+        for k in trials:
+            a = n + 1 + int(k) if int(k) < 0 else int(k)
+            if not 1 <= a <= n:
+                continue
+            for metric in METRICS:
+                low, high = r.band(metric)
+                rows.append(
+                    {
+                        "name": name,
+                        "trial": a,
+                        "metric": metric,
+                        "realizations": len(runs),
+                        "completed": int(done[a - 1]),
+                        "median": float(r.median(metric)[a - 1]),
+                        "p10": float(low[a - 1]),
+                        "p90": float(high[a - 1]),
+                    }
+                )
+    return rows
+
+
+def write_band_csv(results: ResultsLike, path: str | Path, trials: Sequence[int] = (1, 10, -1)) -> Path:
+    """Write :func:`band_rows` as CSV (floats with ``repr``: exact)."""
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    columns = ("name", "trial", "metric", "realizations", "completed", "median", "p10", "p90")
+    writer.writerow(columns)
+    for row in band_rows(results, trials):
+        writer.writerow([_csv_value(row[c]) for c in columns])
+    return write_atomic(path, text.getvalue().encode("utf-8"))
+
+
+def band_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) -> str:
+    """A Markdown table of the experiments run as several realizations: per trial of
+    ``trials``, the median and the 10–90 % band of the main metrics, and the trials at which
+    realizations diverged."""
+    results = as_study(results)
+    scale = {"rms_tip_error": 1e3, "peak_tip_error": 1e3, "residual_vibration": 1e3}
+    units = {"rms_tip_error": "mm", "peak_tip_error": "mm", "residual_vibration": "mm/s"}
+    names = {
+        "rms_tip_error": "RMS error",
+        "peak_tip_error": "peak error",
+        "rms_torque_increment": "RMS torque increment [N·m]",
+        "peak_torque": "peak torque [N·m]",
+        "saturated_fraction": "saturated fraction",
+        "residual_vibration": "residual vibration",
+    }
+    cols = ["experiment", "K", "trial", "completed"] + [
+        f"{names[m]} [{units[m]}]" if m in units else names[m] for m in BAND_METRICS
+    ]
+    lines = [
+        "## Realizations",
+        "",
+        "Experiments run as K realizations (initial states perturbed far below any sensor): each cell "
+        "is the median over the realizations that completed the trial, with the 10–90 % band in "
+        "brackets. The table above gives these medians too.",
+        "",
+        "| " + " | ".join(cols) + " |",
+        "|" + "|".join(["---"] + ["---:"] * (len(cols) - 1)) + "|",
+    ]
+    diverged: list[str] = []
+    for name, r in results.items():
+        runs = r.runs
+        n = max(x.trials for x in runs)
+        done = r.completed()
+        for k in trials:
+            a = n + 1 + int(k) if int(k) < 0 else int(k)
+            if not 1 <= a <= n:
+                continue
+            cells = [name.replace("|", "\\|"), str(len(runs)), str(a), str(int(done[a - 1]))]
+            for m in BAND_METRICS:
+                low, high = r.band(m)
+                f = scale.get(m, 1.0)
+                med = r.median(m)[a - 1]
+                cells.append(f"{_fmt(med, f)} [{_fmt(low[a - 1], f)}, {_fmt(high[a - 1], f)}]")
+            lines.append("| " + " | ".join(cells) + " |")
+        trials_bad = r.divergence_trials()
+        if any(t is not None for t in trials_bad):
+            listed = ", ".join("—" if t is None else str(t) for t in trials_bad)
+            diverged.append(f"- {name}: first diverged trial per realization: {listed}")
+    if diverged:
+        lines += ["", *diverged]
     return "\n".join(lines) + "\n"
 
 
@@ -234,6 +354,10 @@ def write_results_npz(results: ResultsLike, path: str | Path) -> Path:
         arrays[f"{name}/status"] = np.array(r.status, dtype=str)
         arrays[f"{name}/{_CONFIG_KEY}"] = np.array(_config_toml(r.config))
         arrays[f"{name}/{_INTERRUPTED_KEY}"] = np.array(bool(r.interrupted))
+        for k, other in enumerate(r.realizations[1:], start=1):
+            prefix = f"{name}/{_REALIZATION_KEY}{k}/"
+            arrays.update({f"{prefix}{m}": v for m, v in other.metrics.items()})
+            arrays[f"{prefix}status"] = np.array(other.status, dtype=str)
     data = io.BytesIO()  # a file object: np.savez would append ".npz" to another suffix
     np.savez_compressed(data, **arrays)
     return write_atomic(path, data.getvalue())
@@ -265,6 +389,14 @@ def read_results_npz(path: str | Path) -> dict[str, Results]:
         interrupted = bool(own.pop(_INTERRUPTED_KEY, np.array(False)))
         r = from_arrays(name, own, _config_from_toml(config_text))
         r.interrupted = interrupted
+        others: dict[int, dict[str, np.ndarray]] = {}
+        for key, v in files.items():
+            rest = key[len(prefix) :] if key.startswith(prefix) else ""
+            head, _, field = rest.partition("/")
+            if head.startswith(_REALIZATION_KEY) and head[len(_REALIZATION_KEY) :].isdigit() and field:
+                others.setdefault(int(head[len(_REALIZATION_KEY) :]), {})[field] = v
+        if others:
+            r.realizations = [r] + [from_arrays(name, others[k], r.config) for k in sorted(others)]
         out[name] = r
     return out
 
@@ -279,4 +411,8 @@ __all__ = [
     "write_summary_md",
     "write_results_npz",
     "read_results_npz",
+    "band_rows",
+    "band_markdown",
+    "write_band_csv",
+    "BAND_METRICS",
 ]

@@ -155,6 +155,10 @@ class Results:
     logs: dict[int, TrialLog] = field(default_factory=dict)
     interrupted: bool = False
     stopped_early: str | None = None
+    #: With ``realizations = K > 1``: the results of every realization, 0 … K − 1 (this one,
+    #: realization 0, first); empty for a single run. Realization k repeats the experiment
+    #: with its initial states perturbed far below any sensor (``trial.realization``).
+    realizations: list[Results] = field(default_factory=list)
 
     def __repr__(self) -> str:
         last = f", last rms_tip_error={self.rms_tip_error[-1]:.4g} m" if self.trials else ""
@@ -162,6 +166,7 @@ class Results:
         flags = f", {bad} not completed" if bad else ""
         flags += ", interrupted" if self.interrupted else ""
         flags += f", stopped early ({self.stopped_early})" if self.stopped_early else ""
+        flags += f", {len(self.realizations)} realizations" if self.realizations else ""
         trials = f"{self.trials} trial" + ("" if self.trials == 1 else "s")
         return f"Results({self.name!r}, {trials}{last}, logs of {sorted(self.logs)}{flags})"
 
@@ -271,6 +276,49 @@ class Results:
         """Whether any trial diverged or failed."""
         return any(s != "completed" for s in self.status)
 
+    # -- realizations ----------------------------------------------------------------------
+    @property
+    def runs(self) -> list[Results]:
+        """Every realization's results: :attr:`realizations`, or ``[self]`` for a single run."""
+        return self.realizations or [self]
+
+    def per_realization(self, metric: str) -> np.ndarray:
+        """``metric`` of every realization and trial, shape ``(K, trials)``: NaN where a
+        realization did not complete that trial (it diverged there or earlier)."""
+        if metric not in METRICS:
+            raise KeyError(f"unknown metric {metric!r}; expected one of {list(METRICS)}")
+        runs = self.runs
+        n = max(r.trials for r in runs)
+        out = np.full((len(runs), n), np.nan)
+        for i, r in enumerate(runs):
+            done = np.array([s == "completed" for s in r.status], dtype=bool)
+            out[i, : r.trials] = np.where(done, np.asarray(r.metrics[metric], dtype=float), np.nan)
+        return out
+
+    def median(self, metric: str) -> np.ndarray:
+        """The median of ``metric`` over the realizations that completed each trial."""
+        values = self.per_realization(metric)
+        with np.errstate(all="ignore"):
+            return _nan_quantile(values, 50.0)
+
+    def band(self, metric: str, low: float = 10.0, high: float = 90.0) -> tuple[np.ndarray, np.ndarray]:
+        """The ``low``–``high`` percent band of ``metric`` (linear interpolation between
+        realizations) over the realizations that completed each trial."""
+        values = self.per_realization(metric)
+        return _nan_quantile(values, low), _nan_quantile(values, high)
+
+    def completed(self) -> np.ndarray:
+        """How many realizations completed each trial."""
+        return np.sum(np.isfinite(self.per_realization("steps")), axis=0)
+
+    def divergence_trials(self) -> list[int | None]:
+        """Per realization, the first trial that diverged or failed (1-based), None if none."""
+        out: list[int | None] = []
+        for r in self.runs:
+            bad = [i + 1 for i, s in enumerate(r.status) if s in ("diverged", "failed")]
+            out.append(bad[0] if bad else None)
+        return out
+
     def trial(self, k: int) -> TrialLog:
         """The log of a kept trial.
 
@@ -346,6 +394,15 @@ class Results:
         data = io.BytesIO()
         np.savez_compressed(data, **self.to_arrays())  # type: ignore[arg-type]
         write_atomic(path, data.getvalue())
+
+
+def _nan_quantile(values: np.ndarray, q: float) -> np.ndarray:
+    """The ``q`` percentile over axis 0, ignoring NaN; NaN where a column has no value."""
+    out = np.full(values.shape[1], np.nan)
+    has = np.any(np.isfinite(values), axis=0)
+    if has.any():
+        out[has] = np.nanpercentile(values[:, has], q, axis=0)
+    return out
 
 
 def from_arrays(name: str, arrays: dict[str, np.ndarray], config: dict[str, Any] | None = None) -> Results:

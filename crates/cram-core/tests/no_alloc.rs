@@ -6,7 +6,7 @@ use std::cell::Cell;
 
 use cram_core::controller::Scheme;
 use cram_core::experiment::{AnyLearner, ControllerConfig, ExperimentConfig};
-use cram_core::trial::run_trial;
+use cram_core::trial::{run_trial, EstimatorConfig};
 
 struct Counting;
 
@@ -58,12 +58,29 @@ fn on_real_hardware() -> ExperimentConfig {
     config
 }
 
+/// Scheme F from encoders alone, with estimator `estimator`, as realization 3 (perturbed
+/// initial states).
+fn on_encoders(estimator: EstimatorConfig) -> ExperimentConfig {
+    let mut config = on_real_hardware();
+    config.name = format!("encoders, {estimator:?}");
+    config.trial.sensors.noise.phi = 1e-5;
+    config.trial.sensors.quantization.theta = 5e-5;
+    config.trial.sensors.delay = 1;
+    config.trial.estimator = estimator;
+    config.trial.realization.index = 3;
+    config
+}
+
 #[test]
 fn a_whole_trial_allocates_nothing() {
     let configs = [
         ExperimentConfig::scheme(Scheme::A),
         ExperimentConfig::scheme(Scheme::E),
         on_real_hardware(),
+        on_encoders(EstimatorConfig::Kalman(Default::default())),
+        on_encoders(EstimatorConfig::Levant(Default::default())),
+        on_encoders(EstimatorConfig::HighGain(Default::default())),
+        on_encoders(EstimatorConfig::Model(Default::default())),
         ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default())),
         ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(Default::default())),
     ];

@@ -287,6 +287,9 @@ fn scheme_f_is_e_plus_five_independent_flags() {
     assert!(mf.optimal_factor && mf.online_learning && mf.robust_term && mf.alpha_leakage);
     assert!(mf.gain_limited_robust && mf.robust_free_torque_error && mf.filtered_differences);
     assert!(mf.filtered_robust_gain && mf.smooth_factor);
+    // And the two anti-windup flags, which act only under a torque limit.
+    assert!(mf.applied_torque_error && mf.limited_robust_torque);
+    assert!(!(me.applied_torque_error || me.limited_robust_torque));
     assert!(!(me.gain_limited_robust || me.robust_free_torque_error || me.filtered_differences));
     assert!(!(me.filtered_robust_gain || me.smooth_factor));
     assert!(!Scheme::F.is_paper() && Scheme::PAPER.iter().all(|s| s.is_paper()));

@@ -226,6 +226,18 @@ struct Previous<const N: usize> {
     x3_star_dot: SVector<f64, N>,
     /// The robust gains used in the previous period (low-passed with `filtered_robust_gain`).
     r_norm: [f64; 3],
+    /// The torque the actuator applied in the previous period (`torque` unless the loop
+    /// reported otherwise).
+    #[serde(default = "SVector::zeros")]
+    applied: SVector<f64, N>,
+    /// The actuator's torque limit per joint as last reported (`f64::MAX` where none).
+    #[serde(default = "unlimited")]
+    torque_limit: SVector<f64, N>,
+}
+
+/// No torque limit (as a finite number, so the state stays encodable).
+fn unlimited<const N: usize>() -> SVector<f64, N> {
+    SVector::repeat(f64::MAX)
 }
 
 impl<const N: usize> Previous<N> {
@@ -239,6 +251,8 @@ impl<const N: usize> Previous<N> {
             acceleration: SVector::zeros(),
             x3_star_dot: SVector::zeros(),
             r_norm: [0.0; 3],
+            applied: SVector::zeros(),
+            torque_limit: unlimited(),
         }
     }
 }
@@ -490,12 +504,22 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
                 state,
                 2,
             )?;
-            let applied = if m.robust_free_torque_error { prev.torque - prev.torque_robust } else { prev.torque };
+            let torque = if m.applied_torque_error { prev.applied } else { prev.torque };
+            let applied = if m.robust_free_torque_error { torque - prev.torque_robust } else { torque };
             r[2] = -applied - y3_actual;
             rho[2] = gain(2, &r[2]);
         }
         // Torque u (87).
-        let torque_robust = robust(rho[2], &z3, 2);
+        let mut torque_robust = robust(rho[2], &z3, 2);
+        if m.limited_robust_torque {
+            let nominal = -y3 * factor(&z3, &y3, c.gamma[2]) - z2 - c.g3.component_mul(&z3);
+            // u = nominal − robust within ±L where the nominal part leaves room, never pushing
+            // further out where it does not (max/min rather than clamp: no panic on NaN).
+            let limit = &prev.torque_limit;
+            torque_robust = SVector::from_fn(|i, _| {
+                torque_robust[i].max(-(limit[i] - nominal[i]).max(0.0)).min((limit[i] + nominal[i]).max(0.0))
+            });
+        }
         let u = -y3 * factor(&z3, &y3, c.gamma[2]) - torque_robust - z2 - c.g3.component_mul(&z3);
 
         // Weight update (88), forward Euler over the period, on the active cells only.
@@ -531,10 +555,17 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
             acceleration,
             x3_star_dot,
             r_norm: rho,
+            applied: u,
+            torque_limit: prev.torque_limit,
         };
         self.signals =
             Signals { z_norm: [z1.norm(), z2.norm(), z3.norm()], r_norm: [r[0].norm(), r[1].norm(), r[2].norm()] };
         Ok(u)
+    }
+
+    fn actuated(&mut self, applied: &SVector<f64, N>, torque_limit: &SVector<f64, N>) {
+        self.previous.applied = *applied;
+        self.previous.torque_limit = torque_limit.map(|l| l.min(f64::MAX));
     }
 
     fn signals(&self) -> Signals {

@@ -98,6 +98,12 @@ pub trait Controller<const N: usize> {
         h: f64,
     ) -> Result<SVector<f64, N>, ControllerError>;
 
+    /// What the actuator made of the last command: the torque it applied (within its torque
+    /// and rate limits) and its torque limit per joint (`f64::INFINITY` where none). The trial
+    /// loop reports it after every period, so a controller can learn from the torque that
+    /// reached the plant and keep its commands inside the limit; the default ignores it.
+    fn actuated(&mut self, _applied: &SVector<f64, N>, _torque_limit: &SVector<f64, N>) {}
+
     /// Norms of the internal errors at the last call.
     fn signals(&self) -> Signals {
         Signals::default()

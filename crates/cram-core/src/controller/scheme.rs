@@ -31,6 +31,16 @@ pub struct Modifications {
     /// (`−factor_width < cos ≤ 0`) instead of over `z_iᵀΓ_iŵ_i` with a tiny γ_i, so it turns the
     /// network term on and off gradually, whatever the scale of `z_i`.
     pub smooth_factor: bool,
+    /// Ours, anti-windup: `r3` compares the network with the torque the actuator applied (as
+    /// the trial loop reports it) rather than the one commanded, so a saturated command does
+    /// not teach Γ3 a torque the plant never received.
+    #[serde(default)]
+    pub applied_torque_error: bool,
+    /// Ours: the torque's robust term only uses the headroom the rest of the torque leaves
+    /// under the actuator's torque limit L: with `u = u_n − robust`, `−(L − u_n)⁺ ≤ robust ≤ (L + u_n)⁺` per joint, so it
+    /// never drives the command into saturation (no effect without a limit).
+    #[serde(default)]
+    pub limited_robust_torque: bool,
 }
 
 /// The labelled schemes of Table II.
@@ -48,7 +58,8 @@ pub enum Scheme {
     E,
     /// Ours, not the paper's: E with the smooth-torque modifications (gain-limited robust
     /// terms, a robust-free torque error, filtered differences and robust gains, a smooth
-    /// optimal factor), which keep E's tracking without its chatter.
+    /// optimal factor), which keep E's tracking without its chatter, and anti-windup under a
+    /// torque limit (the applied torque in `r3`, the robust term inside the limit's headroom).
     F,
 }
 
@@ -77,6 +88,8 @@ impl Scheme {
             filtered_differences: rank >= Scheme::F as u8,
             filtered_robust_gain: rank >= Scheme::F as u8,
             smooth_factor: rank >= Scheme::F as u8,
+            applied_torque_error: rank >= Scheme::F as u8,
+            limited_robust_torque: rank >= Scheme::F as u8,
         }
     }
 

@@ -3,7 +3,7 @@
 
 use super::config::{ArmConfig, ControllerConfig, ExperimentConfig};
 use super::dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
-use super::{ExperimentError, MAX_TRIAL_STEPS};
+use super::{ExperimentError, MAX_REALIZATIONS, MAX_TRIAL_STEPS};
 use crate::budget::{self, BudgetError};
 use crate::controller::{JointPd, ModelBasedElastic, MotorPd, NeuroadaptiveElastic, NeuroadaptiveRigid};
 use crate::network::CramConfig;
@@ -47,6 +47,9 @@ impl ExperimentConfig {
             )));
         }
         self.trial.validate(2)?;
+        if !(1..=MAX_REALIZATIONS).contains(&self.realizations) {
+            return Err(ExperimentError::Realizations(self.realizations));
+        }
         let trajectory = self.trajectory.build()?;
         if self.trial.payload.mass > 0.0
             && self.trial.payload.at == PayloadTime::Stop

@@ -105,6 +105,10 @@ pub struct ExperimentConfig {
     pub name: String,
     /// Number of learning trials.
     pub trials: usize,
+    /// Independent realizations to run, 1 to 1000: realization k repeats the experiment with
+    /// `trial.realization.index = k`, a perturbation of the initial states far below any
+    /// sensor, so the results of a chaotic scheme come as a median and a band (1: one run).
+    pub realizations: usize,
     /// The plant.
     pub arm: ArmConfig,
     /// The desired trajectory of every trial.

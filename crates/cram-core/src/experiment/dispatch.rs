@@ -49,6 +49,10 @@ macro_rules! dispatch_controller {
             ) -> Result<SVector<f64, 2>, ControllerError> {
                 match self { $(Self::$variant(c) => c.control(t, x, desired, trajectory, h),)+ }
             }
+            #[inline]
+            fn actuated(&mut self, applied: &SVector<f64, 2>, torque_limit: &SVector<f64, 2>) {
+                match self { $(Self::$variant(c) => c.actuated(applied, torque_limit),)+ }
+            }
             fn signals(&self) -> Signals {
                 match self { $(Self::$variant(c) => c.signals(),)+ }
             }

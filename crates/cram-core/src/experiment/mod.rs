@@ -70,6 +70,9 @@ pub enum ExperimentError {
     /// The controller does not drive this kind of arm.
     #[error("controller `{controller}` drives the {needs} arm, but the arm is {arm}")]
     Mismatch { controller: &'static str, needs: &'static str, arm: &'static str },
+    /// The number of realizations is out of range.
+    #[error("realizations = {0}: expected 1 to {MAX_REALIZATIONS}")]
+    Realizations(usize),
     /// A checkpoint could not be read or written.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] ContainerError),
@@ -77,3 +80,6 @@ pub enum ExperimentError {
 
 /// Most control periods in one trial (10⁷: 2.8 h at 1 ms; a full log is then ~3 GB).
 pub const MAX_TRIAL_STEPS: usize = 10_000_000;
+
+/// Most realizations of one experiment.
+pub const MAX_REALIZATIONS: usize = 1000;

@@ -11,6 +11,7 @@ impl ExperimentConfig {
         Self {
             name: scheme.label().to_string(),
             trials: 100,
+            realizations: 1,
             arm: ArmConfig::default(),
             trajectory: TrajectoryConfig::default(),
             controller: ControllerConfig::Neuroadaptive(NeuroadaptiveElasticConfig::paper(scheme)),

@@ -115,6 +115,54 @@ impl SensorConfig {
     }
 }
 
+/// Which realization of a chaotic experiment a run is. Realizations differ only by a seeded
+/// perturbation of every trial's initial state, far below any sensor's resolution, so their
+/// spread measures how much a result depends on the last bits (of the initial state, of an
+/// evaluation order, of a round-off) rather than on the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealizationConfig {
+    /// Which realization: 0 starts every trial from the exact initial state (a single run's
+    /// bits); k ≥ 1 adds a perturbation drawn from its own stream of `seed`.
+    pub index: u64,
+    /// Seed of the perturbations: trial `j` of realization `k` draws from a stream of
+    /// `(seed, k, j)`, so a realization is reproducible and independent of the others.
+    pub seed: u64,
+    /// Standard deviation of the perturbation added to every component of the initial state
+    /// (rad, rad/s; at most 1e-6), far below any encoder's resolution.
+    pub size: f64,
+}
+
+impl Default for RealizationConfig {
+    fn default() -> Self {
+        Self { index: 0, seed: 0, size: 1e-12 }
+    }
+}
+
+impl RealizationConfig {
+    /// Reject a negative, non-finite or larger-than-1e-6 size.
+    pub fn validate(&self) -> Result<(), ValueError> {
+        validate::within("realization.size", self.size, 0.0, 1e-6).map(|_| ())
+    }
+
+    /// Whether trials start from the exact initial state.
+    pub fn is_exact(&self) -> bool {
+        self.index == 0 || self.size == 0.0
+    }
+
+    /// The normal deviates of the perturbation of trial `trial` (0-based).
+    pub(crate) fn stream(&self, trial: usize) -> Gaussian {
+        let mut mix = SplitMix64(
+            self.seed
+                ^ self.index.wrapping_mul(0x9E6C_63D0_676A_9A99)
+                ^ (trial as u64).wrapping_mul(0xD1B5_4A32_D192_ED03),
+        );
+        // Two rounds, so nearby (index, trial) pairs start far apart.
+        mix.next_u64();
+        Gaussian { rng: SplitMix64(mix.next_u64()), spare: None }
+    }
+}
+
 impl PayloadConfig {
     /// Reject a negative or non-finite mass or time.
     pub fn validate(&self) -> Result<(), ValueError> {
@@ -157,6 +205,12 @@ pub(crate) struct Actuator<const N: usize> {
 impl<const N: usize> Actuator<N> {
     pub fn new(config: &ActuatorConfig, h: f64) -> Self {
         Self { torque: limits(&config.torque_limit), step: limits::<N>(&config.rate_limit) * h }
+    }
+
+    /// The torque limit per joint, N·m (`f64::INFINITY` where none).
+    #[inline]
+    pub fn torque_limit(&self) -> &SVector<f64, N> {
+        &self.torque
     }
 
     /// The torque the motors apply for the command `u`, given what they applied last period;
@@ -206,13 +260,33 @@ impl SplitMix64 {
     }
 }
 
+/// Standard normal deviates from a [`SplitMix64`] stream (Box–Muller).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Gaussian {
+    rng: SplitMix64,
+    /// The second normal deviate of the last Box–Muller pair.
+    spare: Option<f64>,
+}
+
+impl Gaussian {
+    /// A standard normal deviate.
+    #[inline]
+    pub fn next(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let radius = (-2.0 * self.rng.next_open().ln()).sqrt();
+        let angle = std::f64::consts::TAU * self.rng.next_open();
+        self.spare = Some(radius * angle.sin());
+        radius * angle.cos()
+    }
+}
+
 /// The sensors of one trial: noise generator, quantisation and delay line.
 #[derive(Debug, Clone)]
 pub(crate) struct Sensors {
     config: SensorConfig,
-    rng: SplitMix64,
-    /// The second normal deviate of the last Box–Muller pair.
-    spare: Option<f64>,
+    normal: Gaussian,
 }
 
 impl Sensors {
@@ -221,19 +295,13 @@ impl Sensors {
         // Each trial's stream starts from the seed mixed with the trial number.
         let mut mix = SplitMix64(config.seed ^ (trial as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
         let rng = SplitMix64(mix.next_u64());
-        Self { config: *config, rng, spare: None }
+        Self { config: *config, normal: Gaussian { rng, spare: None } }
     }
 
-    /// A standard normal deviate (Box–Muller).
+    /// A standard normal deviate.
     #[inline]
     fn normal(&mut self) -> f64 {
-        if let Some(z) = self.spare.take() {
-            return z;
-        }
-        let radius = (-2.0 * self.rng.next_open().ln()).sqrt();
-        let angle = std::f64::consts::TAU * self.rng.next_open();
-        self.spare = Some(radius * angle.sin());
-        radius * angle.cos()
+        self.normal.next()
     }
 
     /// One measured value of `signal`: value plus noise, then quantised. Signals without noise
@@ -314,6 +382,32 @@ mod tests {
         assert_eq!(sensors.measure(Signal::Phi, 0.123456), 0.123456, "no noise, no step: untouched");
         let other = Sensors::new(&config, 1).measure(Signal::ThetaDot, 1.0);
         assert_ne!(other, samples[0], "each trial has its own stream");
+    }
+
+    /// The perturbation streams of different realizations and trials are uncorrelated: a
+    /// stream that ignored the index or the trial (realizations not independent) fails here.
+    #[test]
+    fn realization_streams_are_independent_and_reproducible() {
+        let draw = |index: u64, trial: usize| -> Vec<f64> {
+            let mut g = RealizationConfig { index, seed: 7, size: 1e-12 }.stream(trial);
+            (0..4000).map(|_| g.next()).collect()
+        };
+        let corr = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / a.len() as f64;
+        let base = draw(1, 0);
+        assert_eq!(base, draw(1, 0), "the same realization and trial, the same deviates");
+        assert!((corr(&base, &base) - 1.0).abs() < 0.06, "unit variance");
+        for other in [draw(2, 0), draw(3, 0), draw(1, 1), draw(2, 1)] {
+            // 4000 samples: |corr| of independent streams is ~0.016 (3σ = 0.047).
+            assert!(corr(&base, &other).abs() < 0.06, "{}", corr(&base, &other));
+        }
+        let other_seed: Vec<f64> = {
+            let mut g = RealizationConfig { index: 1, seed: 8, size: 1e-12 }.stream(0);
+            (0..4000).map(|_| g.next()).collect()
+        };
+        assert!(corr(&base, &other_seed).abs() < 0.06);
+        assert!(RealizationConfig::default().is_exact());
+        assert!(!RealizationConfig { index: 1, ..Default::default() }.is_exact());
+        assert!(RealizationConfig { size: 1e-3, ..Default::default() }.validate().is_err());
     }
 
     #[test]

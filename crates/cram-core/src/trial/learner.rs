@@ -3,6 +3,7 @@
 use nalgebra::{SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
+use super::estimator::{Estimator, ModelObserver};
 use super::hardware::{DelayLine, Sensors};
 use super::log::Row;
 use super::period::{DesiredSample, TrialMonitor};
@@ -89,8 +90,17 @@ where
     let steps = trial_steps(trajectory, h);
     let chain = arm.chain();
     let mut x = arm.at_rest(trajectory.sample(0.0).theta);
+    let realization = &config.realization;
+    if !realization.is_exact() {
+        // Every component of the initial state moved by a deviate of `size`: the realization's
+        // own perturbation of this trial.
+        let mut normal = realization.stream(trial);
+        x = A::measured(&x, |_, value| value + realization.size * normal.next());
+    }
     let mut monitor = TrialMonitor::new(config, trajectory);
     let ideal_sensors = config.sensors.is_ideal();
+    let mut estimator = Estimator::<N>::new(&config.estimator, &config.sensors, h);
+    let mut observer = ModelObserver::new(&config.estimator, &config.sensors, h, x);
     let mut sensors = Sensors::new(&config.sensors, trial);
     let mut delay_line = DelayLine::new(x, config.sensors.delay);
     // The arm with its payload, and from when (never without one).
@@ -122,6 +132,11 @@ where
         } else {
             delay_line.push(A::measured(&x, |signal, value| sensors.measure(signal, value)))
         };
+        let measured = match (estimator.as_mut(), observer.as_mut()) {
+            (Some(estimator), _) => estimator.estimate::<A>(&measured),
+            (_, Some(observer)) => observer.estimate::<N, A>(&measured),
+            _ => measured,
+        };
         // The control period every loop shares (an external plant's too): torque, actuator
         // limits, checks, metrics.
         let Ok(period) = monitor.step_measured(arm, controller, trajectory, t, &x, &measured, &desired) else {
@@ -145,8 +160,12 @@ where
                 tip_velocity: &period.tip_velocity,
                 tip_velocity_d: &desired.tip_velocity,
                 torque: &period.torque,
+                torque_command: &period.command,
                 signals: &period.signals,
             });
+        }
+        if let Some(observer) = observer.as_mut() {
+            observer.advance::<N, A>(arm, &period.torque, h);
         }
         match &loaded {
             Some(loaded) if t >= payload_time => loaded.advance(&mut x, &period.torque, h, config.substeps),

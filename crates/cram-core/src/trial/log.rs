@@ -37,8 +37,11 @@ pub struct TrialLog {
     pub tip_velocity: Vec<f64>,
     /// Desired tip velocity (len × 2), m/s.
     pub tip_velocity_d: Vec<f64>,
-    /// Torque u (len × joints), N·m.
+    /// Torque u applied by the actuator (len × joints), N·m.
     pub torque: Vec<f64>,
+    /// Torque the controller commanded (len × joints), N·m: `torque` unless a limit acted.
+    #[serde(default)]
+    pub torque_command: Vec<f64>,
     /// ‖z1‖, ‖z2‖, ‖z3‖ (len × 3).
     pub z_norm: Vec<f64>,
     /// ‖r1‖, ‖r2‖, ‖r3‖ (len × 3).
@@ -59,6 +62,7 @@ pub(crate) struct Row<'a, const N: usize> {
     pub tip_velocity: &'a Vector2<f64>,
     pub tip_velocity_d: &'a Vector2<f64>,
     pub torque: &'a SVector<f64, N>,
+    pub torque_command: &'a SVector<f64, N>,
     pub signals: &'a Signals,
 }
 
@@ -66,7 +70,7 @@ impl TrialLog {
     /// Bytes [`with_capacity`](Self::with_capacity) allocates for `rows` rows of `joints`
     /// joints (for the memory budget).
     pub fn bytes(joints: usize, rows: usize) -> u128 {
-        crate::budget::bytes(&[(rows, 8 * (1 + 8 * joints + 4 * 2 + 2 * 3))])
+        crate::budget::bytes(&[(rows, 8 * (1 + 9 * joints + 4 * 2 + 2 * 3))])
     }
 
     /// A log with room for `rows` rows of a `joints`-joint arm, all allocated now.
@@ -89,6 +93,7 @@ impl TrialLog {
             tip_velocity: pair(),
             tip_velocity_d: pair(),
             torque: per_joint(),
+            torque_command: per_joint(),
             z_norm: vec![0.0; rows * 3],
             r_norm: vec![0.0; rows * 3],
         }
@@ -121,6 +126,7 @@ impl TrialLog {
         put(&mut self.tip_velocity, row.tip_velocity.as_slice());
         put(&mut self.tip_velocity_d, row.tip_velocity_d.as_slice());
         put(&mut self.torque, row.torque.as_slice());
+        put(&mut self.torque_command, row.torque_command.as_slice());
         put(&mut self.z_norm, &row.signals.z_norm);
         put(&mut self.r_norm, &row.signals.r_norm);
         self.len += 1;
@@ -128,7 +134,7 @@ impl TrialLog {
 
     /// The names of the time series, in the order [`into_columns`](Self::into_columns) gives
     /// them: the one list the binding and Python read.
-    pub const COLUMNS: [&'static str; 15] = [
+    pub const COLUMNS: [&'static str; 16] = [
         "t",
         "theta",
         "theta_dot",
@@ -142,13 +148,14 @@ impl TrialLog {
         "tip_velocity",
         "tip_velocity_d",
         "torque",
+        "torque_command",
         "z_norm",
         "r_norm",
     ];
 
     /// Every time series with its name and width (values a row), in [`COLUMNS`](Self::COLUMNS)
     /// order; `t` has width 1.
-    pub fn into_columns(self) -> [(&'static str, Vec<f64>, usize); 15] {
+    pub fn into_columns(self) -> [(&'static str, Vec<f64>, usize); 16] {
         let n = self.joints;
         let c = Self::COLUMNS;
         [
@@ -165,8 +172,9 @@ impl TrialLog {
             (c[10], self.tip_velocity, 2),
             (c[11], self.tip_velocity_d, 2),
             (c[12], self.torque, n),
-            (c[13], self.z_norm, 3),
-            (c[14], self.r_norm, 3),
+            (c[13], self.torque_command, n),
+            (c[14], self.z_norm, 3),
+            (c[15], self.r_norm, 3),
         ]
     }
 
@@ -183,6 +191,7 @@ impl TrialLog {
             &mut self.theta_dot_d,
             &mut self.theta_ddot_d,
             &mut self.torque,
+            &mut self.torque_command,
         ] {
             v.truncate(k * n);
         }

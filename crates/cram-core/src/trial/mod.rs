@@ -5,6 +5,7 @@
 //! ([`TaskController`]).
 
 mod arm;
+mod estimator;
 mod hardware;
 mod learner;
 mod log;
@@ -13,8 +14,9 @@ mod period;
 mod task_controller;
 
 pub use arm::Arm;
+pub use estimator::{EstimatorConfig, HighGainConfig, KalmanConfig, LevantConfig, ModelObserverConfig};
 pub use hardware::{
-    ActuatorConfig, PayloadConfig, PayloadTime, Quantization, SensorConfig, Signal, SignalNoise, MAX_DELAY,
+    ActuatorConfig, PayloadConfig, PayloadTime, Quantization, RealizationConfig, SensorConfig, Signal, SignalNoise, MAX_DELAY,
 };
 pub(crate) use learner::MAX_TABLE_STEPS;
 pub use learner::{run_trial, run_trial_interruptible, trial_steps, Learner, POLL_STEPS};
@@ -64,8 +66,14 @@ pub struct TrialConfig {
     pub actuator: ActuatorConfig,
     /// Noise, quantisation and delay of the measurements.
     pub sensors: SensorConfig,
+    /// The estimator between sensors and controller (none: the controller sees the
+    /// measurements; otherwise position-only sensing, rates estimated from the angles).
+    pub estimator: EstimatorConfig,
     /// A tip mass added during the trial.
     pub payload: PayloadConfig,
+    /// Which realization this run is (a seeded perturbation of the initial states far below
+    /// any sensor; realization 0 is exact).
+    pub realization: RealizationConfig,
 }
 
 impl Default for TrialConfig {
@@ -76,7 +84,9 @@ impl Default for TrialConfig {
             bounds: Bounds::default(),
             actuator: ActuatorConfig::default(),
             sensors: SensorConfig::default(),
+            estimator: EstimatorConfig::default(),
             payload: PayloadConfig::default(),
+            realization: RealizationConfig::default(),
         }
     }
 }
@@ -91,7 +101,9 @@ impl TrialConfig {
         validate::positive("bounds.max_torque", self.bounds.max_torque)?;
         self.actuator.validate(joints)?;
         self.sensors.validate()?;
+        self.estimator.validate(self.period)?;
         self.payload.validate()?;
+        self.realization.validate()?;
         Ok(())
     }
 }

@@ -46,6 +46,8 @@ pub struct Period<const N: usize> {
     /// The torque to hold over the period, N·m: the controller's command within the
     /// actuator's torque and rate limits.
     pub torque: SVector<f64, N>,
+    /// The torque the controller commanded, N·m (equal to `torque` unless a limit acted).
+    pub command: SVector<f64, N>,
     /// Whether a limit of the actuator changed the command.
     pub limited: bool,
     /// Link angles θ measured.
@@ -222,12 +224,13 @@ impl<const N: usize> TrialMonitor<N> {
             }
         };
         let (u, limited) = self.actuator.apply(&command, &self.u_prev);
+        controller.actuated(&u, self.actuator.torque_limit());
         let motors = A::motors(x);
         let chain = arm.chain();
         let tip = chain.tip(&theta);
         let tip_velocity = chain.jacobian(&theta) * theta_dot;
         let signals = controller.signals();
-        let out = Period { torque: u, limited, theta, theta_dot, motors, tip, tip_velocity, signals };
+        let out = Period { torque: u, command, limited, theta, theta_dot, motors, tip, tip_velocity, signals };
         if !self.is_running() {
             return Ok(out);
         }
