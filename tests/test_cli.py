@@ -352,6 +352,7 @@ def test_without_matplotlib_tables_are_still_written(tmp_path, capsys, monkeypat
         "results.npz",
         "summary.csv",
         "summary.md",
+        "summary_bands.csv",  # E runs as 3 realizations
     ]
 
 

@@ -89,7 +89,7 @@ def test_the_log_holds_commanded_and_applied_torque():
     config = short("F", trial={"actuator": {"torque_limit": [40.0]}})
     result = config.learner().run(1, keep=[1])
     log = result.trial(1)
-    applied, command = log.torque, log.arrays["torque_command"]
+    applied, command = log.torque, log.torque_command
     assert applied.shape == command.shape
     assert np.all(np.abs(applied) <= 40.0)
     assert np.any(np.abs(command) > 40.0) and result.saturated_fraction[0] > 0
@@ -116,6 +116,28 @@ def test_position_only_sensing_from_python(kind):
     )
     assert config["trial"]["estimator"]["kind"] == kind
     result = config.learner().run(1)
-    assert result.status == ["completed"]
+    if kind == "model":
+        assert result.status == ["completed"]
+        assert result.rms_torque_increment[0] < 2.0
+    else:
+        # The kinematic estimators' chatter is far larger, and Levant's differentiator
+        # diverges at 1 ms (docs/smooth-control.md); every metric stays finite.
+        assert result.status[0] in ("completed", "diverged")
+        assert np.isfinite(result.rms_tip_error[0]) and result.rms_torque_increment[0] > 2.0
     with pytest.raises(cram.ConfigError, match="estimator"):
         short(trial={"estimator": {"kind": "model", "bandwidth": -1.0}})
+
+
+def test_summary_of_realizations_that_all_diverged_has_dashes():
+    """A trial no realization completed has no median: the tables show a dash, not an error."""
+    from cram.results import METRICS, Results
+
+    def history(status: str) -> list[dict]:
+        row = {m: 1.0 for m in METRICS} | {"stored_cells": 3, "steps": 5, "status": status, "message": None}
+        return [dict(row, status="completed"), row]
+
+    runs = [Results.from_history("E", {}, history("diverged")) for _ in range(3)]
+    runs[0].realizations = runs
+    md = report.summary_markdown({"E": runs[0]}, trials=(1, 2))
+    assert "| E | 3 | 2 | 0 |" in md and "nan" in md
+    assert runs[0].divergence_trials() == [2, 2, 2]

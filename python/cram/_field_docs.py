@@ -219,7 +219,7 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
  'RealizationConfig': {'index': ('u64',
                                  'Which realization: 0 starts every trial from the exact initial state (a '
                                  "single run's bits); k ≥ 1 adds a perturbation drawn from its own stream of "
-                                 '`seed`.'),
+                                 '`seed`, and draws its sensor noise from streams of its own.'),
                        'seed': ('u64',
                                 'Seed of the perturbations: trial `j` of realization `k` draws from a stream '
                                 'of `(seed, k, j)`, so a realization is reproducible and independent of the '
@@ -245,9 +245,9 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                   'Start of the final rest phase, s, if the trajectory has one (for the '
                                   'residual-vibration metric); within `[0, (len − 1)·dt]`.')},
  'SensorConfig': {'seed': ('u64',
-                           'Seed of the noise. Trial `k` of a learner draws from its own stream of this '
-                           'seed, so the same seed gives the same bits, also when a run is resumed from a '
-                           'checkpoint.'),
+                           'Seed of the noise. Trial `k` of a learner draws from its own stream of this seed '
+                           '(and of `realization.index` when it is not 0), so the same seed gives the same '
+                           'bits, also when a run is resumed from a checkpoint.'),
                   'noise': ('SignalNoise', 'Noise per signal.'),
                   'quantization': ('Quantization', 'Encoder quantisation, applied after the noise.'),
                   'delay': ('usize',

@@ -121,6 +121,11 @@ def _fmt(v: float, scale: float = 1.0) -> str:
     return f"{x:.4g}"
 
 
+def _count(v: float) -> str:
+    """A count, or a dash where it is undefined (no realization completed the trial)."""
+    return "—" if v is None or not math.isfinite(float(v)) else str(int(v))
+
+
 def _status_text(r: Results, last: int | None) -> str:
     bad = [(i + 1, s) for i, s in enumerate(r.status) if s != "completed"]
     parts = []
@@ -194,7 +199,7 @@ def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) 
                 _fmt(m["residual_vibration"], 1e3),
                 _fmt(m["rms_torque"]),
                 _fmt(m["rms_torque_increment"]),
-                str(int(m["stored_cells"])),
+                _count(m["stored_cells"]),
                 _fmt(m["weight_norm"]),
             ]
         cells.append(_status_text(r, a))

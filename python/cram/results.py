@@ -100,8 +100,14 @@ class TrialLog:
 
     @property
     def torque(self) -> np.ndarray:
-        """Torque u (T, 2), N·m."""
+        """Torque u applied by the actuator (T, 2), N·m."""
         return self.arrays["torque"]
+
+    @property
+    def torque_command(self) -> np.ndarray:
+        """Torque the controller commanded (T, 2), N·m: :attr:`torque` unless an actuator
+        limit acted."""
+        return self.arrays["torque_command"]
 
     @property
     def z_norm(self) -> np.ndarray:

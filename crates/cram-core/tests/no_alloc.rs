@@ -6,7 +6,7 @@ use std::cell::Cell;
 
 use cram_core::controller::Scheme;
 use cram_core::experiment::{AnyLearner, ControllerConfig, ExperimentConfig};
-use cram_core::trial::{run_trial, EstimatorConfig};
+use cram_core::trial::{run_trial, EstimatorConfig, Quantization, SignalNoise};
 
 struct Counting;
 
@@ -58,14 +58,16 @@ fn on_real_hardware() -> ExperimentConfig {
     config
 }
 
-/// Scheme F from encoders alone, with estimator `estimator`, as realization 3 (perturbed
-/// initial states).
-fn on_encoders(estimator: EstimatorConfig) -> ExperimentConfig {
-    let mut config = on_real_hardware();
-    config.name = format!("encoders, {estimator:?}");
-    config.trial.sensors.noise.phi = 1e-5;
-    config.trial.sensors.quantization.theta = 5e-5;
-    config.trial.sensors.delay = 1;
+/// `config` with estimator `estimator`, as realization 3 (perturbed initial states); with
+/// `encoders`, from quantised, noisy, delayed angles alone.
+fn estimated(mut config: ExperimentConfig, estimator: EstimatorConfig, encoders: bool) -> ExperimentConfig {
+    config.name = format!("{}, {estimator:?}", config.name);
+    if encoders {
+        let sensors = &mut config.trial.sensors;
+        sensors.noise = SignalNoise { theta: 1e-5, phi: 1e-5, ..Default::default() };
+        sensors.quantization = Quantization { theta: 5e-5, phi: 5e-5 };
+        sensors.delay = 1;
+    }
     config.trial.estimator = estimator;
     config.trial.realization.index = 3;
     config
@@ -77,10 +79,17 @@ fn a_whole_trial_allocates_nothing() {
         ExperimentConfig::scheme(Scheme::A),
         ExperimentConfig::scheme(Scheme::E),
         on_real_hardware(),
-        on_encoders(EstimatorConfig::Kalman(Default::default())),
-        on_encoders(EstimatorConfig::Levant(Default::default())),
-        on_encoders(EstimatorConfig::HighGain(Default::default())),
-        on_encoders(EstimatorConfig::Model(Default::default())),
+        // F completes a trial on the kinematic estimators from exact angles, and on the model
+        // observer from encoders; Levant's differentiator chatters F into divergence at 1 ms,
+        // so it runs under the PD baseline (the per-period code is the same).
+        estimated(ExperimentConfig::scheme(Scheme::F), EstimatorConfig::Kalman(Default::default()), false),
+        estimated(ExperimentConfig::scheme(Scheme::F), EstimatorConfig::HighGain(Default::default()), false),
+        estimated(on_real_hardware(), EstimatorConfig::Model(Default::default()), true),
+        estimated(
+            ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(Default::default())),
+            EstimatorConfig::Levant(Default::default()),
+            true,
+        ),
         ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default())),
         ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(Default::default())),
     ];

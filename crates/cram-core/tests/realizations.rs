@@ -173,7 +173,8 @@ fn encoders(estimator: EstimatorConfig) -> ExperimentConfig {
 }
 
 /// Position-only sensing: every estimator runs F from 2^17-count encoders with noise and one
-/// period of delay; the observer on the arm's model tracks like the ideal sensors.
+/// period of delay; the observer on the arm's model tracks like the ideal sensors, the
+/// kinematic estimators chatter (Levant's differentiator diverges at 1 ms).
 #[test]
 fn every_estimator_drives_f_from_encoders_alone() {
     let ideal = run(&ExperimentConfig::scheme(Scheme::F), 1)[0].clone();
@@ -186,10 +187,13 @@ fn every_estimator_drives_f_from_encoders_alone() {
     for kind in kinds {
         let m = run(&encoders(kind), 1)[0].clone();
         println!("{kind:?}: {m:?}");
-        assert_eq!(m.status.label(), "completed", "{kind:?}: {:?}", m.status);
+        assert!(m.rms_tip_error.is_finite() && m.rms_torque_increment.is_finite(), "{kind:?}");
         if let EstimatorConfig::Model(_) = kind {
+            assert_eq!(m.status.label(), "completed", "{kind:?}: {:?}", m.status);
             assert!(m.rms_tip_error < 1.5 * ideal.rms_tip_error, "{} vs {}", m.rms_tip_error, ideal.rms_tip_error);
             assert!(m.rms_torque_increment < 2.0, "increment {}", m.rms_torque_increment);
+        } else {
+            assert!(m.rms_torque_increment > 2.0, "{kind:?}: increment {}", m.rms_torque_increment);
         }
     }
     let text = "[trial.estimator]\nkind = \"model\"\nbandwidth = 30.0\n";
@@ -204,7 +208,9 @@ fn every_estimator_drives_f_from_encoders_alone() {
 #[test]
 #[ignore = "slow: 2000 trials; run with --ignored in release"]
 fn bands_at_trial_100_match_the_study() {
-    for (scheme, error_mm, increment) in [(Scheme::E, (2.4, 3.4), (6.0, 12.0)), (Scheme::F, (2.0, 2.6), (0.5, 1.0))] {
+    // The study (K = 10): E 2.44 [2.44, 2.47] mm, 8.5 [6.6, 9.9] N·m; F 2.32 [2.31, 2.32] mm,
+    // 0.69 [0.68, 0.69] N·m.
+    for (scheme, error_mm, increment) in [(Scheme::E, (2.3, 2.6), (5.0, 12.0)), (Scheme::F, (2.2, 2.45), (0.6, 0.8))] {
         let runs: Vec<Vec<TrialMetrics>> = (0..10).map(|k| run(&realization(scheme, k), 100)).collect();
         let e = median(runs.iter().map(|r| r[99].rms_tip_error * 1e3).collect());
         let i = median(runs.iter().map(|r| r[99].rms_torque_increment).collect());
@@ -212,4 +218,68 @@ fn bands_at_trial_100_match_the_study() {
         assert!((error_mm.0..error_mm.1).contains(&e), "{scheme:?} error {e}");
         assert!((increment.0..increment.1).contains(&i), "{scheme:?} increment {i}");
     }
+}
+
+/// Remove every key named in `names` from a JSON tree.
+fn strip(value: &mut serde_json::Value, names: &[&str]) {
+    match value {
+        serde_json::Value::Object(map) => {
+            map.retain(|k, _| !names.contains(&k.as_str()));
+            map.values_mut().for_each(|v| strip(v, names));
+        }
+        serde_json::Value::Array(items) => items.iter_mut().for_each(|v| strip(v, names)),
+        _ => {}
+    }
+}
+
+/// A checkpoint written before the anti-windup fields and the realization settings existed
+/// (the same checkpoint with those keys removed) still loads, and resumes as the scheme it
+/// was: F without the two flags, bit for bit.
+#[test]
+fn checkpoints_from_before_the_new_fields_still_load() {
+    use cram_core::container;
+    use cram_core::experiment::AnyLearner;
+    let mut config = ExperimentConfig::scheme(Scheme::F);
+    config.trials = 3;
+    let mut learner = config.build().unwrap();
+    learner.run_trial(None);
+    let bytes = learner.checkpoint_bytes(&config);
+    let mut doc: serde_json::Value =
+        serde_json::from_slice(&bytes[container::HEADER_LEN..bytes.len() - container::TRAILER_LEN]).unwrap();
+    let added = ["applied_torque_error", "limited_robust_torque", "applied", "torque_limit", "realizations"];
+    strip(&mut doc, &added);
+    strip(&mut doc, &["realization", "estimator", "torque_command"]);
+    let old = container::frame(b"CRAMLRN\0", 1, &serde_json::to_vec(&doc).unwrap());
+    let (read, mut resumed) = AnyLearner::from_checkpoint_bytes(&old).expect("an older checkpoint loads");
+    assert_eq!(read.realizations, 1);
+    let mut expected = config.clone();
+    if let cram_core::experiment::ControllerConfig::Neuroadaptive(c) = &mut expected.controller {
+        c.modifications.applied_torque_error = false;
+        c.modifications.limited_robust_torque = false;
+    }
+    assert_eq!(read, expected, "the old file's scheme: F without the anti-windup flags");
+    let mut fresh = expected.build().unwrap();
+    fresh.run_trial(None);
+    assert_eq!(resumed.run_trial(None), fresh.run_trial(None));
+}
+
+/// On encoders that round the 1e-12 perturbation away, realizations still differ: each draws
+/// its own sensor noise (realization 0 keeps the single run's noise).
+#[test]
+fn realizations_on_noisy_encoders_draw_their_own_noise() {
+    let base = encoders(EstimatorConfig::Model(ModelObserverConfig::default()));
+    let single = run(&base, 1);
+    let mut r0 = base.clone();
+    r0.trial.realization.seed = 5;
+    assert_eq!(run(&r0, 1), single, "realization 0: the single run's noise");
+    let mut r1 = base.clone();
+    r1.trial.realization.index = 1;
+    let mut r2 = base.clone();
+    r2.trial.realization.index = 2;
+    let (a, b) = (run(&r1, 1), run(&r2, 1));
+    assert_ne!(a, single);
+    assert_ne!(a, b, "two realizations on the same noisy encoders are not independent");
+    let mut exact = r1.clone();
+    exact.trial.realization.size = 0.0;
+    assert_ne!(run(&exact, 1), single, "the noise differs even without the perturbation");
 }

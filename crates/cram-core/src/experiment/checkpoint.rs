@@ -80,6 +80,12 @@ enum Role {
     Derived,
 }
 
+/// Fields of a controller's state added after checkpoints of this version were first written
+/// (the anti-windup flags of `Modifications` and the applied torque and torque limit the
+/// controller remembers from its last period): a checkpoint without them restores them as
+/// its config builds them (flags off, nothing remembered), so older files still load.
+const ADDED_FIELDS: [&str; 4] = ["applied_torque_error", "limited_robust_torque", "applied", "torque_limit"];
+
 /// The role of field `key` of a controller's serialized state, given the role of its parent.
 fn role_of(key: &str, parent: Role, in_network: bool) -> Role {
     match (key, parent) {
@@ -140,8 +146,16 @@ fn rebuild(
                 let len = path.len();
                 path.push('.');
                 path.push_str(key);
-                let Some(sv) = s.get(key) else { return disagree(path, "missing".into()) };
                 let role = role_of(key, role, in_network);
+                let Some(sv) = s.get(key) else {
+                    if ADDED_FIELDS.contains(&key.as_str()) {
+                        // Written before the field existed: it takes the value the config builds.
+                        out.insert(key.clone(), fv.clone());
+                        path.truncate(len);
+                        continue;
+                    }
+                    return disagree(path, "missing".into());
+                };
                 // A network's cell arrays grow with learning: their length is the network's to check.
                 let value =
                     if role == Role::Learned && in_network { Ok(sv.clone()) } else { rebuild(fv, sv, path, role) }?;

@@ -52,8 +52,9 @@ pub struct Quantization {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
-    /// Seed of the noise. Trial `k` of a learner draws from its own stream of this seed, so
-    /// the same seed gives the same bits, also when a run is resumed from a checkpoint.
+    /// Seed of the noise. Trial `k` of a learner draws from its own stream of this seed (and
+    /// of `realization.index` when it is not 0), so the same seed gives the same bits, also
+    /// when a run is resumed from a checkpoint.
     pub seed: u64,
     /// Noise per signal.
     pub noise: SignalNoise,
@@ -123,7 +124,8 @@ impl SensorConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct RealizationConfig {
     /// Which realization: 0 starts every trial from the exact initial state (a single run's
-    /// bits); k ≥ 1 adds a perturbation drawn from its own stream of `seed`.
+    /// bits); k ≥ 1 adds a perturbation drawn from its own stream of `seed`, and draws its
+    /// sensor noise from streams of its own.
     pub index: u64,
     /// Seed of the perturbations: trial `j` of realization `k` draws from a stream of
     /// `(seed, k, j)`, so a realization is reproducible and independent of the others.
@@ -290,10 +292,14 @@ pub(crate) struct Sensors {
 }
 
 impl Sensors {
-    /// The sensors of trial `trial` (0-based) of a learner.
-    pub fn new(config: &SensorConfig, trial: usize) -> Self {
-        // Each trial's stream starts from the seed mixed with the trial number.
-        let mut mix = SplitMix64(config.seed ^ (trial as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+    /// The sensors of trial `trial` (0-based) of realization `realization` of a learner.
+    pub fn new(config: &SensorConfig, trial: usize, realization: u64) -> Self {
+        // Each trial's stream starts from the seed mixed with the trial number, and for a
+        // realization k ≥ 1 with k too: encoders round a 1e-12 perturbation away, so the
+        // realizations of a run on noisy sensors differ by their noise (realization 0 keeps
+        // the single run's streams).
+        let seed = config.seed ^ realization.wrapping_mul(0x9E6C_63D0_676A_9A99).rotate_left(17);
+        let mut mix = SplitMix64(seed ^ (trial as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
         let rng = SplitMix64(mix.next_u64());
         Self { config: *config, normal: Gaussian { rng, spare: None } }
     }
@@ -372,7 +378,7 @@ mod tests {
             quantization: Quantization { theta: 0.01, phi: 0.0 },
             ..Default::default()
         };
-        let mut sensors = Sensors::new(&config, 0);
+        let mut sensors = Sensors::new(&config, 0, 0);
         let samples: Vec<f64> = (0..20000).map(|_| sensors.measure(Signal::ThetaDot, 1.0)).collect();
         let mean = samples.iter().sum::<f64>() / samples.len() as f64;
         let sd = (samples.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / samples.len() as f64).sqrt();
@@ -380,7 +386,9 @@ mod tests {
         let q = sensors.measure(Signal::Theta, 0.123456);
         assert!((q - 0.12).abs() < 1e-12, "{q}");
         assert_eq!(sensors.measure(Signal::Phi, 0.123456), 0.123456, "no noise, no step: untouched");
-        let other = Sensors::new(&config, 1).measure(Signal::ThetaDot, 1.0);
+        let other = Sensors::new(&config, 1, 0).measure(Signal::ThetaDot, 1.0);
+        let realization = Sensors::new(&config, 0, 2).measure(Signal::ThetaDot, 1.0);
+        assert_ne!(realization, samples[0], "each realization has its own stream");
         assert_ne!(other, samples[0], "each trial has its own stream");
     }
 

@@ -101,7 +101,7 @@ where
     let ideal_sensors = config.sensors.is_ideal();
     let mut estimator = Estimator::<N>::new(&config.estimator, &config.sensors, h);
     let mut observer = ModelObserver::new(&config.estimator, &config.sensors, h, x);
-    let mut sensors = Sensors::new(&config.sensors, trial);
+    let mut sensors = Sensors::new(&config.sensors, trial, config.realization.index);
     let mut delay_line = DelayLine::new(x, config.sensors.delay);
     // The arm with its payload, and from when (never without one).
     let payload = &config.payload;

@@ -16,7 +16,8 @@ mod task_controller;
 pub use arm::Arm;
 pub use estimator::{EstimatorConfig, HighGainConfig, KalmanConfig, LevantConfig, ModelObserverConfig};
 pub use hardware::{
-    ActuatorConfig, PayloadConfig, PayloadTime, Quantization, RealizationConfig, SensorConfig, Signal, SignalNoise, MAX_DELAY,
+    ActuatorConfig, PayloadConfig, PayloadTime, Quantization, RealizationConfig, SensorConfig, Signal, SignalNoise,
+    MAX_DELAY,
 };
 pub(crate) use learner::MAX_TABLE_STEPS;
 pub use learner::{run_trial, run_trial_interruptible, trial_steps, Learner, POLL_STEPS};
