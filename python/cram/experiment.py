@@ -126,12 +126,22 @@ class ExperimentConfig:
 
     @property
     def realizations(self) -> int:
-        """How many realizations :func:`run_experiments` runs (1: one run)."""
+        """How many realizations [`run_experiments()`][cram.run_experiments] runs (1: one run)."""
         return int(self._data["realizations"])
 
     def realization(self, k: int) -> ExperimentConfig:
         """The single run that is realization ``k`` of this experiment: its initial states
-        perturbed with ``trial.realization.index = k`` (0: exact), the seed and size kept."""
+        perturbed with ``trial.realization.index = k`` (0: exact), the seed and size kept.
+
+        Args:
+            k: The realization's index, 0 or more.
+
+        Returns:
+            The config of that one run.
+
+        Raises:
+            ValueError: `k` not a non-negative integer.
+        """
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ValueError(f"`k` must be a non-negative integer, got {k!r}")
         return self.replace(realizations=1, trial={"realization": {"index": k}})

@@ -217,7 +217,7 @@ def _value(r: Results, metric: str, trial: int) -> float:
     return float(r.metrics[metric][trial - 1])
 
 
-#: The metrics :func:`band_markdown` and :func:`band_rows` give median and band of.
+#: The metrics `band_markdown()` and `band_rows()` give median and band of.
 BAND_METRICS = (
     "rms_tip_error",
     "peak_tip_error",
@@ -262,7 +262,7 @@ def band_rows(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) -> list
 
 
 def write_band_csv(results: ResultsLike, path: str | Path, trials: Sequence[int] = (1, 10, -1)) -> Path:
-    """Write :func:`band_rows` as CSV (floats with ``repr``: exact)."""
+    """Write [`band_rows()`][cram.report.band_rows] as CSV (floats with ``repr``: exact)."""
     text = io.StringIO(newline="")
     writer = csv.writer(text)
     columns = ("name", "trial", "metric", "realizations", "completed", "median", "p10", "p90")

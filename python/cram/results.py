@@ -290,7 +290,17 @@ class Results:
 
     def per_realization(self, metric: str) -> np.ndarray:
         """``metric`` of every realization and trial, shape ``(K, trials)``: NaN where a
-        realization did not complete that trial (it diverged there or earlier)."""
+        realization did not complete that trial (it diverged there or earlier).
+
+        Args:
+            metric: A metric of [`cram.METRICS`][cram.METRICS].
+
+        Returns:
+            An array (realizations, trials).
+
+        Raises:
+            KeyError: An unknown metric.
+        """
         if metric not in METRICS:
             raise KeyError(f"unknown metric {metric!r}; expected one of {list(METRICS)}")
         runs = self.runs
@@ -302,14 +312,30 @@ class Results:
         return out
 
     def median(self, metric: str) -> np.ndarray:
-        """The median of ``metric`` over the realizations that completed each trial."""
+        """The median of ``metric`` over the realizations that completed each trial.
+
+        Args:
+            metric: A metric of [`cram.METRICS`][cram.METRICS].
+
+        Returns:
+            One value per trial (NaN where no realization completed it).
+        """
         values = self.per_realization(metric)
         with np.errstate(all="ignore"):
             return _nan_quantile(values, 50.0)
 
     def band(self, metric: str, low: float = 10.0, high: float = 90.0) -> tuple[np.ndarray, np.ndarray]:
         """The ``low``–``high`` percent band of ``metric`` (linear interpolation between
-        realizations) over the realizations that completed each trial."""
+        realizations) over the realizations that completed each trial.
+
+        Args:
+            metric: A metric of [`cram.METRICS`][cram.METRICS].
+            low: The lower percentile, %.
+            high: The upper percentile, %.
+
+        Returns:
+            `(lower, upper)`, one value per trial each.
+        """
         values = self.per_realization(metric)
         return _nan_quantile(values, low), _nan_quantile(values, high)
 
