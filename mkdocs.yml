@@ -31,6 +31,7 @@ nav:
       - Troubleshooting: troubleshooting.md
   - User guide:
       - The arm model: model.md
+      - Any arm, from a URDF: arms.md
       - The CRAM network: network.md
       - Controllers: controllers.md
       - The experiment: experiment.md

@@ -47,7 +47,11 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                       'motor_inertias': ('SVector',
                                          'Motor inertias after gear reduction, the diagonal of J, kg·m².'),
                       'stiffness': ('SVector', 'Joint stiffnesses, the diagonal of K, N·m/rad.'),
-                      'damping': ('SVector', 'Joint damping, the diagonal of D, N·m·s/rad.')},
+                      'damping': ('SVector', 'Joint damping, the diagonal of D, N·m·s/rad.'),
+                      'spatial': ('SpatialChainConfig',
+                                  'A spatial link model (joint axes, origins and full inertias in 3-D, as '
+                                  'from a URDF) that replaces the planar rods: when set, `link_masses`, '
+                                  '`tip_masses`, `lengths` and `gravity` are not used.')},
  'ExperimentConfig': {'name': ('String', 'Label used in plots and tables.'),
                       'trials': ('usize', 'Number of learning trials.'),
                       'realizations': ('usize',
@@ -236,7 +240,11 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                 'plane.'),
                     'motor_inertias': ('SVector',
                                        'Motor inertias after gear reduction, added to the diagonal of M, '
-                                       'kg·m².')},
+                                       'kg·m².'),
+                    'spatial': ('SpatialChainConfig',
+                                'A spatial link model (joint axes, origins and full inertias in 3-D, as from '
+                                'a URDF) that replaces the planar rods: when set, `link_masses`, '
+                                '`tip_masses`, `lengths` and `gravity` are not used.')},
  'SampledParams': {'dt': ('f64', 'Sample period, s; sample `k` is at `t = k·dt`.'),
                    'theta': ('Vec', 'Desired joint angles at each sample, rad.'),
                    'theta_dot': ('Vec', 'Desired joint rates at each sample, rad/s.'),
@@ -257,6 +265,27 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                  'theta_dot': ('f64', 'On the link rates θ̇, rad/s.'),
                  'phi': ('f64', 'On the motor angles φ, rad (elastic arm only).'),
                  'phi_dot': ('f64', 'On the motor rates φ̇, rad/s (elastic arm only).')},
+ 'SpatialChainConfig': {'origin_xyz': ('SMatrix',
+                                       "Position of each joint's frame in the previous joint's frame (the "
+                                       'base frame for the first joint) at zero joint angle, m: URDF '
+                                       '`<origin xyz>`.'),
+                        'origin_rpy': ('SMatrix',
+                                       "Orientation of each joint's frame in the previous one at zero joint "
+                                       'angle, as fixed-axis roll, pitch, yaw, rad: URDF `<origin rpy>`.'),
+                        'axes': ('SMatrix',
+                                 'Axis of each joint in its own frame (normalised when built): URDF `<axis '
+                                 'xyz>`.'),
+                        'masses': ('SVector', 'Mass of each link, kg.'),
+                        'coms': ('SMatrix', "Centre of mass of each link in its joint's frame, m."),
+                        'inertias': ('SMatrix',
+                                     "Inertia tensor of each link about its centre of mass, in its joint's "
+                                     'frame, as `(ixx, ixy, ixz, iyy, iyz, izz)`, kg·m².'),
+                        'tip': ('Vector3',
+                                "The tip (tool) point in the last joint's frame, m: where tip errors are "
+                                'measured.'),
+                        'gravity': ('Vector3',
+                                    'Gravitational acceleration in the base frame, m/s² (e.g. `(0, 0, '
+                                    '−9.81)`).')},
  'TrialConfig': {'period': ('f64',
                             'Control period h, s: the controller runs once per period and its torque is '
                             'held.'),

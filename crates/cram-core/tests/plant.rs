@@ -109,7 +109,7 @@ fn mass_matrix_dot_is_the_time_derivative() {
 fn jacobian_is_derivative_of_tip() {
     let arm = ElasticArm::paper();
     let th = Vector2::new(-0.9273, 1.8546);
-    assert!((arm.chain().tip(&th) - Vector2::new(1.2, 0.0)).amax() < 1e-4);
+    assert!((arm.chain().tip(&th).xy() - Vector2::new(1.2, 0.0)).amax() < 1e-4);
     let jac = arm.chain().jacobian(&th);
     for j in 0..2 {
         let mut dth = Vector2::zeros();
@@ -307,6 +307,7 @@ fn three_link_chain_conserves_energy() {
         motor_inertias: Vector3::new(0.3, 0.2, 0.1),
         stiffness: Vector3::new(20.0, 10.0, 5.0),
         damping: Vector3::zeros(),
+        spatial: None,
     };
     let arm = ElasticArm::new(p).unwrap();
     let mut x = ElasticState {

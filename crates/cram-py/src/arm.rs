@@ -258,9 +258,11 @@ macro_rules! arm_methods {
             /// Raises:
             ///     ValueError: A wrong shape or a non-finite number.
             fn tip<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                let tip = self.inner.chain().tip(&svector::<2>("theta", theta)?);
-                finite_result("the tip position", tip.as_slice())?;
-                Ok(array1(py, tip.as_slice()))
+                let chain = self.inner.chain();
+                let tip = chain.tip(&svector::<2>("theta", theta)?);
+                let tip = &tip.as_slice()[..chain.tip_dims()];
+                finite_result("the tip position", tip)?;
+                Ok(array1(py, tip))
             }
 
             /// The tip Jacobian `∂(x, y)/∂θ` at joint angles `theta`.
@@ -274,9 +276,11 @@ macro_rules! arm_methods {
             /// Raises:
             ///     ValueError: A wrong shape or a non-finite number.
             fn jacobian<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-                let j = self.inner.chain().jacobian(&svector::<2>("theta", theta)?);
+                let chain = self.inner.chain();
+                let j = chain.jacobian(&svector::<2>("theta", theta)?);
                 finite_result("the Jacobian", j.as_slice())?;
-                array2(py, j.transpose().as_slice().to_vec(), 2)
+                let rows: Vec<f64> = (0..chain.tip_dims()).flat_map(|r| (0..2).map(move |c| j[(r, c)])).collect();
+                array2(py, rows, 2)
             }
 
             /// The arm's total energy in `state`: kinetic, spring (elastic arm) and gravity.
@@ -381,6 +385,7 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
             motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
             stiffness: param("stiffness", stiffness, d.stiffness)?,
             damping: param("damping", damping, d.damping)?,
+            spatial: None,
         };
         Ok(Self { inner: ElasticArm::new(params).or_py()? })
     }
@@ -483,6 +488,7 @@ arm_methods!(PyRigidArm, RigidState, 4, {
             lengths: param("lengths", lengths, d.lengths)?,
             gravity,
             motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
+            spatial: None,
         };
         Ok(Self { inner: RigidArm::new(params).or_py()? })
     }

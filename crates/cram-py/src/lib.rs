@@ -12,6 +12,7 @@ mod errors;
 mod experiment;
 mod interrupt;
 mod network;
+mod robot;
 mod trajectory;
 
 #[pymodule]
@@ -31,6 +32,7 @@ fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PRESETS", pyo3::types::PyTuple::new(m.py(), cram_core::experiment::ExperimentConfig::preset_names())?)?;
     m.add_class::<arm::PyElasticArm>()?;
     m.add_class::<arm::PyRigidArm>()?;
+    m.add_class::<robot::PyUrdfArm>()?;
     m.add_class::<network::PyCram>()?;
     m.add_class::<trajectory::PyTrajectory>()?;
     m.add_class::<experiment::PyLearner>()?;

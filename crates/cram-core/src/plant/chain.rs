@@ -63,9 +63,9 @@ impl<const N: usize> LinkParams<N> {
     }
 }
 
-/// Precomputed inertia coefficients of a chain; built once, used every step.
+/// Precomputed inertia coefficients of a planar chain of rods; built once, used every step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SerialChain<const N: usize> {
+pub struct PlanarChain<const N: usize> {
     /// `β_ij` of the module doc (symmetric).
     beta: SMatrix<f64, N, N>,
     /// `a_i = m_i l_i/2 + mt_i l_i + l_i Σ_{k>i}(m_k + mt_k)`, first moment about joint i.
@@ -74,7 +74,7 @@ pub struct SerialChain<const N: usize> {
     gravity: f64,
 }
 
-impl<const N: usize> SerialChain<N> {
+impl<const N: usize> PlanarChain<N> {
     /// Build the coefficients from validated parameters.
     pub fn new(p: &LinkParams<N>) -> Result<Self, PlantError> {
         p.validate()?;
@@ -317,7 +317,7 @@ impl<const N: usize> SerialChain<N> {
     }
 }
 
-/// [`SerialChain::mass_and_bias`] and the solve for θ̈ fused, for two links in the horizontal plane:
+/// [`PlanarChain::mass_and_bias`] and the solve for θ̈ fused, for two links in the horizontal plane:
 /// `M = [[m11 + 2β12 c2, off + β12 c2], [off + β12 c2, m22]]`, `det M = det0 + β12 c2 (det1 − β12 c2)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct TwoLink {

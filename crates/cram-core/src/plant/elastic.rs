@@ -6,7 +6,10 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use super::chain::per_joint;
-use super::{axpy, rk4_combine, sin_cos_shifted, ElasticState, LinkParams, PlantError, SerialChain, TwoLink};
+use super::serial::build_chain;
+use super::{
+    axpy, rk4_combine, sin_cos_shifted, ElasticState, LinkParams, PlantError, SerialChain, SpatialChainConfig, TwoLink,
+};
 use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
 
@@ -36,6 +39,11 @@ pub struct ElasticArmParams<const N: usize> {
     /// Joint damping, the diagonal of D, N·m·s/rad.
     #[serde(default = "elastic_arm_params_defaults::damping")]
     pub damping: SVector<f64, N>,
+    /// A spatial link model (joint axes, origins and full inertias in 3-D, as from a URDF) that
+    /// replaces the planar rods: when set, `link_masses`, `tip_masses`, `lengths` and `gravity`
+    /// are not used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spatial: Option<SpatialChainConfig<N>>,
 }
 
 crate::field_defaults!(elastic_arm_params_defaults, ElasticArmParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N>, stiffness: SVector<f64, N>, damping: SVector<f64, N> } { gravity: f64 });
@@ -51,6 +59,7 @@ impl<const N: usize> Default for ElasticArmParams<N> {
             motor_inertias: per_joint([0.4, 0.2]),
             stiffness: per_joint([10.0, 5.0]),
             damping: per_joint([0.00627658, 0.002175]),
+            spatial: None,
         }
     }
 }
@@ -107,7 +116,7 @@ impl<const N: usize> ElasticArm<N> {
     /// Build an arm; fails with the offending parameter named.
     pub fn new(params: ElasticArmParams<N>) -> Result<Self, PlantError> {
         params.validate()?;
-        let chain = SerialChain::new(&params.links())?;
+        let chain = build_chain(&params.links(), params.spatial.as_ref(), &SVector::zeros())?;
         Ok(Self {
             two_link: chain.two_link(&SVector::zeros()),
             chain,

@@ -1,16 +1,26 @@
-//! The plants: Spong's reduced model of an n-link planar elastic-joint arm (Section 3 of the
-//! paper, `docs/model.md`) and the rigid arm of Section 2.
+//! The plants: Spong's reduced model of an n-link elastic-joint arm (Section 3 of the paper,
+//! `docs/model.md`) and the rigid arm of Section 2, on either link model: the planar chain of
+//! rods of the paper ([`PlanarChain`]) or a spatial chain of revolute joints as a URDF describes
+//! it ([`SpatialChain`]).
 
 mod chain;
 mod elastic;
 mod rigid;
+mod serial;
+mod spatial;
 mod state;
+#[cfg(feature = "urdf")]
+mod urdf;
 
 pub(crate) use chain::{axpy, per_joint, rk4_combine, sin_cos_shifted, TwoLink};
-pub use chain::{LinkParams, SerialChain};
+pub use chain::{LinkParams, PlanarChain};
 pub use elastic::{ElasticArm, ElasticArmParams, Mode};
 pub use rigid::{RigidArm, RigidArmParams};
+pub use serial::SerialChain;
+pub use spatial::{rpy_matrix, SpatialChain, SpatialChainConfig};
 pub use state::{ElasticState, RigidState};
+#[cfg(feature = "urdf")]
+pub use urdf::{UrdfChain, UrdfError, UrdfJoint};
 
 use crate::validate::ValueError;
 

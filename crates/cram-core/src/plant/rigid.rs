@@ -5,7 +5,10 @@ use serde::{Deserialize, Serialize};
 
 use super::chain::per_joint;
 use super::elastic::solve_spd;
-use super::{axpy, rk4_combine, sin_cos_shifted, LinkParams, PlantError, RigidState, SerialChain, TwoLink};
+use super::serial::build_chain;
+use super::{
+    axpy, rk4_combine, sin_cos_shifted, LinkParams, PlantError, RigidState, SerialChain, SpatialChainConfig, TwoLink,
+};
 use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
 
@@ -28,6 +31,11 @@ pub struct RigidArmParams<const N: usize> {
     /// Motor inertias after gear reduction, added to the diagonal of M, kg·m².
     #[serde(default = "rigid_arm_params_defaults::motor_inertias")]
     pub motor_inertias: SVector<f64, N>,
+    /// A spatial link model (joint axes, origins and full inertias in 3-D, as from a URDF) that
+    /// replaces the planar rods: when set, `link_masses`, `tip_masses`, `lengths` and `gravity`
+    /// are not used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spatial: Option<SpatialChainConfig<N>>,
 }
 
 crate::field_defaults!(rigid_arm_params_defaults, RigidArmParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N> } { gravity: f64 });
@@ -41,6 +49,7 @@ impl<const N: usize> Default for RigidArmParams<N> {
             lengths: links.lengths,
             gravity: links.gravity,
             motor_inertias: per_joint([0.4, 0.2]),
+            spatial: None,
         }
     }
 }
@@ -86,7 +95,7 @@ impl<const N: usize> RigidArm<N> {
     /// Build an arm; fails with the offending parameter named.
     pub fn new(params: RigidArmParams<N>) -> Result<Self, PlantError> {
         params.validate()?;
-        let chain = SerialChain::new(&params.links())?;
+        let chain = build_chain(&params.links(), params.spatial.as_ref(), &params.motor_inertias)?;
         Ok(Self {
             two_link: chain.two_link(&params.motor_inertias),
             chain,

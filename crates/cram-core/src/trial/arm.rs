@@ -55,7 +55,10 @@ impl<const N: usize> Arm<N> for ElasticArm<N> {
     }
     fn with_payload(&self, mass: f64) -> Result<Self, PlantError> {
         let mut params = *self.params();
-        params.tip_masses[N - 1] += mass;
+        match &mut params.spatial {
+            Some(s) => *s = s.with_tip_mass(mass),
+            None => params.tip_masses[N - 1] += mass,
+        }
         ElasticArm::new(params)
     }
 }
@@ -83,7 +86,10 @@ impl<const N: usize> Arm<N> for RigidArm<N> {
     }
     fn with_payload(&self, mass: f64) -> Result<Self, PlantError> {
         let mut params = *self.params();
-        params.tip_masses[N - 1] += mass;
+        match &mut params.spatial {
+            Some(s) => *s = s.with_tip_mass(mass),
+            None => params.tip_masses[N - 1] += mass,
+        }
         RigidArm::new(params)
     }
 }

@@ -1,6 +1,6 @@
 //! One trial, and the learner that runs trials back to back.
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::{SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::estimator::{Estimator, ModelObserver};
@@ -190,10 +190,10 @@ pub(crate) const MAX_TABLE_STEPS: usize = 1 << 18;
 struct DesiredTable<T> {
     /// Joints of the rows.
     joints: usize,
-    /// The period (its bits), trajectory and link lengths it was computed for (`None`:
+    /// The period (its bits), trajectory and tip kinematics (a fingerprint) it was computed for (`None`:
     /// nothing tabulated).
-    key: Option<(u64, T, Vec<f64>)>,
-    /// `3 N + 4` values a row.
+    key: Option<(u64, T, u64)>,
+    /// `3 N + 6` values a row.
     rows: Vec<f64>,
 }
 
@@ -207,13 +207,13 @@ impl<T> DesiredTable<T> {
     /// Row `k` as the sample [`DesiredSample::at`] gives.
     #[inline(always)]
     fn row<const N: usize>(&self, k: usize) -> DesiredSample<N> {
-        let r = &self.rows[k * (3 * N + 4)..][..3 * N + 4];
+        let r = &self.rows[k * (3 * N + 6)..][..3 * N + 6];
         let v = |i: usize| SVector::<f64, N>::from_fn(|j, _| r[i * N + j]);
         let d = Desired { theta: v(0), theta_dot: v(1), theta_ddot: v(2) };
         DesiredSample {
             joints: d,
-            tip: Vector2::new(r[3 * N], r[3 * N + 1]),
-            tip_velocity: Vector2::new(r[3 * N + 2], r[3 * N + 3]),
+            tip: Vector3::new(r[3 * N], r[3 * N + 1], r[3 * N + 2]),
+            tip_velocity: Vector3::new(r[3 * N + 3], r[3 * N + 4], r[3 * N + 5]),
         }
     }
 }
@@ -225,9 +225,9 @@ impl<T: Clone + PartialEq> DesiredTable<T> {
     where
         T: Trajectory<N>,
     {
-        let lengths = chain.lengths().as_slice();
+        let kinematics = chain.kinematic_key();
         if let Some((p, t, l)) = &self.key {
-            if self.joints == N && *p == period.to_bits() && t == trajectory && l.as_slice() == lengths {
+            if self.joints == N && *p == period.to_bits() && t == trajectory && *l == kinematics {
                 return true;
             }
         }
@@ -238,17 +238,18 @@ impl<T: Clone + PartialEq> DesiredTable<T> {
             self.rows.shrink_to_fit();
             return false;
         }
-        self.rows.reserve_exact(steps * (3 * N + 4));
+        self.rows.reserve_exact(steps * (3 * N + 6));
         for k in 0..steps {
             let DesiredSample { joints: d, tip, tip_velocity } =
                 DesiredSample::at(trajectory, chain, k as f64 * period);
             for v in [&d.theta, &d.theta_dot, &d.theta_ddot] {
                 self.rows.extend_from_slice(v.as_slice());
             }
-            self.rows.extend_from_slice(&[tip.x, tip.y, tip_velocity.x, tip_velocity.y]);
+            self.rows.extend_from_slice(tip.as_slice());
+            self.rows.extend_from_slice(tip_velocity.as_slice());
         }
         self.joints = N;
-        self.key = Some((period.to_bits(), trajectory.clone(), lengths.to_vec()));
+        self.key = Some((period.to_bits(), trajectory.clone(), kinematics));
         true
     }
 }
@@ -351,8 +352,9 @@ impl<A, C, T> Learner<A, C, T> {
     /// A log with room for one whole trial of this learner.
     pub fn new_log<const N: usize>(&self) -> TrialLog
     where
+        A: Arm<N>,
         T: Trajectory<N>,
     {
-        TrialLog::with_capacity(N, trial_steps(&self.trajectory, self.config.period))
+        TrialLog::with_tip_dims(N, self.arm.chain().tip_dims(), trial_steps(&self.trajectory, self.config.period))
     }
 }

@@ -1,7 +1,7 @@
 //! The trial log: every signal of a trial, preallocated for its whole length and written in
 //! place, row-major `(steps, width)`, so it is handed to NumPy once without a copy per step.
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::{SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::controller::Signals;
@@ -11,6 +11,9 @@ use crate::controller::Signals;
 pub struct TrialLog {
     /// Number of joints (width of the per-joint arrays).
     pub joints: usize,
+    /// Coordinates of the tip arrays: 2 for a planar arm, 3 for a spatial one.
+    #[serde(default = "planar_tip")]
+    pub tip_dims: usize,
     /// Rows recorded.
     pub len: usize,
     /// Time, s (len).
@@ -29,13 +32,13 @@ pub struct TrialLog {
     pub theta_dot_d: Vec<f64>,
     /// Desired accelerations θ̈_d (len × joints).
     pub theta_ddot_d: Vec<f64>,
-    /// Tip position (len × 2), m.
+    /// Tip position (len × tip_dims), m.
     pub tip: Vec<f64>,
-    /// Desired tip position (len × 2), m.
+    /// Desired tip position (len × tip_dims), m.
     pub tip_d: Vec<f64>,
-    /// Tip velocity (len × 2), m/s.
+    /// Tip velocity (len × tip_dims), m/s.
     pub tip_velocity: Vec<f64>,
-    /// Desired tip velocity (len × 2), m/s.
+    /// Desired tip velocity (len × tip_dims), m/s.
     pub tip_velocity_d: Vec<f64>,
     /// Torque u applied by the actuator (len × joints), N·m.
     pub torque: Vec<f64>,
@@ -57,10 +60,10 @@ pub(crate) struct Row<'a, const N: usize> {
     pub theta_d: &'a SVector<f64, N>,
     pub theta_dot_d: &'a SVector<f64, N>,
     pub theta_ddot_d: &'a SVector<f64, N>,
-    pub tip: &'a Vector2<f64>,
-    pub tip_d: &'a Vector2<f64>,
-    pub tip_velocity: &'a Vector2<f64>,
-    pub tip_velocity_d: &'a Vector2<f64>,
+    pub tip: &'a Vector3<f64>,
+    pub tip_d: &'a Vector3<f64>,
+    pub tip_velocity: &'a Vector3<f64>,
+    pub tip_velocity_d: &'a Vector3<f64>,
     pub torque: &'a SVector<f64, N>,
     pub torque_command: &'a SVector<f64, N>,
     pub signals: &'a Signals,
@@ -75,10 +78,17 @@ impl TrialLog {
 
     /// A log with room for `rows` rows of a `joints`-joint arm, all allocated now.
     pub fn with_capacity(joints: usize, rows: usize) -> Self {
+        Self::with_tip_dims(joints, 2, rows)
+    }
+
+    /// [`with_capacity`](Self::with_capacity) with tip arrays of `tip_dims` (2 or 3) coordinates.
+    pub fn with_tip_dims(joints: usize, tip_dims: usize, rows: usize) -> Self {
+        let tip_dims = tip_dims.clamp(2, 3);
         let per_joint = || vec![0.0; rows * joints];
-        let pair = || vec![0.0; rows * 2];
+        let pair = || vec![0.0; rows * tip_dims];
         Self {
             joints,
+            tip_dims,
             len: 0,
             t: vec![0.0; rows],
             theta: per_joint(),
@@ -121,10 +131,11 @@ impl TrialLog {
         put(&mut self.theta_d, row.theta_d.as_slice());
         put(&mut self.theta_dot_d, row.theta_dot_d.as_slice());
         put(&mut self.theta_ddot_d, row.theta_ddot_d.as_slice());
-        put(&mut self.tip, row.tip.as_slice());
-        put(&mut self.tip_d, row.tip_d.as_slice());
-        put(&mut self.tip_velocity, row.tip_velocity.as_slice());
-        put(&mut self.tip_velocity_d, row.tip_velocity_d.as_slice());
+        let d = self.tip_dims;
+        put(&mut self.tip, &row.tip.as_slice()[..d]);
+        put(&mut self.tip_d, &row.tip_d.as_slice()[..d]);
+        put(&mut self.tip_velocity, &row.tip_velocity.as_slice()[..d]);
+        put(&mut self.tip_velocity_d, &row.tip_velocity_d.as_slice()[..d]);
         put(&mut self.torque, row.torque.as_slice());
         put(&mut self.torque_command, row.torque_command.as_slice());
         put(&mut self.z_norm, &row.signals.z_norm);
@@ -156,7 +167,7 @@ impl TrialLog {
     /// Every time series with its name and width (values a row), in [`COLUMNS`](Self::COLUMNS)
     /// order; `t` has width 1.
     pub fn into_columns(self) -> [(&'static str, Vec<f64>, usize); 16] {
-        let n = self.joints;
+        let (n, d) = (self.joints, self.tip_dims);
         let c = Self::COLUMNS;
         [
             (c[0], self.t, 1),
@@ -167,10 +178,10 @@ impl TrialLog {
             (c[5], self.theta_d, n),
             (c[6], self.theta_dot_d, n),
             (c[7], self.theta_ddot_d, n),
-            (c[8], self.tip, 2),
-            (c[9], self.tip_d, 2),
-            (c[10], self.tip_velocity, 2),
-            (c[11], self.tip_velocity_d, 2),
+            (c[8], self.tip, d),
+            (c[9], self.tip_d, d),
+            (c[10], self.tip_velocity, d),
+            (c[11], self.tip_velocity_d, d),
             (c[12], self.torque, n),
             (c[13], self.torque_command, n),
             (c[14], self.z_norm, 3),
@@ -196,11 +207,15 @@ impl TrialLog {
             v.truncate(k * n);
         }
         for v in [&mut self.tip, &mut self.tip_d, &mut self.tip_velocity, &mut self.tip_velocity_d] {
-            v.truncate(k * 2);
+            v.truncate(k * self.tip_dims);
         }
         self.z_norm.truncate(k * 3);
         self.r_norm.truncate(k * 3);
     }
+}
+
+fn planar_tip() -> usize {
+    2
 }
 
 #[cfg(test)]

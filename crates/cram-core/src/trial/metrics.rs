@@ -1,6 +1,6 @@
 //! Per-trial metrics, accumulated in the loop without storing the time series.
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::{SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// How a trial ended.
@@ -127,10 +127,10 @@ impl Accumulator {
     pub fn add<const N: usize>(
         &mut self,
         in_hold: bool,
-        tip: &Vector2<f64>,
-        tip_d: &Vector2<f64>,
-        velocity: &Vector2<f64>,
-        velocity_d: &Vector2<f64>,
+        tip: &Vector3<f64>,
+        tip_d: &Vector3<f64>,
+        velocity: &Vector3<f64>,
+        velocity_d: &Vector3<f64>,
         u: &SVector<f64, N>,
         u_prev: &SVector<f64, N>,
         limited: bool,

@@ -4,7 +4,7 @@
 //! in the same order, so an external loop over the same plant reproduces a built-in trial
 //! bitwise.
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::{SVector, Vector3};
 
 use super::hardware::Actuator;
 use super::metrics::Accumulator;
@@ -18,10 +18,10 @@ use crate::trajectory::{Desired, Trajectory};
 pub struct DesiredSample<const N: usize> {
     /// `(θ_d, θ̇_d, θ̈_d)`.
     pub joints: Desired<N>,
-    /// Desired tip position, m.
-    pub tip: Vector2<f64>,
+    /// Desired tip position, m (`z = 0` on a planar arm).
+    pub tip: Vector3<f64>,
     /// Desired tip velocity, m/s.
-    pub tip_velocity: Vector2<f64>,
+    pub tip_velocity: Vector3<f64>,
 }
 
 impl<const N: usize> DesiredSample<N> {
@@ -56,10 +56,10 @@ pub struct Period<const N: usize> {
     pub theta_dot: SVector<f64, N>,
     /// Motor angles and rates measured, where the arm has elastic joints.
     pub motors: Option<(SVector<f64, N>, SVector<f64, N>)>,
-    /// Tip position, m.
-    pub tip: Vector2<f64>,
+    /// Tip position, m (`z = 0` on a planar arm).
+    pub tip: Vector3<f64>,
     /// Tip velocity, m/s.
-    pub tip_velocity: Vector2<f64>,
+    pub tip_velocity: Vector3<f64>,
     /// The controller's internal error norms.
     pub signals: Signals,
 }

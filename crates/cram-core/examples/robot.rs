@@ -1,0 +1,132 @@
+//! Learning curves of one controller on an elastic-joint arm read from a URDF file, in joint
+//! space: a point-to-point move of every joint from the middle of its range.
+//!
+//! `cargo run --release --example robot -- PATH.urdf CONTROLLER TRIALS [STIFFNESS] [MOTOR_INERTIA] [MOVE] [TIP]`
+//! with CONTROLLER one of `pd`, `model_based`, `A`…`F`; STIFFNESS in N·m/rad and MOTOR_INERTIA
+//! in kg·m² (after the gear) for every joint (defaults 1e4 and 0.5); MOVE the joint excursion,
+//! rad (default 0.3, over 2 s, then a 1 s hold); TIP the tip link. The URDF's effort limits
+//! are the actuator's torque limits. Prints per trial: status, RMS joint error (rad), RMS tip
+//! error (m), RMS torque increment, peak |u|/effort limit, saturated fraction.
+
+use cram_core::controller::{
+    Controller, ModelBasedElastic, ModelBasedElasticConfig, MotorPd, MotorPdConfig, NeuroadaptiveElastic,
+    NeuroadaptiveElasticConfig, Scheme,
+};
+use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, UrdfChain};
+use cram_core::trajectory::{PointToPoint, PointToPointParams};
+use cram_core::trial::{ActuatorConfig, Learner, TrialConfig};
+use nalgebra::{SVector, Vector3};
+
+struct Args {
+    chain: UrdfChain,
+    controller: String,
+    trials: usize,
+    stiffness: f64,
+    motor_inertia: f64,
+    excursion: f64,
+}
+
+fn run<const N: usize, C: Controller<N, State = ElasticState<N>>>(a: &Args, arm: ElasticArm<N>, controller: C) {
+    let start = SVector::<f64, N>::from_fn(|i, _| {
+        let (lo, hi) = a.chain.joints[i].range;
+        if lo.is_finite() && hi.is_finite() {
+            0.5 * (lo + hi)
+        } else {
+            0.0
+        }
+    });
+    let goal = SVector::<f64, N>::from_fn(|i, _| {
+        let (lo, hi) = a.chain.joints[i].range;
+        (start[i] + a.excursion).min(hi - 1e-3).max(lo + 1e-3)
+    });
+    let trajectory = PointToPoint::new(PointToPointParams {
+        start,
+        goal,
+        move_time: 2.0,
+        hold_time: 1.0,
+        blend: Default::default(),
+    })
+    .expect("valid move");
+    let effort: Vec<f64> = a.chain.joints.iter().map(|j| j.effort).collect();
+    let limited = effort.iter().all(|e| e.is_finite());
+    let config = TrialConfig {
+        actuator: ActuatorConfig { torque_limit: if limited { effort.clone() } else { vec![] }, rate_limit: vec![] },
+        ..Default::default()
+    };
+    let mut learner = Learner::new(arm, controller, trajectory, config);
+    let started = std::time::Instant::now();
+    for k in 1..=a.trials {
+        let mut log = learner.new_log::<N>();
+        let m = learner.run_trial::<N>(Some(&mut log)).clone();
+        let rows = log.len.max(1);
+        let sq: f64 = log.theta.iter().zip(&log.theta_d).map(|(x, d)| (x - d).powi(2)).sum();
+        let rms_joint = (sq / rows as f64).sqrt();
+        let peak_ratio = (0..log.len)
+            .flat_map(|r| (0..N).map(move |j| (r, j)))
+            .map(|(r, j)| log.torque[r * N + j].abs() / effort[j])
+            .fold(0.0, f64::max);
+        println!(
+            "{} {k} {} rms_joint_error {rms_joint:.4e} rms_tip_error {:.4e} rms_torque_increment {:.4e} peak_torque_over_limit {peak_ratio:.3} saturated_fraction {:.4} {}",
+            a.controller,
+            m.status.label(),
+            m.rms_tip_error,
+            m.rms_torque_increment,
+            m.saturated_fraction,
+            m.status.message().unwrap_or("")
+        );
+    }
+    let steps = learner.history.iter().map(|m| m.steps).sum::<usize>().max(1);
+    eprintln!(
+        "{} trials in {:.2} s ({:.2} µs per control period, K = {}, J = {})",
+        a.trials,
+        started.elapsed().as_secs_f64(),
+        started.elapsed().as_secs_f64() * 1e6 / steps as f64,
+        a.stiffness,
+        a.motor_inertia
+    );
+}
+
+fn study<const N: usize>(a: &Args) {
+    let spatial = a.chain.config::<N>(Vector3::new(0.0, 0.0, -9.81)).expect("joint count matches");
+    let params = ElasticArmParams::<N> {
+        stiffness: SVector::repeat(a.stiffness),
+        motor_inertias: SVector::repeat(a.motor_inertia),
+        damping: SVector::zeros(),
+        spatial: Some(spatial),
+        ..Default::default()
+    };
+    let arm = ElasticArm::new(params).expect("valid arm");
+    match a.controller.as_str() {
+        "pd" => run(a, arm, MotorPd::new(MotorPdConfig::<N>::default()).unwrap()),
+        "model_based" => run(a, arm, ModelBasedElastic::new(ModelBasedElasticConfig::<N>::default(), arm).unwrap()),
+        s => {
+            let scheme = Scheme::from_label(s).expect("pd, model_based or A-F");
+            run(a, arm, NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::<N>::paper(scheme)).unwrap())
+        }
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let path = args.get(1).expect("a URDF path");
+    let tip = args.get(7).map(String::as_str);
+    let chain = UrdfChain::from_file(std::path::Path::new(path), None, tip).unwrap_or_else(|e| panic!("{e}"));
+    let a = Args {
+        controller: args.get(2).cloned().unwrap_or_else(|| "F".into()),
+        trials: args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3),
+        stiffness: args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e4),
+        motor_inertia: args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0.5),
+        excursion: args.get(6).and_then(|s| s.parse().ok()).unwrap_or(0.3),
+        chain,
+    };
+    match a.chain.joints.len() {
+        1 => study::<1>(&a),
+        2 => study::<2>(&a),
+        3 => study::<3>(&a),
+        4 => study::<4>(&a),
+        5 => study::<5>(&a),
+        6 => study::<6>(&a),
+        7 => study::<7>(&a),
+        n => panic!("{n} joints; 1 to 7 are supported"),
+    }
+}

@@ -1,0 +1,335 @@
+//! `UrdfArm`: an elastic-joint arm of 1 to 7 joints from a URDF file (spatial chain, Spong's
+//! elastic model on every joint). One generic implementation; the joint count is chosen at run
+//! time among the monomorphised sizes.
+
+use cram_core::integrator::rk4_hold;
+use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, UrdfChain};
+use nalgebra::{SVector, Vector3};
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::convert::{array1, array2, matrix, vector, vector_len};
+use crate::errors::{ConfigError, OrPyErr};
+
+/// Most joints a `UrdfArm` takes.
+pub const MAX_JOINTS: usize = 7;
+
+#[derive(Clone)]
+enum AnyArm {
+    N1(ElasticArm<1>),
+    N2(ElasticArm<2>),
+    N3(ElasticArm<3>),
+    N4(ElasticArm<4>),
+    N5(ElasticArm<5>),
+    N6(ElasticArm<6>),
+    N7(ElasticArm<7>),
+}
+
+/// Run `$body` with `$arm: &ElasticArm<N>` for the arm's size (`N` a const in scope).
+macro_rules! with_arm {
+    ($any:expr, $arm:ident => $body:expr) => {
+        match $any {
+            AnyArm::N1($arm) => $body,
+            AnyArm::N2($arm) => $body,
+            AnyArm::N3($arm) => $body,
+            AnyArm::N4($arm) => $body,
+            AnyArm::N5($arm) => $body,
+            AnyArm::N6($arm) => $body,
+            AnyArm::N7($arm) => $body,
+        }
+    };
+}
+
+/// One value for every joint, or one per joint.
+fn per_joint(name: &str, obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
+    if let Ok(x) = obj.extract::<f64>() {
+        return Ok(vec![x; n]);
+    }
+    let v = vector(name, obj)?;
+    match v.len() {
+        1 => Ok(vec![v[0]; n]),
+        len if len == n => Ok(v),
+        len => Err(PyValueError::new_err(format!("`{name}` must hold 1 or {n} values (one per joint), got {len}"))),
+    }
+}
+
+fn build<const N: usize>(
+    chain: &UrdfChain,
+    gravity: Vector3<f64>,
+    stiffness: &[f64],
+    motor_inertia: &[f64],
+    damping: &[f64],
+) -> PyResult<ElasticArm<N>> {
+    let spatial = chain.config::<N>(gravity).map_err(|e| ConfigError::new_err(e.to_string()))?;
+    let v = |s: &[f64]| SVector::<f64, N>::from_column_slice(s);
+    let params = ElasticArmParams {
+        stiffness: v(stiffness),
+        motor_inertias: v(motor_inertia),
+        damping: v(damping),
+        spatial: Some(spatial),
+        ..Default::default()
+    };
+    ElasticArm::new(params).or_py()
+}
+
+fn sv<const N: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<SVector<f64, N>> {
+    Ok(SVector::from_column_slice(&vector_len(name, obj, N)?))
+}
+
+fn row_major<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Vec<f64> {
+    (0..R).flat_map(|r| (0..C).map(move |c| m[(r, c)])).collect()
+}
+
+/// Open-loop simulation: `torques` (T × N row-major) from `x0`, T + 1 flat states.
+fn simulate<const N: usize>(
+    arm: &ElasticArm<N>,
+    x0: &[f64],
+    torques: &[f64],
+    period: f64,
+    substeps: usize,
+) -> Vec<f64> {
+    let w = 4 * N;
+    let mut x = ElasticState::<N>::from_flat(x0).expect("length checked");
+    let steps = torques.len() / N;
+    let mut out = vec![0.0; (steps + 1) * w];
+    x.write_flat(&mut out[..w]).expect("length matches");
+    for (k, u) in torques.chunks_exact(N).enumerate() {
+        rk4_hold(arm, &mut x, &SVector::from_column_slice(u), period, substeps);
+        x.write_flat(&mut out[(k + 1) * w..(k + 2) * w]).expect("length matches");
+    }
+    out
+}
+
+/// An elastic-joint arm of 1 to 7 joints read from a URDF: the revolute and continuous joints
+/// from `base` to `tip` (fixed joints merged, side branches locked at zero), each with a spring of
+/// stiffness K, a motor of inertia J after the gear and a joint damper D (Spong's model).
+#[pyclass(name = "UrdfArm", module = "cram._cram", frozen)]
+pub struct PyUrdfArm {
+    inner: AnyArm,
+    chain: UrdfChain,
+}
+
+impl PyUrdfArm {
+    fn make(
+        chain: UrdfChain,
+        stiffness: &Bound<'_, PyAny>,
+        motor_inertia: &Bound<'_, PyAny>,
+        damping: &Bound<'_, PyAny>,
+        gravity: (f64, f64, f64),
+    ) -> PyResult<Self> {
+        let n = chain.joints.len();
+        if n > MAX_JOINTS {
+            return Err(ConfigError::new_err(format!(
+                "the chain from `{}` to `{}` has {n} joints; at most {MAX_JOINTS} are supported",
+                chain.base, chain.tip
+            )));
+        }
+        let k = per_joint("stiffness", stiffness, n)?;
+        let j = per_joint("motor_inertia", motor_inertia, n)?;
+        let d = per_joint("damping", damping, n)?;
+        let g = Vector3::new(gravity.0, gravity.1, gravity.2);
+        let inner = match n {
+            1 => AnyArm::N1(build(&chain, g, &k, &j, &d)?),
+            2 => AnyArm::N2(build(&chain, g, &k, &j, &d)?),
+            3 => AnyArm::N3(build(&chain, g, &k, &j, &d)?),
+            4 => AnyArm::N4(build(&chain, g, &k, &j, &d)?),
+            5 => AnyArm::N5(build(&chain, g, &k, &j, &d)?),
+            6 => AnyArm::N6(build(&chain, g, &k, &j, &d)?),
+            _ => AnyArm::N7(build(&chain, g, &k, &j, &d)?),
+        };
+        Ok(Self { inner, chain })
+    }
+}
+
+#[pymethods]
+impl PyUrdfArm {
+    /// The arm of the URDF file at `path` from link `base` (default: the root) to link `tip`
+    /// (default: follow the chain from the base while exactly one child joint is revolute or
+    /// continuous or leads to one, then on through a single line of fixed links; its origin is
+    /// the tip point). `stiffness` (N·m/rad),
+    /// `motor_inertia` (kg·m², after the gear) and `damping` (N·m·s/rad) take one value or one
+    /// per joint; `gravity` is in the base frame, m/s².
+    #[staticmethod]
+    #[pyo3(signature = (path, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81)))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_urdf(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        base: Option<&str>,
+        tip: Option<&str>,
+        stiffness: &Bound<'_, PyAny>,
+        motor_inertia: &Bound<'_, PyAny>,
+        damping: Option<&Bound<'_, PyAny>>,
+        gravity: (f64, f64, f64),
+    ) -> PyResult<Self> {
+        crate::convert::existing_file(&path)?;
+        let chain = UrdfChain::from_file(&path, base, tip).map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let zero = 0.0f64.into_pyobject(py)?.into_any();
+        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity)
+    }
+
+    /// [`from_urdf`] on URDF text instead of a file.
+    #[staticmethod]
+    #[pyo3(signature = (text, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81)))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_urdf_string(
+        py: Python<'_>,
+        text: &str,
+        base: Option<&str>,
+        tip: Option<&str>,
+        stiffness: &Bound<'_, PyAny>,
+        motor_inertia: &Bound<'_, PyAny>,
+        damping: Option<&Bound<'_, PyAny>>,
+        gravity: (f64, f64, f64),
+    ) -> PyResult<Self> {
+        let chain = UrdfChain::from_str(text, base, tip).map_err(|e| ConfigError::new_err(e.to_string()))?;
+        let zero = 0.0f64.into_pyobject(py)?.into_any();
+        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity)
+    }
+
+    /// Number of joints.
+    #[getter]
+    fn joints(&self) -> usize {
+        self.chain.joints.len()
+    }
+
+    /// The joints' names in the file, base to tip.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.chain.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// The base and tip links.
+    #[getter]
+    fn links(&self) -> (String, String) {
+        (self.chain.base.clone(), self.chain.tip.clone())
+    }
+
+    /// URDF effort limits, N·m (inf where the file has none).
+    #[getter]
+    fn effort_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, &self.chain.joints.iter().map(|j| j.effort).collect::<Vec<_>>())
+    }
+
+    /// URDF velocity limits, rad/s (inf where the file has none).
+    #[getter]
+    fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, &self.chain.joints.iter().map(|j| j.velocity).collect::<Vec<_>>())
+    }
+
+    /// URDF position limits (N, 2), rad (±inf for a continuous joint).
+    #[getter]
+    fn position_limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, self.chain.joints.iter().flat_map(|j| [j.range.0, j.range.1]).collect(), 2)
+    }
+
+    /// Mass matrix `M(θ)` (N, N) of the links, by CRBA.
+    fn mass_matrix<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.joints();
+        with_arm!(&self.inner, arm => {
+            let m = arm.chain().mass_matrix(&sv("theta", theta)?);
+            array2(py, row_major(&m), n)
+        })
+    }
+
+    /// Bias forces `f(θ, θ̇)` (Coriolis, centrifugal, gravity) so that `M θ̈ + f = τ`, by RNEA.
+    fn bias_forces<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+        theta_dot: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        with_arm!(&self.inner, arm => {
+            let (_, f) = arm.chain().mass_and_bias(&sv("theta", theta)?, &sv("theta_dot", theta_dot)?);
+            Ok(array1(py, f.as_slice()))
+        })
+    }
+
+    /// Link-side inverse dynamics `M(θ)θ̈ + f(θ, θ̇)` (rigid links, no springs), by RNEA.
+    fn inverse_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+        theta_dot: &Bound<'py, PyAny>,
+        theta_ddot: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        with_arm!(&self.inner, arm => {
+            let (q, qd, qdd) = (sv("theta", theta)?, sv("theta_dot", theta_dot)?, sv("theta_ddot", theta_ddot)?);
+            let (m, f) = arm.chain().mass_and_bias(&q, &qd);
+            Ok(array1(py, (m * qdd + f).as_slice()))
+        })
+    }
+
+    /// Link-side forward dynamics: `θ̈` of the rigid links under joint torques `torque`
+    /// (Cholesky solve of `M θ̈ = τ − f`).
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+        theta_dot: &Bound<'py, PyAny>,
+        torque: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        with_arm!(&self.inner, arm => {
+            let (q, qd, tau) = (sv("theta", theta)?, sv("theta_dot", theta_dot)?, sv("torque", torque)?);
+            let (m, f) = arm.chain().mass_and_bias(&q, &qd);
+            let a = m.cholesky().map(|c| c.solve(&(tau - f))).ok_or_else(|| {
+                PyValueError::new_err("the mass matrix is not positive definite at this configuration")
+            })?;
+            Ok(array1(py, a.as_slice()))
+        })
+    }
+
+    /// Tip position in the base frame, m.
+    fn tip<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        with_arm!(&self.inner, arm => Ok(array1(py, arm.chain().tip(&sv("theta", theta)?).as_slice())))
+    }
+
+    /// The state at rest at `theta` against gravity (motors at `θ + K⁻¹g(θ)`), flat (4N,):
+    /// `(θ, θ̇, φ, φ̇)`.
+    fn equilibrium<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        with_arm!(&self.inner, arm => Ok(array1(py, &arm.equilibrium(&sv("theta", theta)?).to_vec())))
+    }
+
+    /// Total energy of the flat state (4N,), J.
+    fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let n = self.joints();
+        with_arm!(&self.inner, arm => {
+            let x = ElasticState::from_flat(&vector_len("state", state, 4 * n)?).or_py()?;
+            Ok(arm.energy(&x))
+        })
+    }
+
+    /// Open-loop RK4 simulation: the torques (T, N) held one `period` each (in `substeps` RK4
+    /// steps) from the flat state `x0` (4N,); returns the T + 1 states (T + 1, 4N).
+    #[pyo3(signature = (x0, torques, period, substeps=1))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        x0: &Bound<'py, PyAny>,
+        torques: &Bound<'py, PyAny>,
+        period: f64,
+        substeps: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.joints();
+        let x0 = vector_len("x0", x0, 4 * n)?;
+        let (u, _) = matrix("torques", torques, n)?;
+        crate::convert::positive("period", period)?;
+        if substeps == 0 {
+            return Err(ConfigError::new_err("`substeps` must be at least 1"));
+        }
+        let inner = self.inner.clone();
+        let out = py.detach(move || with_arm!(&inner, arm => simulate(arm, &x0, &u, period, substeps)));
+        array2(py, out, 4 * n)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "UrdfArm(robot={:?}, base={:?}, tip={:?}, joints={})",
+            self.chain.robot,
+            self.chain.base,
+            self.chain.tip,
+            self.joints()
+        )
+    }
+}
