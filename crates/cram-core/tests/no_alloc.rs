@@ -135,3 +135,48 @@ fn an_external_loop_allocates_nothing() {
     assert_eq!(c.metrics().status.label(), "completed");
     assert_eq!(n, 0, "{n} allocations in an external trial");
 }
+
+#[test]
+fn a_spatial_arm_trial_allocates_nothing() {
+    use cram_core::controller::{ModelBasedElastic, NeuroadaptiveElastic, NeuroadaptiveElasticConfig};
+    use cram_core::plant::{ElasticArm, ElasticArmParams, LinkParams, SpatialChainConfig};
+    use cram_core::trajectory::{PointToPoint, PointToPointParams};
+    use cram_core::trial::{Learner, TrialConfig};
+    use nalgebra::SVector;
+
+    // The paper's links as a spatial chain: the general CRBA / RNEA path, not the closed form.
+    let spatial = SpatialChainConfig::<2>::planar(&LinkParams::default());
+    let arm = ElasticArm::new(ElasticArmParams::<2> { spatial: Some(spatial), ..Default::default() }).unwrap();
+    let start = SVector::<f64, 2>::new(-0.9, 1.8);
+    let trajectory = PointToPoint::new(PointToPointParams {
+        start,
+        goal: start.add_scalar(0.1),
+        move_time: 1.0,
+        hold_time: 0.2,
+        blend: Default::default(),
+    })
+    .unwrap();
+    let f = NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::<2>::paper(Scheme::F)).unwrap();
+    let mut learner = Learner::new(arm, f, trajectory, TrialConfig::default());
+    learner.run_trial::<2>(None);
+    let mut log = learner.new_log::<2>();
+    let l = &mut learner;
+    let mut status = None;
+    let n = allocations_in(|| {
+        status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log)).status);
+    });
+    let status = status.unwrap();
+    assert_eq!(status.label(), "completed", "{:?}", status.message());
+    assert_eq!(n, 0, "scheme F on a spatial arm: {n} allocations in a logged trial");
+    assert_eq!(log.tip_dims, 3);
+    let mb = ModelBasedElastic::new(Default::default(), arm).unwrap();
+    let mut learner = Learner::new(arm, mb, trajectory, TrialConfig::default());
+    learner.run_trial::<2>(None);
+    let l = &mut learner;
+    let mut status = None;
+    let n = allocations_in(|| {
+        status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None).status);
+    });
+    assert_eq!(status.unwrap().label(), "completed");
+    assert_eq!(n, 0, "model-based on a spatial arm: {n} allocations in a trial");
+}

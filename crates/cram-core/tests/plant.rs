@@ -350,8 +350,10 @@ fn tip_and_velocity_equal_tip_and_jacobian_bitwise() {
         let theta_dot = Vector2::new(2.0 * t.cos(), -0.7 * (0.4 * t).sin());
         let (tip, v) = chain.tip_and_velocity(&theta, &theta_dot);
         let (tip0, v0) = (chain.tip(&theta), chain.jacobian(&theta) * theta_dot);
-        for (a, b) in tip.iter().chain(v.iter()).zip(tip0.iter().chain(v0.iter())) {
+        // x and y bitwise; z of a planar chain is zero (its sign is not meaningful).
+        for (a, b) in tip.xy().iter().chain(v.xy().iter()).zip(tip0.xy().iter().chain(v0.xy().iter())) {
             assert_eq!(a.to_bits(), b.to_bits(), "theta {theta:?}");
         }
+        assert!(tip.z == 0.0 && v.z == 0.0 && tip0.z == 0.0 && v0.z == 0.0);
     }
 }

@@ -15,6 +15,8 @@ use crate::errors::{ConfigError, OrPyErr};
 /// Most joints a `UrdfArm` takes.
 pub const MAX_JOINTS: usize = 7;
 
+/// One variant per compiled size; built once per arm, so the size difference is harmless.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone)]
 enum AnyArm {
     N1(ElasticArm<1>),

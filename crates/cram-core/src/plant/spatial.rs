@@ -465,7 +465,7 @@ mod tests {
     fn three_link() -> SpatialChainConfig<3> {
         // A small, deliberately asymmetric spatial arm.
         let mut c = SpatialChainConfig::<3>::planar(&LinkParams::default());
-        c.origin_rpy.set_column(1, &Vector3::new(1.5707963267948966, 0.2, -0.3));
+        c.origin_rpy.set_column(1, &Vector3::new(std::f64::consts::FRAC_PI_2, 0.2, -0.3));
         c.origin_xyz.set_column(2, &Vector3::new(0.4, 0.1, -0.2));
         c.axes.set_column(2, &Vector3::new(0.3, -1.0, 0.5));
         c.coms.set_column(1, &Vector3::new(0.3, 0.05, -0.02));

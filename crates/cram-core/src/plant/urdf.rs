@@ -312,7 +312,9 @@ impl UrdfChain {
                 K::Revolute | K::Continuous => {
                     let origin = frame.then(&step);
                     let axis = Vector3::from(j.axis.xyz.0);
-                    if !(axis.norm() > 1e-9) || !origin.pos.iter().chain(origin.rot.iter()).all(|v| v.is_finite()) {
+                    if axis.norm().partial_cmp(&1e-9) != Some(std::cmp::Ordering::Greater)
+                        || !origin.pos.iter().chain(origin.rot.iter()).all(|v| v.is_finite())
+                    {
                         return Err(UrdfError::Value {
                             link: j.name.clone(),
                             what: format!("bad axis {axis:?} or origin"),
@@ -333,7 +335,7 @@ impl UrdfChain {
                         inertia: [0.0; 6],
                         effort: finite_or_inf(lim.effort),
                         velocity: finite_or_inf(lim.velocity),
-                        range: if continuous || !(lim.lower < lim.upper) {
+                        range: if continuous || lim.lower.partial_cmp(&lim.upper) != Some(std::cmp::Ordering::Less) {
                             (f64::NEG_INFINITY, f64::INFINITY)
                         } else {
                             (lim.lower, lim.upper)

@@ -226,8 +226,13 @@ mod tests {
     fn columns_name_every_time_series_once_with_its_width() {
         let log = TrialLog::with_capacity(2, 3);
         let json = serde_json::to_value(&log).unwrap();
-        let mut fields: Vec<&str> =
-            json.as_object().unwrap().keys().map(String::as_str).filter(|k| !["joints", "len"].contains(k)).collect();
+        let mut fields: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .filter(|k| !["joints", "tip_dims", "len"].contains(k))
+            .collect();
         let mut columns = TrialLog::COLUMNS.to_vec();
         fields.sort_unstable();
         columns.sort_unstable();
@@ -235,6 +240,14 @@ mod tests {
         for (name, values, width) in log.clone().into_columns() {
             assert_eq!(values.len(), 3 * width, "{name}");
             assert_eq!(json[name].as_array().unwrap().len(), values.len(), "{name}");
+        }
+        // A spatial arm's log has three tip coordinates.
+        let spatial = TrialLog::with_tip_dims(7, 3, 4);
+        for (name, values, width) in spatial.into_columns() {
+            assert_eq!(values.len(), 4 * width, "{name}");
+            if name.starts_with("tip") {
+                assert_eq!(width, 3, "{name}");
+            }
         }
     }
 }
