@@ -160,14 +160,15 @@ def _load(args: argparse.Namespace) -> Any:
         raise CliError(message if message.startswith(str(path)) else f"{path}: {message}") from None
 
 
-def _print_points(sweep: Any, done: dict[str, Any]) -> None:
+def _print_points(sweep: Any, done: dict[str, Any] | None) -> None:
+    """List the points; with `done` (the output folder exists) each point's status too."""
     from .spec import value_text
 
-    header = ["point", "key", *(a.path for a in sweep.axes)] + (["status"] if done else [])
+    header = ["point", "key", *(a.path for a in sweep.axes)] + (["status"] if done is not None else [])
     rows = []
     for p in sweep.points:
         row = [str(p.index), p.key, *(value_text(v) for v in p.values)]
-        if done:
+        if done is not None:
             row.append(done[p.key]["status"] if p.key in done else "to run")
         rows.append(row)
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
@@ -185,13 +186,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.address and args.executor == "local":
         raise CliError("--address is for --executor dask or ray; the local executor runs on this machine")
     if args.dry_run:
-        done = finished_records(sweep, out) if (out / "points").is_dir() else {}
+        done = finished_records(sweep, out) if (out / "points").is_dir() else None
         axes = ", ".join(f"{a.path} ({len(a.values)})" for a in sweep.axes)
         print(
             f"sweep {printable(sweep.name)}: {len(sweep)} points, the {sweep.combine} of {axes}; "
             f"{sweep.trials} trials each"
         )
-        if done:
+        if done is not None:
             print(f"{out}: {sum(1 for p in sweep.points if p.key in done)} of them finished")
         _print_points(sweep, done)
         return 0
