@@ -11,8 +11,10 @@ period the controller reads the measured state `(θ, θ̇, φ, φ̇)` from MuJoC
 torque; it learns as it goes, and its `metrics()` are those of the trial.
 
 MuJoCo's model and cram's agree: 500 open-loop steps match cram's RK4 to 1e-9 rad, and trial
-1's RMS tip error agrees with cram's own loop (`cram.Learner`) to 9.7e-7 relative, as measured
-at this version; `tests/test_mujoco.py` checks 1e-6.
+1's RMS tip error agrees with cram's own loop (`cram.Learner`) to 2e-15 relative under scheme C
+and 8e-15 under F, as measured; `tests/test_mujoco.py` checks 1e-12. Under scheme E the two
+differ by about 1e-6: E's robust term amplifies the last-bit differences of the two integrators
+(the scheme is chaotic), so its agreement measures the scheme, not the model.
 """
 
 from __future__ import annotations

@@ -37,16 +37,19 @@ def test_mujoco_open_loop_matches_cram_rk4():
     np.testing.assert_allclose(arm.state(), x, rtol=0, atol=1e-9)
 
 
-def test_trial_one_on_mujoco_agrees_with_crams_loop():
+# C and F, not E: E's robust term amplifies last-bit differences between the two integrators
+# (the scheme is chaotic; about 1e-6 after one trial), which would measure E rather than the model.
+@pytest.mark.parametrize("scheme", ["C", "F"])
+def test_trial_one_on_mujoco_agrees_with_crams_loop(scheme):
     example = load_example()
     plant = cram.ElasticArm.paper()
     task = cram.CatchingTask.paper()
-    config = cram.ElasticController.paper("E")
+    config = cram.ElasticController.paper(scheme)
     ctl = config.build(task, period=1e-3, arm=plant)
     (mujoco_trial,) = example.run(ctl, example.MujocoArm(plant.params(), 1e-3), trials=1)
     own = cram.Learner(plant, task, config).run(1, keep=())
     assert mujoco_trial["status"] == "completed"
     assert mujoco_trial["steps"] == own.steps[0] == 7550
     ours = float(own.rms_tip_error[0])
-    assert abs(mujoco_trial["rms_tip_error"] - ours) <= 1e-6 * ours
+    assert abs(mujoco_trial["rms_tip_error"] - ours) <= 1e-12 * ours
     assert mujoco_trial["rms_tip_error"] != ours  # a different integrator: not the same bits
