@@ -388,7 +388,7 @@ class UrdfArm:
         stiffness: float | _Vec,
         motor_inertia: float | _Vec,
         damping: float | _Vec | None = None,
-        gravity: tuple[float, float, float] = (0.0, 0.0, -9.81),
+        gravity: tuple[float, float, float] = ...,
     ) -> UrdfArm: ...
     @staticmethod
     def from_urdf_string(
@@ -399,7 +399,7 @@ class UrdfArm:
         stiffness: float | _Vec,
         motor_inertia: float | _Vec,
         damping: float | _Vec | None = None,
-        gravity: tuple[float, float, float] = (0.0, 0.0, -9.81),
+        gravity: tuple[float, float, float] = ...,
     ) -> UrdfArm: ...
     @property
     def joints(self) -> int: ...
