@@ -17,7 +17,7 @@ pytest.importorskip("matplotlib")
 from matplotlib.image import imread  # noqa: E402
 
 import cram  # noqa: E402
-from cram import cli, report  # noqa: E402
+from cram import _cram, cli, report  # noqa: E402
 from cram.results import METRICS  # noqa: E402
 
 #: What `cram reproduce` runs by default: the paper's schemes, ours (F), the baselines.
@@ -369,3 +369,17 @@ def test_trial_progress_board_writes_throttled_lines():
     board.close()  # closing forces the last state out
     lines = stream.getvalue().splitlines()
     assert len(lines) == 2 and "E 1/3 2.5mm" in lines[1] and "F 1/3 2.3mm" in lines[1], lines
+
+
+def test_one_run_of_a_preset_builds_its_experiment_once(tmp_path, capsys):
+    """``cram run`` of a preset file (with ``--trials``) builds the experiment once: reading,
+    checking and overriding the config allocate no network, and the learner takes the
+    checked config as it is."""
+    path = tmp_path / "e.toml"
+    assert cli.main(["config", "E"]) == 0
+    path.write_text(capsys.readouterr().out)
+    before = _cram.builds()
+    out = str(tmp_path / "out")
+    code = cli.main(["run", str(path), "--trials", "1", "--out", out, "--no-plots", "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    assert _cram.builds() - before == 1

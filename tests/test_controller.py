@@ -180,3 +180,33 @@ def test_a_full_memory_raises_capacity_error_and_fails_the_trial():
         for k in range(ctl.steps):
             x = arm.step(x, ctl.step(k * ctl.period, x), ctl.period)
     assert ctl.metrics()["status"] == "failed"
+
+
+def test_a_period_given_twice_must_agree():
+    """``period=`` and ``trial={"period": …}`` are one setting: different values are an
+    error (the trial's used to be ignored), equal ones or either alone are fine."""
+    config = cram.ElasticController.paper("E")
+    with pytest.raises(cram.ConfigError, match="disagree"):
+        config.build(short_task(), period=1e-3, trial={"period": 2e-3})
+    assert config.build(short_task(), trial={"period": 2e-3}).period == 2e-3
+    assert config.build(short_task(), period=2e-3, trial={"period": 2e-3}).period == 2e-3
+    assert config.build(short_task()).period == 1e-3
+
+
+def test_evaluate_is_step_under_torque_and_rate_limits():
+    """With the actuator's limits acting, ``evaluate`` gives the torque ``step`` then gives
+    (the same period on a copy, limits included) and changes nothing."""
+    trial = {"actuator": {"torque_limit": [2.0], "rate_limit": [200.0]}}
+    ctl = cram.ElasticController.paper("E").build(short_task(), trial=trial)
+    arm = cram.ElasticArm.paper()
+    x = ctl.initial_state()
+    clipped = 0
+    for k in range(200):
+        t = k * ctl.period
+        u_eval = ctl.evaluate(t, x)
+        u = ctl.step(t, x)
+        np.testing.assert_array_equal(u_eval, u)
+        clipped += int(np.any(np.abs(u) >= 2.0))
+        x = arm.step(x, u, ctl.period)
+    assert clipped > 0, "the torque limit never acted"
+    assert ctl.metrics()["saturated_fraction"] > 0

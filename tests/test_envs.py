@@ -84,3 +84,17 @@ def test_divergence_terminates():
 def test_bad_parameters_are_named():
     with pytest.raises(ValueError, match="torque_limit"):
         short_env(torque_limit=0.0)
+
+
+def test_env_counts_the_periods_of_a_task_as_the_learner_does():
+    """A task of 2.5 control periods: the core rounds the half up (3 periods), Python's
+    ``round`` would give 2; the env counts as the core does."""
+    n = 6
+    theta = np.tile([0.1, 0.2], (n, 1))
+    zeros = np.zeros((n, 2))
+    task = cram.SampledTrajectory(0.5e-3, theta, zeros, zeros)
+    assert task.duration == pytest.approx(2.5e-3)
+    env = cram.envs.ElasticArmCatchEnv(task=task, period=1e-3)
+    ctl = cram.ElasticController.paper("E").build(task, period=1e-3)
+    assert ctl.steps == 3
+    assert env.steps == ctl.steps

@@ -86,7 +86,7 @@ class ControllerConfig:
     def build(
         self,
         task: Task | None = None,
-        period: float = 1e-3,
+        period: float | None = None,
         *,
         arm: Any = None,
         trial: dict[str, Any] | None = None,
@@ -95,16 +95,19 @@ class ControllerConfig:
 
         Args:
             task: The trajectory to follow (the paper's catching task by default).
-            period: The control period, s: the torque `step` returns is held that long.
+            period: The control period, s: the torque `step` returns is held that long
+                (1 ms unless given here or as `trial["period"]`).
             arm: The controller's model of the plant: the tip kinematics of the metrics, the
                 starting state, the model of model-based control (the paper's arm by default).
-            trial: A `[trial]` section: divergence bounds (`{"bounds": {...}}`), RK4 substeps.
+            trial: A `[trial]` section: divergence bounds (`{"bounds": {...}}`), actuator
+                limits, RK4 substeps.
 
         Returns:
             A [`Controller`][cram.Controller].
 
         Raises:
-            ConfigError: An invalid argument, naming it; an arm of the other kind.
+            ConfigError: An invalid argument, naming it; an arm of the other kind; `period`
+                and `trial["period"]` both given and different.
         """
         task = task if task is not None else CatchingTask.paper()
         return _cram.Controller(self.config, task.native, period, arm, trial, self.name)

@@ -44,6 +44,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from . import _cram
 from ._cram import ElasticArm
 from .tasks import CatchingTask, Task
 
@@ -127,8 +128,9 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                 f"`period` = {period:g} s gives {periods:.3g} periods for the {self.task.duration:g} s task, "
                 f"more than the {MAX_STEPS:.0e} an episode may have"
             )
-        #: Control periods in one episode (the task's duration over the period, rounded).
-        self.steps = max(1, round(periods))
+        #: Control periods in one episode: the task's duration over the period, counted as
+        #: the core counts a trial's periods (halves round up, not to even).
+        self.steps = _cram.trial_steps(self.task.duration, self.period)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(14,), dtype=np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._x = np.zeros(8)

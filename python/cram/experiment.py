@@ -8,7 +8,6 @@ threads (each trial releases the GIL) with one progress line.
 
 from __future__ import annotations
 
-import copy
 import threading
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -17,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 from . import _cram
-from ._config import merge
 from ._files import read_text, write_atomic
 from .errors import ConfigError
 from .learner import Learner
@@ -37,7 +35,9 @@ class ExperimentConfig:
     """A complete experiment config: every default filled in and checked.
 
     Sections: `name`, `trials`, `arm`, `trajectory`, `controller`, `trial` (as `cram config E`
-    prints them, every field commented).
+    prints them, every field commented). Immutable: `replace` makes a changed copy. It wraps
+    the core's own config (checked without building any network), so a
+    [`Learner`][cram.Learner] built from it crosses into Rust once, with no dict round-trip.
 
     Args:
         data: A config dict; missing sections and fields take the paper's values.
@@ -46,16 +46,24 @@ class ExperimentConfig:
         ConfigError: An unknown or invalid field, naming it.
     """
 
-    def __init__(self, data: dict[str, Any] | None = None):
-        self._data: dict[str, Any] = _cram.normalize_config(dict(data or {}))
+    __slots__ = ("_native",)
+    _native: _cram.ExperimentConfig
+
+    def __init__(self, data: dict[str, Any] | _cram.ExperimentConfig | None = None):
+        native = data if isinstance(data, _cram.ExperimentConfig) else None
+        native = native or _cram.ExperimentConfig(dict(data or {}))
+        object.__setattr__(self, "_native", native)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("an ExperimentConfig is immutable: use replace(...)")
 
     @classmethod
-    def paper(cls, preset: str = "E", **overrides: Any) -> ExperimentConfig:
+    def preset(cls, name: str = "E", /, **overrides: Any) -> ExperimentConfig:
         """The paper's experiment with a preset controller, sections or fields replaced.
 
         Args:
-            preset: `"A"` … `"F"`, `"model_based"`, `"pd"`, `"rigid"` or `"rigid_pd"`.
-            **overrides: Top-level sections or fields to replace (nested dicts merge):
+            name: `"A"` … `"F"`, `"model_based"`, `"pd"`, `"rigid"` or `"rigid_pd"`.
+            **overrides: Sections, fields or dotted paths to replace, as `replace` takes them:
                 `trials=10`, `controller={"beta": 0.5}`.
 
         Returns:
@@ -64,7 +72,24 @@ class ExperimentConfig:
         Raises:
             ConfigError: An unknown preset, or an unknown or invalid field, naming it.
         """
-        return cls(merge(_cram.default_config(preset), overrides))
+        native = _cram.ExperimentConfig.preset(name)
+        return cls(native.replace(**overrides) if overrides else native)
+
+    @classmethod
+    def paper(cls, preset: str = "E", /, **overrides: Any) -> ExperimentConfig:
+        """The paper's experiment with a preset controller (the same as `preset`).
+
+        Args:
+            preset: `"A"` … `"F"`, `"model_based"`, `"pd"`, `"rigid"` or `"rigid_pd"`.
+            **overrides: Sections, fields or dotted paths to replace.
+
+        Returns:
+            The experiment config.
+
+        Raises:
+            ConfigError: An unknown preset, or an unknown or invalid field, naming it.
+        """
+        return cls.preset(preset, **overrides)
 
     @classmethod
     def from_toml(cls, source: str | Path) -> ExperimentConfig:
@@ -86,7 +111,7 @@ class ExperimentConfig:
         return configs[0]
 
     def to_toml(self) -> str:
-        return _cram.config_to_toml(self._data)
+        return self._native.to_toml()
 
     def save(self, path: str | Path) -> None:
         """Write the TOML atomically (a crash leaves the old file or the new one).
@@ -100,10 +125,12 @@ class ExperimentConfig:
         write_atomic(path, self.to_toml().encode("utf-8"))
 
     def replace(self, **overrides: Any) -> ExperimentConfig:
-        """A copy with sections or fields replaced (nested dicts merge).
+        """A checked copy with sections or fields replaced.
 
         Args:
-            **overrides: Top-level sections or fields: `trials=10`, `controller={...}`.
+            **overrides: Sections, fields or dotted paths: `trials=10`,
+                `controller={"beta": 0.5}` (a dict merges into the section unless it carries
+                its own `kind`), `**{"controller.beta": 0.5, "trial.period": 2e-3}`.
 
         Returns:
             The new config.
@@ -111,23 +138,36 @@ class ExperimentConfig:
         Raises:
             ConfigError: An unknown or invalid field, naming it.
         """
-        return ExperimentConfig(merge(self._data, overrides))
+        return ExperimentConfig(self._native.replace(**overrides))
+
+    def validate(self) -> None:
+        """Check every section again, as building would, allocating no network.
+
+        Raises:
+            ConfigError: An invalid field, naming it.
+        """
+        self._native.validate()
 
     def to_dict(self) -> dict[str, Any]:
-        return copy.deepcopy(self._data)
+        return self._native.to_dict()
+
+    @property
+    def native(self) -> _cram.ExperimentConfig:
+        """The core's config object."""
+        return self._native
 
     @property
     def name(self) -> str:
-        return str(self._data["name"])
+        return self._native.name
 
     @property
     def trials(self) -> int:
-        return int(self._data["trials"])
+        return self._native.trials
 
     @property
     def realizations(self) -> int:
         """How many realizations [`run_experiments()`][cram.run_experiments] runs (1: one run)."""
-        return int(self._data["realizations"])
+        return int(self.to_dict()["realizations"])
 
     def realization(self, k: int) -> ExperimentConfig:
         """The single run that is realization ``k`` of this experiment: its initial states
@@ -148,17 +188,21 @@ class ExperimentConfig:
 
     def learner(self) -> Learner:
         """A fresh learner for this experiment (one realization: ``trial.realization``)."""
-        return Learner.from_config(self._data)
+        return Learner.from_config(self)
 
     def __getitem__(self, key: str) -> Any:
-        return copy.deepcopy(self._data[key])
+        return self.to_dict()[key]
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, ExperimentConfig) and other._data == self._data
+        return isinstance(other, ExperimentConfig) and other._native == self._native
+
+    __hash__ = None  # type: ignore[assignment]
 
     def __repr__(self) -> str:
-        kind = self._data["controller"].get("kind")
-        return f"ExperimentConfig(name={self.name!r}, controller={kind!r}, trials={self.trials})"
+        return repr(self._native)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (ExperimentConfig, (self.to_dict(),))
 
 
 def load_configs(source: str | Path) -> list[ExperimentConfig]:
@@ -183,11 +227,11 @@ def load_configs(source: str | Path) -> list[ExperimentConfig]:
     else:
         text = str(source)
     try:
-        dicts = _cram.configs_from_toml(text)
+        natives = _cram.experiments_from_toml(text)
     except ConfigError as e:
         where = f"{path}: " if path is not None else ""
         raise ConfigError(f"{where}{e}") from None
-    return [ExperimentConfig(d) for d in dicts]
+    return [ExperimentConfig(n) for n in natives]
 
 
 def save_configs(configs: Sequence[ExperimentConfig], path: str | Path) -> None:
@@ -200,7 +244,7 @@ def save_configs(configs: Sequence[ExperimentConfig], path: str | Path) -> None:
     Raises:
         OSError: The file cannot be written.
     """
-    write_atomic(path, _cram.configs_to_toml([c.to_dict() for c in configs]).encode("utf-8"))
+    write_atomic(path, _cram.configs_to_toml([c.native for c in configs]).encode("utf-8"))
 
 
 def paper_configs(

@@ -85,11 +85,12 @@ class Learner:
         self._native = _cram.Learner.from_parts(arm, task.native, native, trial, label)
 
     @classmethod
-    def from_config(cls, config: dict[str, Any]) -> Learner:
+    def from_config(cls, config: Any) -> Learner:
         """A learner for an experiment config.
 
         Args:
-            config: An experiment config dict (see [`ExperimentConfig`][cram.ExperimentConfig]).
+            config: An [`ExperimentConfig`][cram.ExperimentConfig] (taken as it is: one
+                crossing into the core, one build) or an experiment config dict.
 
         Returns:
             A fresh learner.
@@ -98,7 +99,8 @@ class Learner:
             ConfigError: An invalid config, naming the field.
         """
         self = cls.__new__(cls)
-        self._native = _cram.Learner(dict(config))
+        native = getattr(config, "native", None)
+        self._native = _cram.Learner(native if isinstance(native, _cram.ExperimentConfig) else dict(config))
         return self
 
     @classmethod

@@ -7,7 +7,7 @@
 use std::hint::black_box;
 
 use cram_core::controller::Scheme;
-use cram_core::experiment::{AnyLearner, ControllerConfig, ExperimentConfig};
+use cram_core::experiment::{AnyTaskController, ControllerConfig, ExperimentConfig};
 use cram_core::integrator::rk4_step;
 use cram_core::plant::{ElasticArm, ElasticState, RigidArm, RigidState};
 use cram_core::trial::run_trial;
@@ -64,12 +64,12 @@ fn trials(c: &mut Criterion) {
         // Warm up: the first trial creates the cells the trajectory visits (and the learner
         // tabulates the trajectory).
         learner.run_trial(None);
-        let AnyLearner::Elastic(l) = &mut learner else { unreachable!() };
-        let steps = l.new_log().capacity() as u64;
+        let steps = learner.new_log().capacity() as u64;
         group.throughput(Throughput::Elements(steps));
         // As the learner runs its trials (trajectory tabulated once).
-        group.bench_function(name, |b| b.iter(|| black_box(l.run_trial(None).rms_tip_error)));
+        group.bench_function(name, |b| b.iter(|| black_box(learner.run_trial(None).rms_tip_error)));
         if name == "scheme_e" {
+            let AnyTaskController::Elastic(l) = &mut learner.controller else { unreachable!() };
             // The same trial evaluating the trajectory and its kinematics at every period.
             group.bench_function("scheme_e (trajectory evaluated)", |b| {
                 b.iter(|| black_box(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None)))

@@ -101,3 +101,31 @@ fn save_is_atomic_and_load_round_trips() {
     assert!(AnyLearner::load(&path).is_ok());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Checkpoints written by the first checkpoint format (version 1, FNV-1a checksum), kept as
+/// fixtures: each still loads, and resuming it gives the trial a run that never stopped gives.
+#[test]
+fn version_1_checkpoints_still_load_and_resume_bitwise() {
+    for (file, scheme) in [("old_E.ckpt", Scheme::E), ("old_F.ckpt", Scheme::F)] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(file);
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 1, "{file} is a version 1 file");
+        let (config, mut resumed) = AnyLearner::load(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(resumed.trials_run(), 2, "{file}");
+        let mut straight = config.build().unwrap();
+        for _ in 0..2 {
+            straight.run_trial(None);
+        }
+        assert_eq!(config.controller, ExperimentConfig::scheme(scheme).controller, "{file}");
+        assert_eq!(resumed.history(), straight.history(), "{file}");
+        let (a, b) = (straight.run_trial(None), resumed.run_trial(None));
+        assert_eq!(a.rms_tip_error.to_bits(), b.rms_tip_error.to_bits(), "{file}");
+        assert_eq!(a, b, "{file}");
+    }
+    // A controller's checkpoint (no history) of the same format.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/old_E.ctl");
+    let (config, controller) = cram_core::experiment::AnyTaskController::load(&path).unwrap();
+    assert_eq!(controller.kind(), "neuroadaptive");
+    assert!(controller.stored_cells() > 0);
+    assert_eq!(config.controller, ExperimentConfig::scheme(Scheme::E).controller);
+}

@@ -2,9 +2,12 @@
 //! evaluating the trajectory at every period gives, and rebuilt when the trajectory changes.
 
 use cram_core::controller::Scheme;
-use cram_core::experiment::{AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig};
+use cram_core::experiment::{
+    AnyLearner, AnyTaskController, ArmConfig, ControllerConfig, ElasticController, ExperimentConfig,
+};
+use cram_core::plant::ElasticArm;
 use cram_core::trajectory::{AnyTrajectory, CatchingTask, CatchingTaskParams};
-use cram_core::trial::{run_trial, TrialMetrics};
+use cram_core::trial::{run_trial, TaskController, TrialMetrics};
 
 /// Two trials through the learner (tabulated) and the same two through `run_trial` on a
 /// copy of it (evaluated as they go), with logs: identical metrics, bits and logs.
@@ -15,9 +18,13 @@ fn tabulated_matches_evaluated(config: ExperimentConfig) {
         let mut log_a = learner.new_log();
         let mut log_b = reference.new_log();
         let a = learner.run_trial(Some(&mut log_a));
-        let b: TrialMetrics = match &mut reference {
-            AnyLearner::Elastic(l) => run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log_b)),
-            AnyLearner::Rigid(l) => run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log_b)),
+        let b: TrialMetrics = match &mut reference.controller {
+            AnyTaskController::Elastic(l) => {
+                run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log_b))
+            }
+            AnyTaskController::Rigid(l) => {
+                run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log_b))
+            }
         };
         assert_eq!(a, b, "{}", config.name);
         assert_eq!(a.rms_tip_error.to_bits(), b.rms_tip_error.to_bits());
@@ -36,23 +43,29 @@ fn tabulated_trials_are_the_evaluated_ones() {
     });
 }
 
+/// The learner's controller of the elastic arm.
+fn elastic(learner: &mut AnyLearner) -> &mut TaskController<2, ElasticArm<2>, ElasticController, AnyTrajectory> {
+    match &mut learner.controller {
+        AnyTaskController::Elastic(c) => c,
+        AnyTaskController::Rigid(_) => panic!("elastic"),
+    }
+}
+
 #[test]
 fn a_changed_trajectory_is_noticed() {
-    let AnyLearner::Elastic(mut learner) = ExperimentConfig::scheme(Scheme::E).build().unwrap() else {
-        panic!("elastic")
-    };
-    let mut reference = learner.clone();
+    let mut learner = ExperimentConfig::scheme(Scheme::E).build().unwrap();
+    let AnyTaskController::Elastic(mut reference) = learner.controller.clone() else { panic!("elastic") };
     learner.run_trial(None);
     run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);
     // A faster catch: a different desired path, so stale rows would give other metrics.
     let faster = CatchingTask::new(CatchingTaskParams { speed: 0.6, ..Default::default() }).unwrap();
-    learner.trajectory = AnyTrajectory::Catching(faster);
+    elastic(&mut learner).trajectory = AnyTrajectory::Catching(faster);
     reference.trajectory = AnyTrajectory::Catching(faster);
     let a = learner.run_trial(None).clone();
     let b = run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);
     assert_eq!(a, b);
     // And a changed period.
-    learner.config.period = 2e-3;
+    elastic(&mut learner).config.period = 2e-3;
     reference.config.period = 2e-3;
     let a = learner.run_trial(None).clone();
     let b = run_trial(&reference.arm, &mut reference.controller, &reference.trajectory, &reference.config, None);

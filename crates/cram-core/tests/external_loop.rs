@@ -81,11 +81,27 @@ fn an_external_loop_reproduces_the_built_in_trials_bitwise() {
 
 #[test]
 fn evaluate_changes_nothing_and_matches_step() {
-    let config = ExperimentConfig::scheme(Scheme::E);
+    evaluate_matches_step(ExperimentConfig::scheme(Scheme::E), false);
+}
+
+/// With the actuator's torque and rate limits active, `evaluate` runs the same period as
+/// `step`, limits included (it used to return the unlimited command).
+#[test]
+fn evaluate_matches_step_under_torque_and_rate_limits() {
+    let mut config = ExperimentConfig::scheme(Scheme::E);
+    config.trial.actuator.torque_limit = vec![2.0];
+    config.trial.actuator.rate_limit = vec![200.0];
+    evaluate_matches_step(config, true);
+}
+
+/// `evaluate` then `step` over 200 periods: equal torques, and `evaluate` changes nothing.
+/// With `limited`, some period's torque must have been changed by the actuator's limits.
+fn evaluate_matches_step(config: ExperimentConfig, limited: bool) {
     let mut controller = config.build_controller().unwrap();
     let AnyTaskController::Elastic(c) = &mut controller else { panic!("elastic") };
     let arm = c.arm;
     let mut x = c.initial_state();
+    let mut clipped = false;
     for k in 0..200 {
         let t = k as f64 * c.period();
         let before = (c.controller.clone(), c.metrics());
@@ -95,9 +111,11 @@ fn evaluate_changes_nothing_and_matches_step() {
         let bits =
             |m: &cram_core::trial::TrialMetrics| format!("{:?} {:?}", m.status, m.values().map(|v| format!("{v:?}")));
         assert_eq!(bits(&c.metrics()), bits(&before.1), "evaluate changed the metrics");
-        let u = c.step(t, &x, None).unwrap();
-        assert_eq!(evaluated, u);
-        arm.advance(&mut x, &u, c.period(), 1);
+        let record = c.period_at(t, &x, None).unwrap();
+        assert_eq!(evaluated, record.torque, "t = {t}");
+        clipped |= record.limited;
+        arm.advance(&mut x, &record.torque, c.period(), 1);
     }
     assert!(c.controller.stored_cells() > 0);
+    assert_eq!(clipped, limited, "whether a limit acted");
 }

@@ -5,7 +5,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use cram_core::controller::Scheme;
-use cram_core::experiment::{AnyLearner, ControllerConfig, ExperimentConfig};
+use cram_core::experiment::{AnyTaskController, ControllerConfig, ExperimentConfig};
 use cram_core::trial::{run_trial, EstimatorConfig, Quantization, SignalNoise};
 
 struct Counting;
@@ -97,7 +97,7 @@ fn a_whole_trial_allocates_nothing() {
         let mut learner = config.build().unwrap();
         learner.run_trial(None);
         let mut log = learner.new_log();
-        let AnyLearner::Elastic(l) = &mut learner else { panic!("elastic arm") };
+        let AnyTaskController::Elastic(l) = &mut learner.controller else { panic!("elastic arm") };
         let mut status = None;
         let n = allocations_in(|| {
             status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log)).status)

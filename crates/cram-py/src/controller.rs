@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 
 use cram_core::experiment::{section_error, AnyTaskController, ArmConfig, ControllerConfig, ExperimentConfig};
-use cram_core::plant::{ElasticState, RigidState};
 use cram_core::trajectory::Desired;
 use cram_core::trial::TrialConfig;
 use nalgebra::{SVector, Vector2};
@@ -14,7 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arm::{PyElasticArm, PyRigidArm};
-use crate::convert::{array1, array2, from_python, positive, read_flat, scalar, to_json, to_python};
+use crate::convert::{array1, array2, from_python, positive, read_flat, scalar, to_json, to_python, vector_len};
 use crate::errors::{ConfigError, OrPyErr};
 use crate::experiment::metrics_dict;
 use crate::network::PyCram;
@@ -29,6 +28,21 @@ fn read_desired(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Desired<2>>> 
         theta_dot: Vector2::new(v[2], v[3]),
         theta_ddot: Vector2::new(v[4], v[5]),
     }))
+}
+
+/// The longest state vector of any arm (the elastic arm of seven joints).
+const MAX_STATE: usize = 28;
+
+/// The measured state `x` of `len` entries, read into `buffer` (no allocation for a contiguous
+/// float64 array: the per-period path of a loop driven from Python).
+fn read_state<'b>(x: &Bound<'_, PyAny>, len: usize, buffer: &'b mut [f64; MAX_STATE]) -> PyResult<&'b [f64]> {
+    let out = &mut buffer[..len];
+    match len {
+        8 => out.copy_from_slice(&read_flat::<8>("x", x)?),
+        4 => out.copy_from_slice(&read_flat::<4>("x", x)?),
+        _ => out.copy_from_slice(&vector_len("x", x, len)?),
+    }
+    Ok(out)
 }
 
 /// Never a silent NaN: a torque that is not finite is an error naming the time.
@@ -123,15 +137,16 @@ pub fn controller_from_python(config: &Bound<'_, PyAny>) -> PyResult<ControllerC
 #[pymethods]
 impl PyController {
     /// Build `config` (a controller config dict with its `kind`) for `task` at control period
-    /// `period`; `arm` is the controller's model of the plant (tip kinematics for the metrics,
+    /// `period` (1 ms unless given here or as `trial["period"]`; the two disagreeing is an
+    /// error); `arm` is the controller's model of the plant (tip kinematics for the metrics,
     /// the starting state, and the model of model-based control), the paper's arm by default;
-    /// `trial` sets the divergence bounds and RK4 substeps (`[trial]` section).
+    /// `trial` sets the divergence bounds, actuator and RK4 substeps (`[trial]` section).
     #[new]
-    #[pyo3(signature = (config, task, period = 1e-3, arm = None, trial = None, name = None))]
+    #[pyo3(signature = (config, task, period = None, arm = None, trial = None, name = None))]
     fn new(
         config: &Bound<'_, PyAny>,
         task: PyRef<'_, PyTrajectory>,
-        period: f64,
+        period: Option<f64>,
         arm: Option<&Bound<'_, PyAny>>,
         trial: Option<&Bound<'_, PyAny>>,
         name: Option<String>,
@@ -141,11 +156,23 @@ impl PyController {
             Some(a) => arm_config(a)?,
             None => controller.paper_arm(),
         };
+        let in_trial = match trial.and_then(|t| t.cast::<PyDict>().ok()) {
+            Some(d) => d.get_item("period")?.map(|p| p.extract::<f64>()).transpose()?,
+            None => None,
+        };
         let mut trial: TrialConfig = match trial {
             Some(t) => from_python("trial", t)?,
             None => TrialConfig::default(),
         };
-        trial.period = positive("period", period)?;
+        trial.period = match (period, in_trial) {
+            (Some(p), Some(q)) if p.to_bits() != q.to_bits() => {
+                return Err(ConfigError::new_err(format!(
+                    "`period` = {p} s and `trial.period` = {q} s disagree: give the control period once"
+                )))
+            }
+            (Some(p), _) | (None, Some(p)) => positive("period", p)?,
+            (None, None) => TrialConfig::default().period,
+        };
         let config = ExperimentConfig {
             name: name.unwrap_or_else(|| controller.kind().to_string()),
             arm,
@@ -191,23 +218,16 @@ impl PyController {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let t = self.trajectory_time(scalar("t", t)?, desired.is_some())?;
         let d = read_desired(desired)?;
-        let u = match &mut self.inner {
-            AnyTaskController::Elastic(c) => {
-                let x = ElasticState::from_flat(&read_flat::<8>("x", x)?).or_py()?;
-                c.step(t, &x, d.as_ref()).or_py()?
-            }
-            AnyTaskController::Rigid(c) => {
-                let x = RigidState::from_flat(&read_flat::<4>("x", x)?).or_py()?;
-                c.step(t, &x, d.as_ref()).or_py()?
-            }
-        };
-        torque_out(py, t, u)
+        let mut buffer = [0.0; MAX_STATE];
+        let x = read_state(x, self.inner.state_len(), &mut buffer)?;
+        torque_out(py, t, self.inner.step_flat(t, x, d.as_ref()).or_py()?)
     }
 
     /// The torque `step` would return, changing nothing: no learning, no memory of the period, no
     /// metrics.
     ///
-    /// Copies the networks: slower than `step`.
+    /// The same control period as `step` (the actuator's limits included) on a copy. Copies the
+    /// networks: slower than `step`.
     ///
     /// Args:
     ///     t: The time in the trial, s, from 0 to the trajectory's end.
@@ -230,17 +250,9 @@ impl PyController {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let t = self.trajectory_time(scalar("t", t)?, desired.is_some())?;
         let d = read_desired(desired)?;
-        let u = match &self.inner {
-            AnyTaskController::Elastic(c) => {
-                let x = ElasticState::from_flat(&read_flat::<8>("x", x)?).or_py()?;
-                c.evaluate(t, &x, d.as_ref()).or_py()?
-            }
-            AnyTaskController::Rigid(c) => {
-                let x = RigidState::from_flat(&read_flat::<4>("x", x)?).or_py()?;
-                c.evaluate(t, &x, d.as_ref()).or_py()?
-            }
-        };
-        torque_out(py, t, u)
+        let mut buffer = [0.0; MAX_STATE];
+        let x = read_state(x, self.inner.state_len(), &mut buffer)?;
+        torque_out(py, t, self.inner.evaluate_flat(t, x, d.as_ref()).or_py()?)
     }
 
     /// Where a trial begins: the arm model at rest at the trajectory's first sample (motors at `φ
@@ -249,10 +261,7 @@ impl PyController {
     /// Returns:
     ///     The state, 8 numbers (elastic) or 4 (rigid).
     fn initial_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        match &self.inner {
-            AnyTaskController::Elastic(c) => array1(py, &c.initial_state().to_vec()),
-            AnyTaskController::Rigid(c) => array1(py, &c.initial_state().to_vec()),
-        }
+        array1(py, &self.inner.initial_state_flat())
     }
 
     /// The metrics of the trial since `reset()`.
@@ -291,10 +300,7 @@ impl PyController {
     /// Length of the state vector `x`: 8 for the elastic arm, 4 for the rigid arm.
     #[getter]
     fn state_size(&self) -> usize {
-        match &self.inner {
-            AnyTaskController::Elastic(_) => ElasticState::<2>::LEN,
-            AnyTaskController::Rigid(_) => RigidState::<2>::LEN,
-        }
+        self.inner.state_len()
     }
 
     /// Cells stored over all networks.

@@ -142,6 +142,15 @@ impl IntoPyErr for ExperimentError {
     }
 }
 
+impl IntoPyErr for cram_core::experiment::StepError {
+    fn into_py_err(self) -> PyErr {
+        match self {
+            Self::State(e) => e.into_py_err(),
+            Self::Controller(e) => e.into_py_err(),
+        }
+    }
+}
+
 /// `result.map_err(IntoPyErr::into_py_err)`, shorter.
 pub trait OrPyErr<T> {
     fn or_py(self) -> pyo3::PyResult<T>;

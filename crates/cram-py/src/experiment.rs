@@ -18,18 +18,176 @@ use crate::errors::{BusyError, OrPyErr};
 use crate::interrupt::{detach_interruptible, Stopped};
 use crate::trajectory::PyTrajectory;
 
-/// An experiment config from a Python dict; an error inside a tagged section (`arm`,
-/// `trajectory`, `controller`) names the field at fault there ([`section_error`]).
+/// An experiment config from a native `ExperimentConfig` (taken as it is) or a Python dict;
+/// an error inside a tagged section (`arm`, `trajectory`, `controller`) of a dict names the
+/// field at fault there ([`section_error`]).
 pub fn experiment_from_python(obj: &Bound<'_, PyAny>) -> PyResult<ExperimentConfig> {
+    if let Ok(native) = obj.cast::<PyExperimentConfig>() {
+        return Ok(native.get().inner.clone());
+    }
     from_python::<ExperimentConfig>("experiment config", obj).map_err(|err| {
         let Ok(value) = to_json(obj) else { return err };
-        for section in ["arm", "trajectory", "controller"] {
-            if let Some(message) = value.get(section).and_then(|v| section_error(section, v)) {
-                return ConfigError::new_err(format!("experiment config: `{section}`: {message}"));
+        experiment_error(&value).unwrap_or(err)
+    })
+}
+
+/// The error naming the field at fault inside a tagged section of `value`, if one is.
+fn experiment_error(value: &serde_json::Value) -> Option<PyErr> {
+    ["arm", "trajectory", "controller"].into_iter().find_map(|section| {
+        let message = value.get(section).and_then(|v| section_error(section, v))?;
+        Some(ConfigError::new_err(format!("experiment config: `{section}`: {message}")))
+    })
+}
+
+/// `value` with `key` (dotted: `"controller.beta"`) set to `new`: a dict without its own
+/// `kind` merges into the dict there field by field; anything else (a dict with a `kind`
+/// replaces a tagged section whole) takes the place of the old value.
+fn apply(value: &mut serde_json::Value, key: &str, new: serde_json::Value) -> PyResult<()> {
+    let mut at = value;
+    let parts: Vec<&str> = key.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let serde_json::Value::Object(map) = at else {
+            return Err(ConfigError::new_err(format!("`{}` is not a section", parts[..i].join("."))));
+        };
+        if i + 1 == parts.len() {
+            match (map.get_mut(*part), new) {
+                (Some(old @ serde_json::Value::Object(_)), serde_json::Value::Object(fields))
+                    if !fields.contains_key("kind") =>
+                {
+                    for (k, v) in fields {
+                        apply(old, &k, v)?;
+                    }
+                }
+                (_, new) => {
+                    map.insert((*part).to_string(), new);
+                }
+            }
+            return Ok(());
+        }
+        at = map.entry((*part).to_string()).or_insert_with(|| serde_json::Value::Object(Default::default()));
+    }
+    Ok(())
+}
+
+/// A complete, checked experiment: arm, trajectory, controller, trial settings and the number
+/// of trials, every default filled in. Immutable; `replace` makes a changed copy. Checking it
+/// allocates no network; a `Learner` built from it takes it as it is.
+#[pyclass(name = "ExperimentConfig", module = "cram._cram", frozen)]
+pub struct PyExperimentConfig {
+    pub inner: ExperimentConfig,
+}
+
+impl PyExperimentConfig {
+    fn checked(inner: ExperimentConfig) -> PyResult<Self> {
+        inner.validate().or_py()?;
+        Ok(Self { inner })
+    }
+}
+
+#[pymethods]
+impl PyExperimentConfig {
+    /// From a config dict (missing fields take the paper's defaults), checked.
+    #[new]
+    #[pyo3(signature = (data = None))]
+    fn new(data: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        match data {
+            Some(d) => Self::checked(experiment_from_python(d)?),
+            None => Ok(Self { inner: ExperimentConfig::default() }),
+        }
+    }
+
+    /// The paper's experiment with a named preset (one of `PRESETS`).
+    #[staticmethod]
+    fn preset(name: &str) -> PyResult<Self> {
+        Ok(Self { inner: preset_config(name)? })
+    }
+
+    /// One experiment from TOML text; errors name the line and the field.
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        Self::checked(ExperimentConfig::from_toml(text).or_py()?)
+    }
+
+    /// The TOML that `from_toml` reads back to an equal config.
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    /// The config as plain dicts and lists (a copy).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.inner)
+    }
+
+    /// A checked copy with fields replaced: keys are sections, fields or dotted paths
+    /// (`trials=10`, `controller={"beta": 0.5}`, `**{"controller.beta": 0.5}`); a dict merges
+    /// into the section field by field unless it carries its own `kind`.
+    #[pyo3(signature = (**fields))]
+    fn replace(&self, fields: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let mut value = serde_json::to_value(&self.inner).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        if let Some(fields) = fields {
+            for (k, v) in fields.iter() {
+                let key: String = k.extract()?;
+                apply(&mut value, &key, to_json(&v)?)?;
             }
         }
-        err
-    })
+        let inner = serde_path_to_error::deserialize::<_, ExperimentConfig>(value.clone()).map_err(|e| {
+            experiment_error(&value).unwrap_or_else(|| {
+                let path = e.path().to_string();
+                ConfigError::new_err(format!("experiment config: `{path}`: {}", e.into_inner()))
+            })
+        })?;
+        Self::checked(inner)
+    }
+
+    /// Check every section again (as building would, allocating no network).
+    fn validate(&self) -> PyResult<()> {
+        self.inner.validate().or_py()
+    }
+
+    /// Label used in plots, tables and result files.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    /// Number of learning trials.
+    #[getter]
+    fn trials(&self) -> usize {
+        self.inner.trials
+    }
+
+    /// The controller's kind (`controller.kind`).
+    #[getter]
+    fn controller_kind(&self) -> &'static str {
+        self.inner.controller.kind()
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<PyExperimentConfig>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "ExperimentConfig(name={:?}, controller={:?}, trials={})",
+            self.inner.name,
+            self.inner.controller.kind(),
+            self.inner.trials
+        )
+    }
+}
+
+/// One or more experiments from TOML text (one experiment, or `[[experiment]]` tables), each
+/// checked; errors name the line and the field.
+#[pyfunction]
+pub fn experiments_from_toml(text: &str) -> PyResult<Vec<PyExperimentConfig>> {
+    ExperimentSet::from_toml(text).or_py()?.into_iter().map(PyExperimentConfig::checked).collect()
+}
+
+/// How many experiments this process has built (networks allocated): for tests that check a
+/// run builds its experiment once.
+#[pyfunction]
+pub fn builds() -> usize {
+    cram_core::experiment::builds()
 }
 
 /// The experiment config for a named preset (one of `PRESETS`).
@@ -166,7 +324,8 @@ impl PyLearner {
 
 #[pymethods]
 impl PyLearner {
-    /// Build from an experiment config dict (missing fields take the paper's defaults).
+    /// Build from an `ExperimentConfig` (taken as it is) or a config dict (missing fields take
+    /// the paper's defaults).
     #[new]
     fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
         let config = experiment_from_python(config)?;
@@ -315,4 +474,13 @@ impl PyLearner {
 #[pyo3(signature = (path, data, durable = true))]
 pub fn write_atomic(py: Python<'_>, path: PathBuf, data: &[u8], durable: bool) -> PyResult<()> {
     py.detach(|| cram_core::container::write_atomic_with(&path, data, durable)).or_py()
+}
+
+/// Control periods in `duration` seconds at control period `period`, counted as every trial
+/// counts them (rounded half away from zero, at least one).
+#[pyfunction]
+pub fn trial_steps(duration: f64, period: f64) -> PyResult<usize> {
+    let duration = crate::convert::positive("duration", duration)?;
+    let period = crate::convert::positive("period", period)?;
+    Ok(cram_core::trial::steps_in(duration, period))
 }

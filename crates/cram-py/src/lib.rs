@@ -44,5 +44,9 @@ fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experiment::configs_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::normalize_config, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::write_atomic, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::trial_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::experiments_from_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::builds, m)?)?;
+    m.add_class::<experiment::PyExperimentConfig>()?;
     Ok(())
 }

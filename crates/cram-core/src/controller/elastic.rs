@@ -187,6 +187,18 @@ impl<const N: usize> NeuroadaptiveElasticConfig<N> {
         validate::within("factor_width", self.factor_width, 1e-6, 1.0)?;
         Ok(())
     }
+
+    /// [`validate`](Self::validate) and the networks' configs: everything
+    /// [`NeuroadaptiveElastic::new`] checks, allocating no network.
+    pub fn check(&self) -> Result<(), ControllerError> {
+        self.validate()?;
+        for (i, p) in self.networks.iter().enumerate() {
+            p.cram_config(N, (i + 2) * N)
+                .validate()
+                .map_err(|source| ControllerError::Network { network: NETWORK_NAMES[i], source })?;
+        }
+        Ok(())
+    }
 }
 
 impl<const N: usize> Default for NeuroadaptiveElasticConfig<N> {

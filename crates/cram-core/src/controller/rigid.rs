@@ -127,6 +127,16 @@ impl<const N: usize> NeuroadaptiveRigidConfig<N> {
         }
         Ok(())
     }
+
+    /// [`validate`](Self::validate) and the network's config: everything
+    /// [`NeuroadaptiveRigid::new`] checks, allocating no network.
+    pub fn check(&self) -> Result<(), ControllerError> {
+        self.validate()?;
+        self.network
+            .cram_config(N, 2 * N)
+            .validate()
+            .map_err(|source| ControllerError::Network { network: "gamma", source })
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -1,6 +1,8 @@
 //! Config → built parts: every section checked, the budget kept, the arm and the controller
 //! paired by kind.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use super::config::{ArmConfig, ControllerConfig, ExperimentConfig};
 use super::dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
 use super::{ExperimentError, MAX_REALIZATIONS, MAX_TRIAL_STEPS};
@@ -9,24 +11,29 @@ use crate::controller::{JointPd, ModelBasedElastic, MotorPd, NeuroadaptiveElasti
 use crate::network::CramConfig;
 use crate::plant::{ElasticArm, RigidArm};
 use crate::trajectory::{AnyTrajectory, Trajectory};
-use crate::trial::{Learner, PayloadTime, TaskController, TrialLog, MAX_TABLE_STEPS};
+use crate::trial::{PayloadTime, TaskController, TrialLog, MAX_TABLE_STEPS};
+
+/// Experiments built so far in this process (see [`builds`]).
+static BUILDS: AtomicUsize = AtomicUsize::new(0);
+
+/// How many experiments this process has built (learners and controllers, networks allocated):
+/// lets a test check that a run builds its experiment once.
+pub fn builds() -> usize {
+    BUILDS.load(Ordering::Relaxed)
+}
 
 impl ExperimentConfig {
-    /// Build the learner this experiment describes.
+    /// Build the learner this experiment describes: its controller
+    /// ([`build_controller`](Self::build_controller)), with the arm as the plant.
     pub fn build(&self) -> Result<AnyLearner, ExperimentError> {
-        let (trajectory, pair) = self.parts()?;
-        Ok(match pair {
-            ArmAndController::Elastic(arm, c) => {
-                AnyLearner::Elastic(Learner::new(arm, c, trajectory, self.trial.clone()))
-            }
-            ArmAndController::Rigid(arm, c) => AnyLearner::Rigid(Learner::new(arm, c, trajectory, self.trial.clone())),
-        })
+        Ok(AnyLearner::around(self.build_controller()?, Vec::new()))
     }
 
     /// Build the controller alone, bound to this experiment's trajectory and period, for a
     /// loop that drives its own plant; the arm serves as its model (tip kinematics, start).
     pub fn build_controller(&self) -> Result<AnyTaskController, ExperimentError> {
         let (trajectory, pair) = self.parts()?;
+        BUILDS.fetch_add(1, Ordering::Relaxed);
         Ok(match pair {
             ArmAndController::Elastic(arm, c) => {
                 AnyTaskController::Elastic(TaskController::new(arm, c, trajectory, self.trial.clone()))
@@ -37,8 +44,26 @@ impl ExperimentConfig {
         })
     }
 
-    /// The trajectory, the arm and the controller, each built and checked.
-    fn parts(&self) -> Result<(AnyTrajectory, ArmAndController), ExperimentError> {
+    /// Check every section as [`build`](Self::build) does, allocating no network (the
+    /// networks' configs are checked, not built).
+    pub fn validate(&self) -> Result<(), ExperimentError> {
+        self.checked_trajectory()?;
+        match (&self.arm, &self.controller) {
+            (ArmConfig::Elastic(params), ControllerConfig::Neuroadaptive(c)) => {
+                ElasticArm::new(*params)?;
+                Ok(c.check()?)
+            }
+            (ArmConfig::Rigid(params), ControllerConfig::RigidNeuroadaptive(c)) => {
+                RigidArm::new(*params)?;
+                Ok(c.check()?)
+            }
+            // The other controllers hold no network: building them is checking them.
+            _ => self.parts().map(|_| ()),
+        }
+    }
+
+    /// The trajectory, checked with the trial settings against it and the budget.
+    fn checked_trajectory(&self) -> Result<AnyTrajectory, ExperimentError> {
         // Names key result files and tables: a control character (NUL above all) would corrupt them.
         if let Some((i, c)) = self.name.char_indices().find(|(_, c)| c.is_control()) {
             return Err(ExperimentError::Name(format!(
@@ -65,6 +90,12 @@ impl ExperimentConfig {
             return Err(ExperimentError::PeriodTooLong { period: self.trial.period, duration: trajectory.duration() });
         }
         self.check_budget(steps.round().max(1.0) as usize)?;
+        Ok(trajectory)
+    }
+
+    /// The trajectory, the arm and the controller, each built and checked.
+    fn parts(&self) -> Result<(AnyTrajectory, ArmAndController), ExperimentError> {
+        let trajectory = self.checked_trajectory()?;
         let pair = match &self.arm {
             ArmConfig::Elastic(params) => {
                 let arm = ElasticArm::new(*params)?;

@@ -223,42 +223,51 @@ fn decode_error(reason: String) -> ExperimentError {
 const CHECKPOINT_MAGIC: &[u8; 8] = b"CRAMLRN\0";
 const CHECKPOINT_VERSION: u32 = 1;
 
+/// The checkpoint of `controller`, built from `config`, after the trials of `history`: the one
+/// writer of the format (a learner's and a controller's checkpoints differ only in history).
+fn encode(config: &ExperimentConfig, controller: &AnyTaskController, history: &[TrialMetrics]) -> Vec<u8> {
+    let state = match controller {
+        AnyTaskController::Elastic(c) => LearnedState::Elastic(c.controller.clone()),
+        AnyTaskController::Rigid(c) => LearnedState::Rigid(c.controller.clone()),
+    };
+    Checkpoint { config: config.clone(), state, history: history.to_vec() }.encode()
+}
+
+/// The config, the controller it builds with the stored learned state in place, and the
+/// history of a checkpoint: the one reader of the format.
+///
+/// The config is the one source of truth: the controller is built from it (within the
+/// budget), and the stored state only supplies what learning changed — the networks' cells,
+/// weights and centres and the controller's memory of the last period — after every other
+/// stored value (gains, network layouts, the model) has been checked equal to what the config
+/// builds. The evaluation sites are derived, so taken from the new build.
+fn decode(bytes: &[u8]) -> Result<(ExperimentConfig, AnyTaskController, Vec<TrialMetrics>), ExperimentError> {
+    let cp = StoredCheckpoint::decode(bytes)?;
+    let mut built = cp.config.build_controller()?;
+    let state = cp.state(match &built {
+        AnyTaskController::Elastic(t) => LearnedState::Elastic(t.controller.clone()),
+        AnyTaskController::Rigid(t) => LearnedState::Rigid(t.controller.clone()),
+    })?;
+    match (&mut built, state) {
+        (AnyTaskController::Elastic(t), LearnedState::Elastic(c)) => t.controller = c,
+        (AnyTaskController::Rigid(t), LearnedState::Rigid(c)) => t.controller = c,
+        _ => return Err(Checkpoint::disagree()),
+    }
+    built.reset();
+    Ok((cp.config, built, cp.history))
+}
+
 impl AnyLearner {
     /// Serialise config, learned state and history into a checkpoint.
     pub fn checkpoint_bytes(&self, config: &ExperimentConfig) -> Vec<u8> {
-        let (state, history) = match self {
-            Self::Elastic(l) => (LearnedState::Elastic(l.controller.clone()), l.history.clone()),
-            Self::Rigid(l) => (LearnedState::Rigid(l.controller.clone()), l.history.clone()),
-        };
-        Checkpoint { config: config.clone(), state, history }.encode()
+        encode(config, &self.controller, &self.history)
     }
 
-    /// Restore a learner (and its config) from [`checkpoint_bytes`](Self::checkpoint_bytes).
-    ///
-    /// The config is the one source of truth: the learner is built from it (within the
-    /// budget), and the stored state only supplies what learning changed — the networks'
-    /// cells, weights and centres and the controller's memory of the last period — after
-    /// every other stored value (gains, network layouts, the model) has been checked equal to
-    /// what the config builds. The evaluation sites are derived, so taken from the new build.
+    /// Restore a learner (and its config) from [`checkpoint_bytes`](Self::checkpoint_bytes)
+    /// or a controller's checkpoint (no history); see [`AnyTaskController::from_checkpoint_bytes`].
     pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
-        let cp = StoredCheckpoint::decode(bytes)?;
-        let mut learner = cp.config.build()?;
-        let state = cp.state(match &learner {
-            Self::Elastic(l) => LearnedState::Elastic(l.controller.clone()),
-            Self::Rigid(l) => LearnedState::Rigid(l.controller.clone()),
-        })?;
-        match (&mut learner, state) {
-            (Self::Elastic(l), LearnedState::Elastic(c)) => {
-                l.controller = c;
-                l.history = cp.history;
-            }
-            (Self::Rigid(l), LearnedState::Rigid(c)) => {
-                l.controller = c;
-                l.history = cp.history;
-            }
-            _ => return Err(Checkpoint::disagree()),
-        }
-        Ok((cp.config, learner))
+        let (config, controller, history) = decode(bytes)?;
+        Ok((config, Self::around(controller, history)))
     }
 
     /// Save a checkpoint atomically.
@@ -276,29 +285,19 @@ impl AnyTaskController {
     /// Serialise `config` (which built it) and the learned state into the learner's
     /// checkpoint format, with no history.
     pub fn checkpoint_bytes(&self, config: &ExperimentConfig) -> Vec<u8> {
-        let state = match self {
-            Self::Elastic(c) => LearnedState::Elastic(c.controller.clone()),
-            Self::Rigid(c) => LearnedState::Rigid(c.controller.clone()),
-        };
-        Checkpoint { config: config.clone(), state, history: Vec::new() }.encode()
+        encode(config, self, &[])
     }
 
-    /// Restore a controller (and its config) from a controller's or a learner's checkpoint,
-    /// rebuilt from its config as [`AnyLearner::from_checkpoint_bytes`] does; it begins a trial.
+    /// Restore a controller (and its config) from a controller's or a learner's checkpoint.
+    ///
+    /// The config is the one source of truth: the controller is built from it (within the
+    /// budget), and the stored state only supplies what learning changed — the networks'
+    /// cells, weights and centres and the controller's memory of the last period — after
+    /// every other stored value (gains, network layouts, the model) has been checked equal to
+    /// what the config builds. The evaluation sites are derived, so taken from the new build.
+    /// The controller begins a trial.
     pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
-        let cp = StoredCheckpoint::decode(bytes)?;
-        let mut built = cp.config.build_controller()?;
-        let state = cp.state(match &built {
-            Self::Elastic(t) => LearnedState::Elastic(t.controller.clone()),
-            Self::Rigid(t) => LearnedState::Rigid(t.controller.clone()),
-        })?;
-        match (&mut built, state) {
-            (Self::Elastic(t), LearnedState::Elastic(c)) => t.controller = c,
-            (Self::Rigid(t), LearnedState::Rigid(c)) => t.controller = c,
-            _ => return Err(Checkpoint::disagree()),
-        }
-        built.reset();
-        Ok((cp.config, built))
+        decode(bytes).map(|(config, controller, _)| (config, controller))
     }
 
     /// Load a checkpoint.

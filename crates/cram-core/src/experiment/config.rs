@@ -140,11 +140,6 @@ impl ExperimentConfig {
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).expect("an experiment config always serialises")
     }
-
-    /// Check every section without building anything that allocates networks.
-    pub fn validate(&self) -> Result<(), ExperimentError> {
-        self.build().map(|_| ())
-    }
 }
 
 /// Several experiments in one file: `[[experiment]]` tables, each an [`ExperimentConfig`].

@@ -18,8 +18,9 @@ mod dispatch;
 mod presets;
 mod toml_errors;
 
+pub use build::builds;
 pub use config::{ArmConfig, ControllerConfig, ExperimentConfig, ExperimentSet};
-pub use dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
+pub use dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController, StepError};
 pub use toml_errors::section_error;
 
 use crate::budget::BudgetError;

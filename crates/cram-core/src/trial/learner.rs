@@ -1,12 +1,12 @@
 //! One trial, and the learner that runs trials back to back.
 
 use nalgebra::{SVector, Vector3};
-use serde::{Deserialize, Serialize};
 
 use super::estimator::{Estimator, ModelObserver};
 use super::hardware::{DelayLine, Sensors};
 use super::log::Row;
 use super::period::{DesiredSample, TrialMonitor};
+use super::task_controller::TaskController;
 use super::{Arm, PayloadTime, TrialConfig, TrialLog, TrialMetrics, TrialStatus};
 use crate::controller::Controller;
 use crate::plant::SerialChain;
@@ -14,7 +14,14 @@ use crate::trajectory::{Desired, Trajectory};
 
 /// Number of control periods in a trial over `trajectory` at period `h`.
 pub fn trial_steps<const N: usize, T: Trajectory<N>>(trajectory: &T, h: f64) -> usize {
-    (trajectory.duration() / h).round().max(1.0) as usize
+    steps_in(trajectory.duration(), h)
+}
+
+/// Number of control periods in `duration` at period `h`: the ratio rounded half away from
+/// zero (2.5 periods are 3), and at least one. Every loop that counts a trial's periods (the
+/// learner, a task controller, the Gymnasium environment) counts them with this.
+pub fn steps_in(duration: f64, h: f64) -> usize {
+    (duration / h).round().max(1.0) as usize
 }
 
 /// Run one trial from rest at the trajectory's start. The controller keeps what it learns.
@@ -187,7 +194,7 @@ pub(crate) const MAX_TABLE_STEPS: usize = 1 << 18;
 /// its trials follow the same trajectory at the same period. Remembers what it was computed
 /// from, so a changed trajectory, period or arm is noticed and the table rebuilt.
 #[derive(Debug, Clone)]
-struct DesiredTable<T> {
+pub(crate) struct DesiredTable<T> {
     /// Joints of the rows.
     joints: usize,
     /// The period (its bits), trajectory and tip kinematics (a fingerprint) it was computed for (`None`:
@@ -254,39 +261,69 @@ impl<T: Clone + PartialEq> DesiredTable<T> {
     }
 }
 
-/// Runs trials back to back: the plant is reset each time, the controller's learning carries
-/// over, and every trial's metrics are kept.
+/// The next trial of a learner built on `controller` (trial number `trial`): over the
+/// trajectory tabulated in `table`, with `interrupt` polled if given. A trial cut short is not
+/// kept: the controller goes back to what it was before the trial (see
+/// [`Learner::run_trial_interruptible`]). The one trial of every learner, generic or built
+/// from a config.
+pub(crate) fn run_learning_trial<const N: usize, A, C, T>(
+    controller: &mut TaskController<N, A, C, T>,
+    table: &mut DesiredTable<T>,
+    trial: usize,
+    log: Option<&mut TrialLog>,
+    interrupt: Option<&mut dyn FnMut() -> bool>,
+) -> TrialMetrics
+where
+    A: Arm<N>,
+    C: Controller<N, State = A::State> + Clone,
+    T: Trajectory<N> + Clone + PartialEq,
+{
+    let c = controller;
+    let tabulated = table.prepare(&c.trajectory, c.arm.chain(), c.config.period);
+    let table = tabulated.then_some(&*table);
+    let Some(interrupt) = interrupt else {
+        return run_trial_with(&c.arm, &mut c.controller, &c.trajectory, &c.config, log, table, trial, &mut || false);
+    };
+    let before = c.controller.clone();
+    let metrics = run_trial_with(&c.arm, &mut c.controller, &c.trajectory, &c.config, log, table, trial, interrupt);
+    if let TrialStatus::Interrupted { .. } = metrics.status {
+        c.controller = before;
+    }
+    metrics
+}
+
+/// Runs trials back to back: a [`TaskController`] (its arm model serves as the plant, reset
+/// each time), with the simulated hardware of its trial settings and the metrics of every
+/// trial kept. The controller's learning carries over.
 ///
 /// The trajectory's samples are tabulated at the first trial and reused by the next ones
 /// (bitwise what evaluating them again would give); changing `trajectory`, `config.period`
 /// or the arm between trials rebuilds the table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Learner<A, C, T> {
-    /// The plant.
-    pub arm: A,
-    /// The controller, with everything it has learned.
-    pub controller: C,
-    /// The desired trajectory of every trial.
-    pub trajectory: T,
-    /// How each trial is run.
-    pub config: TrialConfig,
+#[derive(Debug, Clone)]
+pub struct Learner<const N: usize, A, C, T> {
+    /// The plant, the controller with everything it has learned, the trajectory and the
+    /// trial settings.
+    pub controller: TaskController<N, A, C, T>,
     /// Metrics of every trial run so far, in order.
     pub history: Vec<TrialMetrics>,
-    /// The trajectory tabulated for the trials (derived data: not saved, not compared).
-    #[serde(skip)]
+    /// The trajectory tabulated for the trials (derived data: not saved).
     table: DesiredTable<T>,
 }
 
-impl<T> PartialEq for DesiredTable<T> {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-impl<A, C, T> Learner<A, C, T> {
+impl<const N: usize, A, C, T> Learner<N, A, C, T>
+where
+    A: Arm<N>,
+    C: Controller<N, State = A::State> + Clone,
+    T: Trajectory<N> + Clone + PartialEq,
+{
     /// A learner that has run no trial yet.
     pub fn new(arm: A, controller: C, trajectory: T, config: TrialConfig) -> Self {
-        Self { arm, controller, trajectory, config, history: Vec::new(), table: DesiredTable::default() }
+        Self::around(TaskController::new(arm, controller, trajectory, config), Vec::new())
+    }
+
+    /// A learner around `controller` that has run the trials of `history`.
+    pub fn around(controller: TaskController<N, A, C, T>, history: Vec<TrialMetrics>) -> Self {
+        Self { controller, history, table: DesiredTable::default() }
     }
 
     /// Trials run so far.
@@ -294,32 +331,10 @@ impl<A, C, T> Learner<A, C, T> {
         self.history.len()
     }
 
-    /// The next trial (number `history.len()`) over the tabulated trajectory, with
-    /// `interrupt` polled; its metrics are not kept here.
-    fn run_next<const N: usize>(
-        &mut self,
-        log: Option<&mut TrialLog>,
-        interrupt: &mut dyn FnMut() -> bool,
-    ) -> TrialMetrics
-    where
-        A: Arm<N>,
-        C: Controller<N, State = A::State>,
-        T: Trajectory<N> + Clone + PartialEq,
-    {
-        let tabulated = self.table.prepare(&self.trajectory, self.arm.chain(), self.config.period);
-        let table = tabulated.then_some(&self.table);
-        let trial = self.history.len();
-        run_trial_with(&self.arm, &mut self.controller, &self.trajectory, &self.config, log, table, trial, interrupt)
-    }
-
     /// Run one more trial, optionally logging it, and keep its metrics.
-    pub fn run_trial<const N: usize>(&mut self, log: Option<&mut TrialLog>) -> &TrialMetrics
-    where
-        A: Arm<N>,
-        C: Controller<N, State = A::State>,
-        T: Trajectory<N> + Clone + PartialEq,
-    {
-        let metrics = self.run_next(log, &mut || false);
+    pub fn run_trial(&mut self, log: Option<&mut TrialLog>) -> &TrialMetrics {
+        let trial = self.history.len();
+        let metrics = run_learning_trial(&mut self.controller, &mut self.table, trial, log, None);
         self.history.push(metrics);
         self.history.last().expect("just pushed")
     }
@@ -329,32 +344,22 @@ impl<A, C, T> Learner<A, C, T> {
     /// trial and the history is unchanged, so everything finished stays as it was and a run
     /// resumed later is the same as one never interrupted. Its metrics are returned with
     /// [`TrialStatus::Interrupted`].
-    pub fn run_trial_interruptible<const N: usize>(
+    pub fn run_trial_interruptible(
         &mut self,
         log: Option<&mut TrialLog>,
         interrupt: &mut dyn FnMut() -> bool,
-    ) -> TrialMetrics
-    where
-        A: Arm<N>,
-        C: Controller<N, State = A::State> + Clone,
-        T: Trajectory<N> + Clone + PartialEq,
-    {
-        let before = self.controller.clone();
-        let metrics = self.run_next(log, interrupt);
-        if let TrialStatus::Interrupted { .. } = metrics.status {
-            self.controller = before;
-        } else {
+    ) -> TrialMetrics {
+        let trial = self.history.len();
+        let metrics = run_learning_trial(&mut self.controller, &mut self.table, trial, log, Some(interrupt));
+        if !matches!(metrics.status, TrialStatus::Interrupted { .. }) {
             self.history.push(metrics.clone());
         }
         metrics
     }
 
     /// A log with room for one whole trial of this learner.
-    pub fn new_log<const N: usize>(&self) -> TrialLog
-    where
-        A: Arm<N>,
-        T: Trajectory<N>,
-    {
-        TrialLog::with_tip_dims(N, self.arm.chain().tip_dims(), trial_steps(&self.trajectory, self.config.period))
+    pub fn new_log(&self) -> TrialLog {
+        let c = &self.controller;
+        TrialLog::with_tip_dims(N, c.arm.chain().tip_dims(), c.steps())
     }
 }

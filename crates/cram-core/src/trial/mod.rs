@@ -19,8 +19,8 @@ pub use hardware::{
     ActuatorConfig, PayloadConfig, PayloadTime, Quantization, RealizationConfig, SensorConfig, Signal, SignalNoise,
     MAX_DELAY,
 };
-pub(crate) use learner::MAX_TABLE_STEPS;
-pub use learner::{run_trial, run_trial_interruptible, trial_steps, Learner, POLL_STEPS};
+pub(crate) use learner::{run_learning_trial, DesiredTable, MAX_TABLE_STEPS};
+pub use learner::{run_trial, run_trial_interruptible, steps_in, trial_steps, Learner, POLL_STEPS};
 pub use log::TrialLog;
 pub use metrics::{MetricField, MetricValue, TrialMetrics, TrialStatus};
 pub use period::{DesiredSample, Period, TrialMonitor};

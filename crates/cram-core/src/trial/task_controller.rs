@@ -94,17 +94,24 @@ where
         self.monitor.step(&self.arm, &mut self.controller, &self.trajectory, t, x, &desired)
     }
 
-    /// The torque [`step`](Self::step) would return, changing nothing: no learning, no memory
-    /// of the period, no metrics. Costs a copy of the controller (its networks included).
+    /// The torque [`step`](Self::step) would return, changing nothing: the same control period
+    /// (the actuator's torque and rate limits included) run on a copy of the controller and of
+    /// the trial's state, so no learning, no memory of the period, no metrics. Costs a copy of
+    /// the controller (its networks included).
     pub fn evaluate(
         &self,
         t: f64,
         x: &A::State,
         desired: Option<&Desired<N>>,
     ) -> Result<SVector<f64, N>, ControllerError> {
-        let d = desired.copied().unwrap_or_else(|| self.trajectory.sample(t));
-        let mut scratch = self.controller.clone();
-        scratch.control(t, x, &d, &self.trajectory, self.config.period)
+        let chain = self.arm.chain();
+        let desired = match desired {
+            Some(d) => DesiredSample::new(chain, *d),
+            None => DesiredSample::at(&self.trajectory, chain, t),
+        };
+        let mut controller = self.controller.clone();
+        let mut monitor = self.monitor.clone();
+        monitor.step(&self.arm, &mut controller, &self.trajectory, t, x, &desired).map(|p| p.torque)
     }
 
     /// The metrics of the trial so far (status, errors, torques, cells and weights now).
