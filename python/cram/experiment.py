@@ -50,9 +50,9 @@ class ExperimentConfig:
     _native: _cram.ExperimentConfig
 
     def __init__(self, data: dict[str, Any] | _cram.ExperimentConfig | None = None):
-        native = data if isinstance(data, _cram.ExperimentConfig) else None
-        native = native or _cram.ExperimentConfig(dict(data or {}))
-        object.__setattr__(self, "_native", native)
+        if not isinstance(data, _cram.ExperimentConfig):
+            data = _cram.ExperimentConfig(dict(data or {}))
+        object.__setattr__(self, "_native", data)
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("an ExperimentConfig is immutable: use replace(...)")
