@@ -53,7 +53,7 @@ macro_rules! dispatch_controller {
                 match self { $(Self::$variant(c) => c.control(t, x, desired, trajectory, h),)+ }
             }
             #[inline]
-            fn actuated(&mut self, applied: &SVector<f64, 2>, torque_limit: &SVector<f64, 2>) {
+            fn actuated(&mut self, applied: &SVector<f64, N>, torque_limit: &SVector<f64, N>) {
                 match self { $(Self::$variant(c) => c.actuated(applied, torque_limit),)+ }
             }
             fn signals(&self) -> Signals {
