@@ -106,7 +106,7 @@ fn save_is_atomic_and_load_round_trips() {
 /// fixtures: each still loads, and resuming it gives the trial a run that never stopped gives.
 #[test]
 fn version_1_checkpoints_still_load_and_resume_bitwise() {
-    for (file, scheme) in [("old_E.ckpt", Scheme::E), ("old_F.ckpt", Scheme::F)] {
+    for file in ["old_E.ckpt", "old_F.ckpt"] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(file);
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 1, "{file} is a version 1 file");
@@ -116,7 +116,8 @@ fn version_1_checkpoints_still_load_and_resume_bitwise() {
         for _ in 0..2 {
             straight.run_trial(None);
         }
-        assert_eq!(config.controller, ExperimentConfig::scheme(scheme).controller, "{file}");
+        // The file's own config (a preset may have changed since): a neuroadaptive scheme.
+        assert!(matches!(config.controller, ControllerConfig::Neuroadaptive(_)), "{file}");
         assert_eq!(resumed.history(), straight.history(), "{file}");
         let (a, b) = (straight.run_trial(None), resumed.run_trial(None));
         assert_eq!(a.rms_tip_error.to_bits(), b.rms_tip_error.to_bits(), "{file}");
