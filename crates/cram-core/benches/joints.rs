@@ -41,12 +41,10 @@ fn closed_loop<const N: usize>(c: &mut criterion::BenchmarkGroup<'_, criterion::
     .expect("valid move");
     let controller = NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::<N>::paper(Scheme::F)).expect("valid");
     let mut learner = Learner::new(arm, controller, trajectory, TrialConfig::default());
-    learner.run_trial::<N>(None);
-    let steps = learner.new_log::<N>().capacity() as u64;
+    learner.run_trial(None);
+    let steps = learner.new_log().capacity() as u64;
     c.throughput(Throughput::Elements(steps));
-    c.bench_function(BenchmarkId::from_parameter(N), |b| {
-        b.iter(|| black_box(learner.run_trial::<N>(None).rms_tip_error))
-    });
+    c.bench_function(BenchmarkId::from_parameter(N), |b| b.iter(|| black_box(learner.run_trial(None).rms_tip_error)));
 }
 
 fn joints(c: &mut Criterion) {

@@ -26,7 +26,7 @@ struct Args {
     excursion: f64,
 }
 
-fn run<const N: usize, C: Controller<N, State = ElasticState<N>>>(a: &Args, arm: ElasticArm<N>, controller: C) {
+fn run<const N: usize, C: Controller<N, State = ElasticState<N>> + Clone>(a: &Args, arm: ElasticArm<N>, controller: C) {
     let start = SVector::<f64, N>::from_fn(|i, _| {
         let (lo, hi) = a.chain.joints[i].range;
         if lo.is_finite() && hi.is_finite() {
@@ -56,8 +56,8 @@ fn run<const N: usize, C: Controller<N, State = ElasticState<N>>>(a: &Args, arm:
     let mut learner = Learner::new(arm, controller, trajectory, config);
     let started = std::time::Instant::now();
     for k in 1..=a.trials {
-        let mut log = learner.new_log::<N>();
-        let m = learner.run_trial::<N>(Some(&mut log)).clone();
+        let mut log = learner.new_log();
+        let m = learner.run_trial(Some(&mut log)).clone();
         let rows = log.len.max(1);
         let sq: f64 = log.theta.iter().zip(&log.theta_d).map(|(x, d)| (x - d).powi(2)).sum();
         let rms_joint = (sq / rows as f64).sqrt();

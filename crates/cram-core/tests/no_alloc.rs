@@ -158,9 +158,9 @@ fn a_spatial_arm_trial_allocates_nothing() {
     .unwrap();
     let f = NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::<2>::paper(Scheme::F)).unwrap();
     let mut learner = Learner::new(arm, f, trajectory, TrialConfig::default());
-    learner.run_trial::<2>(None);
-    let mut log = learner.new_log::<2>();
-    let l = &mut learner;
+    learner.run_trial(None);
+    let mut log = learner.new_log();
+    let l = &mut learner.controller;
     let mut status = None;
     let n = allocations_in(|| {
         status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log)).status);
@@ -171,8 +171,8 @@ fn a_spatial_arm_trial_allocates_nothing() {
     assert_eq!(log.tip_dims, 3);
     let mb = ModelBasedElastic::new(Default::default(), arm).unwrap();
     let mut learner = Learner::new(arm, mb, trajectory, TrialConfig::default());
-    learner.run_trial::<2>(None);
-    let l = &mut learner;
+    learner.run_trial(None);
+    let l = &mut learner.controller;
     let mut status = None;
     let n = allocations_in(|| {
         status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None).status);
