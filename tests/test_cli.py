@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import re
 import subprocess
 import sys
 
@@ -310,7 +311,7 @@ def test_ctrl_c_in_a_real_run(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "cram", "reproduce", "--trials", "100000", "--schemes", "E"]
-        + ["--no-baselines", "--no-plots", "--jobs", "1", "--out", str(out)],
+        + ["--no-baselines", "--no-plots", "--jobs", "1", "--progress", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -318,8 +319,13 @@ def test_ctrl_c_in_a_real_run(tmp_path):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
-        first = proc.stderr.readline()  # the progress line: the trials have started
-        assert first.startswith("["), first
+        # the progress bar of the first run, redrawn (every 5 s, stderr being a pipe) once
+        # trials have finished; tqdm starts each redraw with a carriage return
+        line = ""
+        while not re.search(r"\| [1-9]\d*/100000 \[", line):
+            line = proc.stderr.readline()
+            assert line, "the run ended before drawing its progress"
+        assert line.startswith("E #0:"), line
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -356,19 +362,40 @@ def test_without_matplotlib_tables_are_still_written(tmp_path, capsys, monkeypat
     ]
 
 
-def test_trial_progress_board_writes_throttled_lines():
+def test_trial_progress_board_redraws_throttled_bars():
+    import io
+
+    from cram.progress import REDRAW_STREAM, Progress
+
+    assert REDRAW_STREAM == 5.0
+    stream = io.StringIO()  # not a terminal: a bar is redrawn at most every 5 s unless closed
+    board = Progress({"E": 3, "F": 3}, stream=stream)
+    drawn = stream.getvalue()
+    assert "E:   0%|" in drawn and "| 0/3 [" in drawn and "F:   0%|" in drawn, drawn
+    board.update("E", 1, 0.0025)
+    board.update("F", 1, 0.0023)  # both within 5 s of being drawn: not redrawn
+    assert stream.getvalue() == drawn
+    board.close()  # closing draws the last state of each bar and leaves it
+    states = [s.strip() for s in stream.getvalue().replace("\x1b[A", "").split("\r") if s.strip()]
+    last = {s.split(":", 1)[0]: s for s in states}
+    assert "| 1/3 [" in last["E"] and last["E"].endswith(", rms tip error 2.5 mm]"), last
+    assert "| 1/3 [" in last["F"] and last["F"].endswith(", rms tip error 2.3 mm]"), last
+
+
+def test_progress_is_off_where_nobody_watches_unless_asked():
     import io
 
     from cram.progress import Progress
 
-    stream = io.StringIO()  # not a terminal: whole lines, at most every 5 s unless forced
-    board = Progress({"E": 3, "F": 3}, stream=stream)
-    board.update("E", 1, 0.0025)  # the first update shows at once
-    board.update("F", 1, 0.0023)  # the next within 5 s does not
-    assert len(stream.getvalue().splitlines()) == 1
-    board.close()  # closing forces the last state out
-    lines = stream.getvalue().splitlines()
-    assert len(lines) == 2 and "E 1/3 2.5mm" in lines[1] and "F 1/3 2.3mm" in lines[1], lines
+    stream = io.StringIO()  # not a terminal, not a notebook
+    board = Progress({"E": 3}, stream=stream, enabled=None)
+    board.update("E", 1, 0.0025)
+    board.close()
+    assert stream.getvalue() == ""
+    asked = io.StringIO()
+    board = Progress({"E": 3}, stream=asked, enabled=True)
+    board.close()
+    assert "| 0/3 [" in asked.getvalue()
 
 
 def test_one_run_of_a_preset_builds_its_experiment_once(tmp_path, capsys):

@@ -338,7 +338,7 @@ def test_a_missing_extra_is_a_one_line_error(tmp_path, capsys, monkeypatch, exec
 
 def test_core_package_imports_neither_dask_nor_ray():
     code = (
-        "import sys, cram, cram.cli, cram.sweeps, cram.sweeps.cli; cram.cli.build_parser(); "
+        "import sys, cram, cram.cli, cram.sweeps, cram.cli.sweep; cram.cli.build_parser(); "
         "print(sorted(m for m in ('dask', 'distributed', 'ray') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
@@ -420,13 +420,14 @@ def test_resume_after_sigkill_gives_the_uninterrupted_table(tmp_path, uninterrup
         time.sleep(0.1)
     assert workers and not any(alive(w) for w in workers), "the workers outlived their sweep"
     rerun = subprocess.run(
-        [sys.executable, "-m", "cram", "sweep", str(path), "--out", str(out), "--jobs", "2"],
+        [sys.executable, "-m", "cram", "sweep", str(path), "--out", str(out), "--jobs", "2", "--progress"],
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert rerun.returncode == 0, rerun.stderr
-    assert f"{len(finished)}/12 done" in rerun.stderr  # the bar starts from the finished points
+    # the bar starts from the finished points, with no rate yet (they are not in it)
+    assert f"| {len(finished)}/12 [00:00<?, ?point/s]" in rerun.stderr, rerun.stderr
     assert {p: p.stat().st_mtime_ns for p in finished} == finished  # they were not run again
     assert (out / "sweep.csv").read_text(encoding="utf-8") == uninterrupted
 
@@ -571,13 +572,15 @@ def test_interrupt_in_python_returns_what_finished(tiny, tmp_path):
 def test_progress_line():
     stream = io.StringIO()
     board = SweepProgress(10, done=2, stream=stream)
-    assert "ETA ?" in board.line()
-    board.started -= 4.0  # four seconds in
+    assert "| 2/10 [00:00<?, ?point/s]" in board.line()  # no rate before this run's first point
+    board.bar.start_t -= 4.0  # four seconds in
     board.update(done=4, running=2, failed=1)
     line = board.line()
-    assert "4/10 done, 2 running, 1 failed" in line and "ETA 12.0s" in line  # 2 points in 4 s, 6 left
+    # 2 points of this run in 4 s, 6 left: 12 s (the 2 found finished are not in the rate)
+    assert line.startswith("points:  40%|") and "| 4/10 [00:04<00:12, " in line, line
+    assert line.endswith(" 2.00s/point, 2 running, 1 failed]"), line  # 0.5 point/s, inverted
     board.close()
-    assert stream.getvalue().endswith(board.line() + "\n")
+    assert stream.getvalue().endswith(" 0 running, 1 failed]\n"), stream.getvalue()
 
 
 def test_quiet_silences_the_bar(tmp_path, capsys):
@@ -586,7 +589,10 @@ def test_quiet_silences_the_bar(tmp_path, capsys):
     assert capsys.readouterr().err == ""
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "b"), "--jobs", "1"]) == 0
     captured = capsys.readouterr()
-    assert "points [" in captured.err and "2/2 done" in captured.err
+    assert captured.err == ""  # stderr is not a terminal: no bar unless asked
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "b2"), "--jobs", "1", "--progress"]) == 0
+    captured = capsys.readouterr()
+    assert "points: 100%|" in captured.err and "| 2/2 [" in captured.err
     assert "sweep sweep: 2 points: 2 completed" in captured.out
     many = write_sweep_file(tmp_path, '"controller.epsilon" = {logspace = [-4, -3.5, 12]}\n')
     assert cli.main(["sweep", str(many), "--out", str(tmp_path / "c"), "--jobs", "2"]) == 0

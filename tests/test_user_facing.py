@@ -134,8 +134,9 @@ def test_a_run_that_stops_early_says_so_in_its_result_and_progress_line():
     assert result.status == ["diverged"]
     assert result.stopped_early.startswith("ran 1 of the 20 trials asked for: trial 1 diverged: joint error")
     assert "stopped early" in repr(result)
-    last = stream.getvalue().splitlines()[-1]
-    assert " E 1/20 " in last and last.endswith(" stopped: trial 1 diverged"), last
+    last = stream.getvalue().rstrip("\n").split("\r")[-1]
+    assert last.startswith("E:   5%|") and "| 1/20 [" in last, last
+    assert last.endswith(", stopped: trial 1 diverged]"), last
     whole = cram.Learner(cram.ElasticArm.paper(), SHORT).run(trials=1)
     assert whole.stopped_early is None and "stopped" not in repr(whole)
 

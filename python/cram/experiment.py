@@ -3,7 +3,7 @@
 An [`ExperimentConfig`][cram.ExperimentConfig] is a complete, validated config dict (arm, trajectory,
 controller, trial settings, number of trials) that round-trips through TOML, so an
 experiment is a file that reproduces it. [`run_experiments()`][cram.run_experiments] runs several in parallel
-threads (each trial releases the GIL) with one progress line.
+threads (each trial releases the GIL) with a progress bar per run.
 """
 
 from __future__ import annotations
@@ -271,7 +271,7 @@ def run_experiments(
     configs: Sequence[ExperimentConfig],
     *,
     jobs: int = 2,
-    progress: bool = True,
+    progress: bool | None = None,
     keep: Iterable[int] = (1, -1),
     stop: threading.Event | None = None,
 ) -> dict[str, Results]:
@@ -288,7 +288,8 @@ def run_experiments(
     Args:
         configs: The experiments (their names must be unique).
         jobs: Experiments run at once.
-        progress: Show one progress line on stderr.
+        progress: Show a progress bar per run (tqdm) on stderr: `None` (the default) on a
+            terminal or in a notebook only, `True` anywhere, `False` never.
         keep: The trials whose logs to keep (1-based; negative counts from the last).
         stop: An event that stops every run after its current trial when set.
 
@@ -305,7 +306,7 @@ def run_experiments(
     if jobs < 1:
         raise ValueError(f"`jobs` must be >= 1, got {jobs}")
     stop = stop or threading.Event()
-    # One job per realization, named apart on the progress line.
+    # One job per realization, named apart on the progress bars.
     runs: dict[str, tuple[str, int, ExperimentConfig]] = {}
     for c in configs:
         k_total = c.realizations

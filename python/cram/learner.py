@@ -173,7 +173,7 @@ class Learner:
         self,
         trials: int = 100,
         *,
-        progress: bool | Progress = False,
+        progress: bool | Progress | None = False,
         keep: Iterable[int] | None = (1, -1),
         stop: threading.Event | None = None,
         stop_on_divergence: bool = True,
@@ -187,11 +187,12 @@ class Learner:
         learner is left as after the last finished trial), and negative ``keep`` entries count
         back from the last finished trial, so its log is kept. A diverged trial ends the run
         too unless ``stop_on_divergence=False``. A run that ends before ``trials`` says so in
-        the result's ``stopped_early`` (how many trials ran, and why) and on the progress line.
+        the result's ``stopped_early`` (how many trials ran, and why) and on the progress bar.
 
         Args:
             trials: How many trials to run now.
-            progress: Show a progress line on stderr (or update the `Progress` board given).
+            progress: Show a progress bar (tqdm) on stderr: `True` anywhere, `None` only on a
+                terminal or in a notebook; or update the `Progress` board given.
             keep: The trials whose time series to keep (see above); `None` keeps none.
             stop: An event that ends the run after the trial in progress when set.
             stop_on_divergence: End the run at the first trial that does not complete.
@@ -215,10 +216,10 @@ class Learner:
         board: Progress | None
         if isinstance(progress, Progress):
             board = progress
-        elif progress:
-            board = Progress({self.name: last})
-        else:
+        elif progress is False:
             board = None
+        else:  # True: a bar anywhere; None: on a terminal or in a notebook
+            board = Progress({self.name: last}, enabled=progress, initial={self.name: first - 1})
         logs: dict[int, TrialLog] = {}
         interrupted = False
         stopped: str | None = None

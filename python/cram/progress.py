@@ -1,141 +1,165 @@
-"""A dependency-free progress display for trial runs: one line on a terminal, updated in
-place; plain lines every few seconds when stderr is not a terminal."""
+"""Progress bars of trial runs and sweeps, drawn by tqdm: a bar redrawn in place on a terminal,
+a widget in a Jupyter notebook (`tqdm.auto`).
+
+``enabled=None`` shows the bars only where someone watches them: on a terminal or in a
+notebook, not when stderr is a log file or a pipe. ``enabled=True`` shows them anywhere (each
+update then rewrites the line, at most every 5 s when the stream is not a terminal)."""
 
 from __future__ import annotations
 
+import os
+import sys
 import threading
-import time
-from collections.abc import Callable
 from typing import Any, TextIO
 
-from ._files import usable_stream
+from tqdm import std as _tqdm_std
+
+from ._files import printable, usable_stream
+
+#: Seconds between two redraws of a bar on a terminal, and on any other stream.
+REDRAW_TERMINAL = 0.1
+REDRAW_STREAM = 5.0
 
 
-def _show(stream: Any, tty: bool, text: Callable[[], str], force: bool, last: float) -> float:
-    """Write a status line: rewritten in place on a terminal at most every 0.1 s, appended
-    elsewhere at most every 5 s (``force`` writes now). Returns when a line was last written."""
-    now = time.perf_counter()
-    if tty:
-        if force or now - last > 0.1:
-            stream.write("\r" + text()[:200] + "\x1b[K")
-            stream.flush()
-            return now
-    elif force or now - last > 5.0:
-        stream.write(text() + "\n")
-        stream.flush()
-        return now
-    return last
+def in_notebook() -> bool:
+    """Whether this runs in a Jupyter kernel (where `tqdm.auto` draws widgets)."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None  # type: ignore[attr-defined]
+    return shell is not None and "IPKernelApp" in getattr(shell, "config", {})
+
+
+def _is_terminal(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+def _columns(stream: Any) -> int:
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, ValueError, OSError):
+        return 0
+
+
+def _bar(stream: TextIO | None, enabled: bool | None, **kwargs: Any) -> Any:
+    """A tqdm bar on ``stream`` (stderr by default): a notebook widget in Jupyter when no
+    stream is given, a text bar elsewhere; disabled (it draws nothing) when ``enabled`` is
+    False, or None and nobody watches."""
+    fp = usable_stream(stream)
+    terminal = _is_terminal(fp)
+    notebook = stream is None and in_notebook()
+    show = enabled if enabled is not None else (terminal or notebook)
+    kwargs.setdefault("mininterval", REDRAW_TERMINAL if terminal or notebook else REDRAW_STREAM)
+    kwargs.update(file=fp, disable=not show, dynamic_ncols=terminal and _columns(fp) > 0)
+    if terminal and not kwargs["dynamic_ncols"]:  # a terminal that reports no size
+        kwargs.setdefault("ncols", 80)
+        kwargs.setdefault("nrows", 24)
+    if show and notebook:
+        try:
+            from tqdm.auto import tqdm as auto
+
+            return auto(**kwargs)
+        except ImportError:  # a notebook without ipywidgets: the text bar
+            pass
+    return _tqdm_std.tqdm(**kwargs)
+
+
+def _millimetres(value: float) -> str:
+    return f"rms tip error {value * 1e3:.3g} mm"
 
 
 class Progress:
-    """Progress of several named jobs, each with a total, shown on one line."""
+    """Progress of several named jobs (trial runs), one bar each: trials done of the total,
+    the last trial's rms tip error, and why a job stopped early."""
 
-    def __init__(self, totals: dict[str, int], stream: TextIO | None = None, enabled: bool = True):
+    def __init__(
+        self,
+        totals: dict[str, int],
+        stream: TextIO | None = None,
+        enabled: bool | None = True,
+        initial: dict[str, int] | None = None,
+    ) -> None:
+        """``totals``: each job's name and number of trials; ``initial``: trials a job had run
+        before (left out of its rate); ``enabled``: see the module's doc."""
         self.totals = dict(totals)
-        self.done = {name: 0 for name in totals}
-        self.last_value: dict[str, float] = {}
+        self.done = {name: (initial or {}).get(name, 0) for name in totals}
         self.stopped: dict[str, str] = {}
-        self.stream = usable_stream(stream)
-        self.enabled = enabled
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.started = time.perf_counter()
-        self._last_print = 0.0
         self._lock = threading.Lock()
+        self.bars = {
+            name: _bar(
+                stream,
+                enabled,
+                total=total,
+                initial=self.done[name],
+                desc=printable(name),
+                unit="trial",
+                position=i,
+            )
+            for i, (name, total) in enumerate(self.totals.items())
+        }
+        self._closed = False
 
     def update(self, name: str, done: int, value: float | None = None) -> None:
+        """Job ``name`` has run ``done`` trials, the last with rms tip error ``value`` (m)."""
         with self._lock:
             self.done[name] = done
-            if value is not None:
-                self.last_value[name] = value
-            self._render(force=False)
+            bar = self.bars.get(name)
+            if bar is None:
+                return
+            if value is not None and name not in self.stopped:
+                bar.set_postfix_str(_millimetres(value), refresh=False)
+            bar.update(done - bar.n)
 
     def stop(self, name: str, reason: str) -> None:
         """Mark the job ``name`` as ended before its total (``reason``: "trial 3 diverged"),
-        shown on the line from now on."""
+        shown on its bar from now on."""
         with self._lock:
             self.stopped[name] = reason
-            self._render(force=False)
-
-    def _line(self) -> str:
-        parts = []
-        for name, total in self.totals.items():
-            d = self.done[name]
-            v = self.last_value.get(name)
-            err = f" {v * 1e3:.3g}mm" if v is not None else ""
-            stopped = f" stopped: {self.stopped[name]}" if name in self.stopped else ""
-            parts.append(f"{name} {d}/{total}{err}{stopped}")
-        return f"[{time.perf_counter() - self.started:6.1f}s] " + " | ".join(parts)
-
-    def _render(self, force: bool) -> None:
-        if self.enabled:
-            self._last_print = _show(self.stream, self.tty, self._line, force, self._last_print)
+            bar = self.bars.get(name)
+            if bar is not None:
+                bar.set_postfix_str(f"stopped: {printable(reason)}", refresh=False)
 
     def close(self) -> None:
+        """Draw every bar's last state and leave it on the screen."""
         with self._lock:
-            self._render(force=True)
-            if self.enabled and self.tty:
-                self.stream.write("\n")
-                self.stream.flush()
+            if self._closed:
+                return
+            self._closed = True
+            for bar in self.bars.values():
+                bar.close()
 
 
 class SweepProgress:
     """One bar over the points of a sweep: done (of all, counting those a rerun found
-    finished), running, failed, elapsed and estimated remaining time. On a terminal it is
-    redrawn in place; otherwise a plain line every few seconds."""
+    finished), running and failed; the rate and the time left count only this run's points."""
 
-    WIDTH = 24
-
-    def __init__(self, total: int, done: int = 0, stream: TextIO | None = None, enabled: bool = True):
+    def __init__(
+        self, total: int, done: int = 0, stream: TextIO | None = None, enabled: bool | None = True
+    ) -> None:
         self.total = total
-        self.done = done
-        self.skipped = done  # finished before this run: left out of the rate
         self.running = 0
         self.failed = 0
-        self.stream = usable_stream(stream)
-        self.enabled = enabled
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.started = time.perf_counter()
-        self._last_print = 0.0
+        # smoothing 0: the rate is the run's average (points take very different times)
+        self.bar = _bar(stream, enabled, total=total, initial=done, desc="points", unit="point", smoothing=0)
+
+    @property
+    def done(self) -> int:
+        return int(self.bar.n)
+
+    def _postfix(self) -> str:
+        return f"{self.running} running, {self.failed} failed"
 
     def update(self, done: int, running: int, failed: int) -> None:
-        self.done, self.running, self.failed = done, running, failed
-        self._render(force=False)
-
-    def eta(self) -> float | None:
-        """Seconds left at this run's rate so far, or None before its first point."""
-        finished = self.done - self.skipped
-        if finished <= 0:
-            return None
-        return (time.perf_counter() - self.started) / finished * (self.total - self.done)
+        self.running, self.failed = running, failed
+        self.bar.set_postfix_str(self._postfix(), refresh=False)
+        self.bar.update(done - self.bar.n)
 
     def line(self) -> str:
-        filled = round(self.WIDTH * self.done / self.total) if self.total else self.WIDTH
-        bar = "#" * filled + "-" * (self.WIDTH - filled)
-        eta = self.eta()
-        left = "?" if eta is None else _duration(eta)
-        return (
-            f"[{_duration(time.perf_counter() - self.started):>7}] points [{bar}] {self.done}/{self.total} "
-            f"done, {self.running} running, {self.failed} failed, ETA {left}"
-        )
-
-    def _render(self, force: bool) -> None:
-        if self.enabled:
-            self._last_print = _show(self.stream, self.tty, self.line, force, self._last_print)
+        """The bar's text as it stands."""
+        return str(self.bar)
 
     def close(self) -> None:
         self.running = 0
-        self._render(force=True)
-        if self.enabled and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-def _duration(seconds: float) -> str:
-    """``42.0s``, ``3m05s`` or ``2h01m``."""
-    if seconds < 60:
-        return f"{seconds:.1f}s"
-    minutes, secs = divmod(int(round(seconds)), 60)
-    if minutes < 60:
-        return f"{minutes}m{secs:02d}s"
-    hours, minutes = divmod(minutes, 60)
-    return f"{hours}h{minutes:02d}m"
+        self.bar.set_postfix_str(self._postfix(), refresh=False)
+        self.bar.close()

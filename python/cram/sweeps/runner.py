@@ -97,7 +97,7 @@ def run_sweep(
     out: str | Path | None = None,
     jobs: int | None = None,
     address: str | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     retry_failed: bool = False,
     stream: TextIO | None = None,
 ) -> SweepResults:
@@ -106,8 +106,9 @@ def run_sweep(
 
     ``executor`` is ``"local"`` (processes, the default; ``jobs`` of them), ``"dask"`` or
     ``"ray"`` (at ``address``, or started locally with ``jobs`` workers), or any
-    `concurrent.futures.Executor`, which is used as it is and left running. Ctrl-C
-    raises `SweepInterrupted` carrying the results so far."""
+    `concurrent.futures.Executor`, which is used as it is and left running. ``progress``: a
+    bar (tqdm) on ``stream`` (stderr): `None` on a terminal or in a notebook only, `True`
+    anywhere, `False` never. Ctrl-C raises `SweepInterrupted` carrying the results so far."""
     folder = Path(out) if out is not None else None
     records = finished_records(sweep, folder, retry_failed)
     todo: list[Point] = []
@@ -123,7 +124,7 @@ def run_sweep(
     try:
         # The executor first: a missing extra or a wrong address fails before any file is written.
         if todo:
-            if progress and executor in ("dask", "ray"):  # their start-up takes seconds
+            if progress is not False and executor in ("dask", "ray"):  # their start-up takes seconds
                 require_extra(str(executor))
                 check_address(str(executor), address)
                 where = f"at {address}" if address else "on this machine"
@@ -257,7 +258,7 @@ def sweep(
     out: str | Path | None = None,
     jobs: int | None = None,
     address: str | None = None,
-    progress: bool = False,
+    progress: bool | None = False,
     retry_failed: bool = False,
     name: str | None = None,
 ) -> SweepResults:
@@ -288,7 +289,8 @@ def sweep(
         out: A folder to write every point into, and to resume from.
         jobs: Local worker processes (the CPUs by default).
         address: A Dask scheduler or Ray cluster to connect to.
-        progress: Show a progress bar on stderr.
+        progress: Show a progress bar (tqdm) on stderr: `True` anywhere, `None` on a
+            terminal or in a notebook only.
         retry_failed: Run again the points a previous run recorded as failed.
         name: The sweep's label (the base's name by default).
 

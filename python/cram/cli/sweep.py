@@ -1,43 +1,31 @@
-"""The ``cram sweep`` and ``cram plot-sweep`` commands (registered by `cram.cli`)."""
+"""``cram sweep`` (a parameter sweep, resumable, on local processes, Dask or Ray) and
+``cram plot-sweep`` (its figures)."""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from .._files import printable
 from ..errors import ConfigError
-from .executors import EXECUTORS, ExecutorError
+from ..sweeps.executors import EXECUTORS, ExecutorError
+from ._common import (
+    EXIT_INTERRUPTED,
+    CliError,
+    in_file,
+    list_written,
+    positive_int,
+    sigterm_as_interrupt,
+    trial_number,
+)
 
 #: Exit code of a sweep where some point failed (an error, not a divergence).
 EXIT_POINTS_FAILED = 1
 #: Statuses listed after a sweep, and how many of those points at most.
 BAD = ("failed", "diverged")
 SHOWN_BAD = 10
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
-
-
-def _trial(text: str) -> int | str:
-    if text.strip().lower() == "last":
-        return "last"
-    try:
-        return _positive_int(text)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"expected a trial number or 'last', got {text!r}") from None
 
 
 def add_parsers(sub: Any) -> None:
@@ -73,7 +61,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument(
         "--jobs",
         metavar="N",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         help="worker processes of a local executor, local Dask cluster or local Ray "
         "(default: the number of CPUs)",
@@ -88,7 +76,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument(
         "--trials",
         metavar="N",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         help="trials per point instead of the file's",
     )
@@ -97,6 +85,11 @@ def add_parsers(sub: Any) -> None:
         "--retry-failed", action="store_true", help="run again the points recorded as failed (not diverged)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    p.add_argument(
+        "--progress",
+        action="store_true",
+        help="show the progress bar even when stderr is not a terminal (a log file, a pipe)",
+    )
 
     p = sub.add_parser(
         "plot-sweep",
@@ -118,35 +111,17 @@ def add_parsers(sub: Any) -> None:
     p.add_argument(
         "--metric", default="rms_tip_error", help="the metric of a heatmap (default: rms_tip_error)"
     )
-    p.add_argument("--trial", type=_trial, default="last", help="the trial shown: a number or last (default)")
+    p.add_argument(
+        "--trial", type=trial_number, default="last", help="the trial shown: a number or last (default)"
+    )
     p.add_argument("--band", choices=("range", "std"), default="range", help="the band over repeats")
     p.add_argument("--log", choices=("auto", "x", "y", "xy", "none"), default="auto", help="log scales")
     p.add_argument("--out", metavar="FILE", type=Path, default=None, help="the image (default: in DIR)")
-    p.add_argument("--dpi", type=_positive_int, default=120, help="resolution of a PNG (default: 120)")
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """A batch scheduler ends a job with SIGTERM: stop the sweep as Ctrl-C does (every
-    finished point is already on disk)."""
-
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    p.add_argument("--dpi", type=positive_int, default=120, help="resolution of a PNG (default: 120)")
 
 
 def _load(args: argparse.Namespace) -> Any:
-    from ..cli import CliError
-    from .spec import Sweep
+    from ..sweeps.spec import Sweep
 
     path: Path = args.sweep_file
     if not path.is_file():
@@ -156,13 +131,12 @@ def _load(args: argparse.Namespace) -> Any:
     except OSError as e:
         raise CliError(f"cannot read {path}: {e.strerror or e}") from None
     except ConfigError as e:
-        message = str(e)
-        raise CliError(message if message.startswith(str(path)) else f"{path}: {message}") from None
+        raise CliError(in_file(path, str(e))) from None
 
 
 def _print_points(sweep: Any, done: dict[str, Any] | None) -> None:
     """List the points; with `done` (the output folder exists) each point's status too."""
-    from .spec import value_text
+    from ..sweeps.spec import value_text
 
     header = ["point", "key", *(a.path for a in sweep.axes)] + (["status"] if done is not None else [])
     rows = []
@@ -178,8 +152,7 @@ def _print_points(sweep: Any, done: dict[str, Any] | None) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from ..cli import EXIT_INTERRUPTED, CliError
-    from .runner import SweepInterrupted, SweepWriteError, finished_records, run_sweep
+    from ..sweeps.runner import SweepInterrupted, SweepWriteError, finished_records, run_sweep
 
     sweep = _load(args)
     out: Path = args.out or Path(f"{args.sweep_file.stem}-results")
@@ -203,14 +176,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     interrupted = False
     write_error: SweepWriteError | None = None
     try:
-        with _sigterm_as_interrupt():
+        with sigterm_as_interrupt():
             results = run_sweep(
                 sweep,
                 args.executor,
                 out=out,
                 jobs=args.jobs,
                 address=args.address,
-                progress=not args.quiet,
+                progress=False if args.quiet else (True if args.progress else None),
                 retry_failed=args.retry_failed,
             )
     except SweepInterrupted as e:
@@ -236,9 +209,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             f"{write_error.filename}: {write_error.strerror}; the sweep stopped "
             f"({counts.get('pending', 0)} points not run, the finished ones kept where they could be written)"
         )
-    print("wrote:")
-    for name in ("sweep.csv", "sweep.npz", "points"):
-        print(f"  {out / name}" + ("/" if name == "points" else ""))
+    list_written([out / "sweep.csv", out / "sweep.npz", f"{out / 'points'}/"])
     if interrupted:
         print(
             f"cram: interrupted: {counts.get('pending', 0)} points not run; the same command resumes",
@@ -252,15 +223,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_plot_sweep(args: argparse.Namespace) -> int:
-    from ..cli import CliError
     from ..results import METRICS
-    from .store import read_sweep
+    from ..sweeps.store import read_sweep
 
     try:
         import matplotlib  # noqa: F401
     except ImportError:
         raise CliError("plots need matplotlib: pip install 'cram-control[plot]'") from None
-    from . import plot
+    from ..sweeps import plot
 
     try:
         results = read_sweep(args.folder)
@@ -310,5 +280,3 @@ def cmd_plot_sweep(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {"sweep": cmd_sweep, "plot-sweep": cmd_plot_sweep}
-
-__all__ = ["add_parsers", "COMMANDS", "cmd_sweep", "cmd_plot_sweep"]
