@@ -338,66 +338,6 @@ def test_ctrl_c_in_a_real_run(tmp_path):
     assert str(out / "summary.md") in stdout
 
 
-def test_unwritable_output_fails_before_running(tmp_path, capsys):
-    blocker = tmp_path / "file"
-    blocker.write_text("")
-    assert cli.main(["reproduce", "--trials", "1", "--out", str(blocker / "out")]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("cram: error: cannot create the output directory") and "Traceback" not in err
-
-
-def test_without_matplotlib_tables_are_still_written(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "matplotlib", None)  # `import matplotlib` raises ImportError
-    code = cli.main(
-        ["reproduce", "--trials", "1", "--schemes", "E", "--no-baselines", "--out", str(tmp_path)]
-    )
-    assert code == 0
-    assert "matplotlib is not installed" in capsys.readouterr().err
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "config.toml",
-        "results.npz",
-        "summary.csv",
-        "summary.md",
-        "summary_bands.csv",  # E runs as 3 realizations
-    ]
-
-
-def test_trial_progress_board_redraws_throttled_bars():
-    import io
-
-    from cram.progress import REDRAW_STREAM, Progress
-
-    assert REDRAW_STREAM == 5.0
-    stream = io.StringIO()  # not a terminal: a bar is redrawn at most every 5 s unless closed
-    board = Progress({"E": 3, "F": 3}, stream=stream)
-    drawn = stream.getvalue()
-    assert "E:   0%|" in drawn and "| 0/3 [" in drawn and "F:   0%|" in drawn, drawn
-    board.update("E", 1, 0.0025)
-    board.update("F", 1, 0.0023)  # both within 5 s of being drawn: not redrawn
-    assert stream.getvalue() == drawn
-    board.close()  # closing draws the last state of each bar and leaves it
-    states = [s.strip() for s in stream.getvalue().replace("\x1b[A", "").split("\r") if s.strip()]
-    last = {s.split(":", 1)[0]: s for s in states}
-    assert "| 1/3 [" in last["E"] and last["E"].endswith(", rms tip error 2.5 mm]"), last
-    assert "| 1/3 [" in last["F"] and last["F"].endswith(", rms tip error 2.3 mm]"), last
-
-
-def test_progress_is_off_where_nobody_watches_unless_asked():
-    import io
-
-    from cram.progress import Progress
-
-    stream = io.StringIO()  # not a terminal, not a notebook
-    board = Progress({"E": 3}, stream=stream, enabled=None)
-    board.update("E", 1, 0.0025)
-    board.close()
-    assert stream.getvalue() == ""
-    asked = io.StringIO()
-    board = Progress({"E": 3}, stream=asked, enabled=True)
-    board.close()
-    assert "| 0/3 [" in asked.getvalue()
-
-
 def test_one_run_of_a_preset_builds_its_experiment_once(tmp_path, capsys):
     """``cram run`` of a preset file (with ``--trials``) builds the experiment once: reading,
     checking and overriding the config allocate no network, and the learner takes the

@@ -3,10 +3,13 @@ without side effects, readable networks, exact save/load, checked inputs."""
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
 import cram
+from conftest import SHORT_MOVE
 from cram import _cram
 
 
@@ -210,3 +213,77 @@ def test_evaluate_is_step_under_torque_and_rate_limits():
         x = arm.step(x, u, ctl.period)
     assert clipped > 0, "the torque limit never acted"
     assert ctl.metrics()["saturated_fraction"] > 0
+
+
+def test_a_controller_for_the_other_arm_says_which_arm_it_drives():
+    message = "`rigid_neuroadaptive` drives the rigid arm, but the arm is elastic"
+    with pytest.raises(cram.ConfigError, match=message):
+        cram.RigidController().build(arm=cram.ElasticArm.paper())
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: cram.ElasticController.paper("E", gain=3),
+        lambda: cram.ElasticController.paper("E").with_overrides(gain=3),
+        lambda: cram.ModelBased(gain=3),
+        lambda: cram.MotorPD(gain=3),
+        lambda: cram.RigidController(gain=3),
+        lambda: cram.JointPD(gain=3),
+    ],
+)
+def test_unknown_controller_options_are_refused_where_given(make):
+    with pytest.raises(cram.ConfigError, match="`gain`: unknown field"):
+        make()
+
+
+def test_bad_controller_values_are_refused_where_given():
+    with pytest.raises(cram.ConfigError, match="epsilon"):
+        cram.ElasticController.paper("E", epsilon=-1.0)
+    assert cram.ElasticController.paper("E", epsilon=0.1).config["epsilon"] == 0.1
+
+
+def test_a_step_outside_the_trajectory_is_an_error():
+    ctl = cram.ElasticController.paper("E").build(SHORT_MOVE, period=1e-3)
+    x = ctl.initial_state()
+    last = (ctl.steps - 1) * ctl.period
+    assert np.all(np.isfinite(ctl.step(last, x)))
+    for t in (100.0, SHORT_MOVE.duration + 0.01, -0.001):
+        for method in (ctl.step, ctl.evaluate):
+            with pytest.raises(
+                ValueError, match=r"`t` = .* is outside the trajectory, which runs from 0 to 1\.5"
+            ):
+                method(t, x)
+    desired = np.concatenate(
+        SHORT_MOVE.sample([SHORT_MOVE.duration]), axis=1
+    ).ravel()  # the caller's own sample
+    assert np.all(np.isfinite(ctl.step(100.0, x, desired)))
+
+
+@pytest.mark.hardening
+def test_a_controller_saved_in_one_thread_steps_in_another(tmp_path):
+    ctl = cram.ElasticController.paper("E").build(cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3))
+    arm = cram.ElasticArm.paper()
+    errors: list[BaseException] = []
+    stop = threading.Event()
+
+    def saver() -> None:
+        try:
+            while not stop.is_set():
+                ctl.save(tmp_path / "ctl.cram")  # writes with the GIL released
+        except BaseException as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    thread = threading.Thread(target=saver)
+    thread.start()
+    try:
+        x = ctl.initial_state()
+        for k in range(400):
+            x = arm.step(x, ctl.step(k * ctl.period, x), ctl.period)
+    except RuntimeError as e:
+        errors.append(e)
+    finally:
+        stop.set()
+        thread.join()
+    assert not errors, errors
+    assert cram.Controller.load(tmp_path / "ctl.cram").stored_cells <= ctl.stored_cells

@@ -11,6 +11,8 @@ import cram
 
 gymnasium = pytest.importorskip("gymnasium")
 
+
+import pytest  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import cram.envs  # noqa: E402
@@ -98,3 +100,28 @@ def test_env_counts_the_periods_of_a_task_as_the_learner_does():
     ctl = cram.ElasticController.paper("E").build(task, period=1e-3)
     assert ctl.steps == 3
     assert env.steps == ctl.steps
+
+
+@pytest.mark.hardening
+def test_the_env_refuses_what_it_cannot_run():
+    gymnasium = pytest.importorskip("gymnasium")
+    from cram.envs import ENV_ID, ElasticArmCatchEnv
+
+    with pytest.raises(ValueError, match="render"):
+        gymnasium.make(ENV_ID, render_mode="human")
+    with pytest.raises(TypeError, match="ElasticArm"):
+        ElasticArmCatchEnv(arm=cram.RigidArm.paper())
+    with pytest.raises(ValueError, match="period"):
+        ElasticArmCatchEnv(period=1e-7)  # 5.5e7 periods: refused before anything is allocated
+    env = ElasticArmCatchEnv()
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan, 0.0]))
+    obs2, reward, terminated, truncated, _ = env.step(np.zeros(2))  # the NaN changed nothing
+    assert np.isfinite(reward) and not terminated and not truncated
+    # a diverged episode is over: the next step is an error, not a NaN reward
+    while not terminated:
+        _, reward, terminated, truncated, _ = env.step(np.ones(2))
+        assert np.isfinite(reward) and not truncated
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2))

@@ -11,11 +11,17 @@ import pytest
 
 matplotlib = pytest.importorskip("matplotlib")
 
+
+import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.image import imread  # noqa: E402
 
 import cram  # noqa: E402
-from cram import plot, report  # noqa: E402
+from conftest import SHORT_MOVE  # noqa: E402
+from cram import (  # noqa: E402
+    plot,
+    report,
+)
 from cram.results import METRICS, Results, TrialLog  # noqa: E402
 
 TRIALS = 3
@@ -421,3 +427,42 @@ def test_results_npz_keeps_interrupted_and_odd_names(tmp_path):
     with pytest.raises(ValueError):
         np.savez(tmp_path / "other.npz", a=np.zeros(2))
         report.read_results_npz(tmp_path / "other.npz")
+
+
+def _drawn(fig):
+    fig.canvas.draw()
+    return fig
+
+
+def test_learning_curve_axes_read_as_numbers(short_result):
+    pytest.importorskip("matplotlib")
+    from cram import plot
+
+    study = {
+        "E": short_result,
+        "PD": cram.Learner(cram.ElasticArm.paper(), SHORT_MOVE, cram.MotorPD()).run(trials=2),
+    }
+    fig = _drawn(plot.learning_curve(study))
+    for ax in fig.axes:
+        ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+        assert ticks and all(float(t).is_integer() for t in ticks), ticks
+        labels = [t.get_text() for t in ax.get_yticklabels() + ax.get_yticklabels(minor=True)]
+        assert not [s for s in labels if "times" in s or "×" in s or "^" in s], labels
+        assert [s for s in labels if s], "a bare axis"
+        legend = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert all("at trial 2" in s for s in legend), legend
+
+
+def test_reprs_are_one_short_line(short_result, sweep_results):
+    for obj in (
+        short_result,
+        short_result.trial(2),
+        sweep_results,
+        cram.ExperimentConfig.paper("E"),
+        SHORT_MOVE,
+    ):
+        text = repr(obj)
+        assert "\n" not in text and len(text) < 300, text
+    assert repr(short_result).startswith("Results('E', 2 trials, last rms_tip_error=")
+    assert repr(short_result.trial(2)) == "TrialLog(trial 2, 1500 samples, t = 0 … 1.499 s)"
+    assert "2 points: 2 completed" in repr(sweep_results)
