@@ -43,7 +43,7 @@ nav:
       - Notation and units: notation.md
       - Python API: api/index.md
       - Arms and the network: api/arms.md
-      - Tasks: api/tasks.md
+      - Trajectories: api/trajectories.md
       - Controllers: api/controllers.md
       - Learner and results: api/learner.md
       - Experiment files: api/experiments.md

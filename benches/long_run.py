@@ -30,7 +30,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=2000)
     parser.add_argument("--scheme", default="E")
     args = parser.parse_args()
-    learner = cram.Learner(controller=cram.ElasticController.paper(args.scheme))
+    learner = cram.Learner(controller=cram.Neuroadaptive.paper(args.scheme))
     start = time.perf_counter()
     block = 100
     print(f"{'trials':>6} {'mean rms [mm]':>13} {'max rms [mm]':>12} {'|w|':>8} {'cells':>6} {'RSS [MiB]':>9}")

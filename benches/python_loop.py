@@ -54,7 +54,7 @@ def main() -> None:
 
     task = cram.CatchingTask.paper()
     arm = cram.ElasticArm.paper()
-    config = cram.ElasticController.paper(args.scheme)
+    config = cram.Neuroadaptive.paper(args.scheme)
     ctl = config.build(task, period=1e-3)
     learner = cram.Learner(arm, task, config)
     steps = ctl.steps

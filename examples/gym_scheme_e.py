@@ -41,7 +41,7 @@ def main() -> None:
     args = parser.parse_args()
     env = gymnasium.make(cram.envs.ENV_ID)
     base = env.unwrapped
-    ctl = cram.ElasticController.paper("E").build(base.task, period=base.period, arm=base.arm)  # type: ignore[attr-defined]
+    ctl = cram.Neuroadaptive.paper("E").build(base.trajectory, period=base.period, arm=base.arm)  # type: ignore[attr-defined]
     for k in range(args.episodes):
         ret, rms, steps = episode(env, ctl, args.seed + k)
         print(f"episode {k + 1}: return {ret:.6f} over {steps} steps, RMS tip error {rms:.3e} m")

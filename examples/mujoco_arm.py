@@ -124,7 +124,7 @@ def main() -> None:
 
     plant = cram.ElasticArm.paper()
     task = cram.CatchingTask.paper()
-    config = cram.ElasticController.paper(args.scheme)
+    config = cram.Neuroadaptive.paper(args.scheme)
     ctl = config.build(task, period=args.period, arm=plant)
     mujoco_metrics = run(ctl, MujocoArm(plant.params(), args.period), args.trials)
     own = cram.Learner(plant, task, config, trial={"period": args.period}).run(args.trials, keep=())

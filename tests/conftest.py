@@ -109,9 +109,9 @@ def paper_learner(scheme: str = "E", **overrides) -> cram.Learner:
     if scheme == "model_based":
         controller: cram.ControllerConfig = cram.ModelBased(**overrides)
     elif scheme == "pd":
-        controller = cram.MotorPD(**overrides)
+        controller = cram.MotorPd(**overrides)
     else:
-        controller = cram.ElasticController.paper(scheme, **overrides)
+        controller = cram.Neuroadaptive.paper(scheme, **overrides)
     return cram.Learner(arm, task, controller)
 
 
@@ -180,7 +180,7 @@ def write_sweep_file(folder: Path, axes_toml: str, extra: str = "") -> Path:
 @pytest.fixture(scope="module")
 def short_result() -> cram.Results:
     """Two trials of scheme E on `SHORT_MOVE`, the log of the second kept."""
-    return cram.Learner(cram.ElasticArm.paper(), SHORT_MOVE, cram.ElasticController.paper("E")).run(
+    return cram.Learner(cram.ElasticArm.paper(), SHORT_MOVE, cram.Neuroadaptive.paper("E")).run(
         trials=2, keep=[2]
     )
 

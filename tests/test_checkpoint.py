@@ -29,7 +29,7 @@ from filecraft import frame_checkpoint, read_checkpoint_json
 
 
 def rigid_learner() -> cram.Learner:
-    return cram.Learner(cram.RigidArm.paper(), cram.CatchingTask.paper(), cram.RigidController())
+    return cram.Learner(cram.RigidArm.paper(), cram.CatchingTask.paper(), cram.RigidNeuroadaptive())
 
 
 def fnv1a64(data: bytes) -> int:

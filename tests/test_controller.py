@@ -73,7 +73,7 @@ def test_a_python_loop_reproduces_learner_run_bitwise(preset):
 
 
 def test_evaluate_changes_nothing_and_equals_step():
-    ctl = cram.ElasticController.paper("E").build(short_task(), period=1e-3)
+    ctl = cram.Neuroadaptive.paper("E").build(short_task(), period=1e-3)
     arm = cram.ElasticArm.paper()
     x = ctl.initial_state()
     for k in range(300):
@@ -92,8 +92,8 @@ def test_evaluate_changes_nothing_and_equals_step():
 
 def test_desired_passed_in_equals_the_task_sample():
     task = short_task()
-    a = cram.ElasticController.paper("E").build(task)
-    b = cram.ElasticController.paper("E").build(task)
+    a = cram.Neuroadaptive.paper("E").build(task)
+    b = cram.Neuroadaptive.paper("E").build(task)
     arm = cram.ElasticArm.paper()
     x = a.initial_state()
     for k in range(200):
@@ -107,7 +107,7 @@ def test_desired_passed_in_equals_the_task_sample():
 
 
 def test_networks_are_readable():
-    ctl = cram.ElasticController.paper("E").build(short_task())
+    ctl = cram.Neuroadaptive.paper("E").build(short_task())
     python_trial(ctl, cram.ElasticArm.paper())
     nets = ctl.networks()
     assert len(nets) == 3
@@ -115,14 +115,14 @@ def test_networks_are_readable():
     weights = ctl.weights()
     assert [w.shape for w in weights] == [(n.stored_cells, 2) for n in nets]
     assert np.isclose(np.sqrt(sum(float(np.sum(w**2)) for w in weights)), ctl.weight_norm)
-    assert cram.MotorPD().build(short_task()).networks() == []
-    rigid = cram.RigidController().build(short_task())
+    assert cram.MotorPd().build(short_task()).networks() == []
+    rigid = cram.RigidNeuroadaptive().build(short_task())
     assert rigid.state_size == 4 and len(rigid.networks()) == 1
 
 
 def test_save_and_load_are_exact(tmp_path):
     arm = cram.ElasticArm.paper()
-    ctl = cram.ElasticController.paper("E").build(short_task())
+    ctl = cram.Neuroadaptive.paper("E").build(short_task())
     for _ in range(2):
         python_trial(ctl, arm)
     ctl.save(tmp_path / "e.ctl")
@@ -133,7 +133,7 @@ def test_save_and_load_are_exact(tmp_path):
 
 
 def test_bad_inputs_name_the_argument():
-    ctl = cram.ElasticController.paper("E").build(short_task())
+    ctl = cram.Neuroadaptive.paper("E").build(short_task())
     with pytest.raises(ValueError, match="`x`"):
         ctl.step(0.0, np.zeros(4))
     with pytest.raises(ValueError, match="`x`"):
@@ -143,16 +143,16 @@ def test_bad_inputs_name_the_argument():
     with pytest.raises(ValueError, match="`t`"):
         ctl.step(float("inf"), ctl.initial_state())
     with pytest.raises(ValueError, match="`period`"):
-        cram.ElasticController.paper("E").build(short_task(), period=0.0)
+        cram.Neuroadaptive.paper("E").build(short_task(), period=0.0)
     with pytest.raises(cram.ConfigError, match="needs an rigid arm|rigid"):
-        cram.RigidController().build(short_task(), arm=cram.ElasticArm.paper())
+        cram.RigidNeuroadaptive().build(short_task(), arm=cram.ElasticArm.paper())
 
 
 def test_a_diverged_trial_matches_too_and_the_torque_keeps_coming():
     task = short_task()
     trial = {"bounds": {"max_joint_error": 1e-3}}
     arm = cram.ElasticArm.paper()
-    config = cram.ElasticController.paper("A")
+    config = cram.Neuroadaptive.paper("A")
     built_in, _ = cram.Learner(arm, task, config, trial=trial).run_trial()
     assert built_in["status"] == "diverged"
     ctl = config.build(task, trial=trial)
@@ -176,7 +176,7 @@ def test_a_diverged_trial_matches_too_and_the_torque_keeps_coming():
 
 def test_a_full_memory_raises_capacity_error_and_fails_the_trial():
     networks = [{"max_cells": 30, "reserve_cells": 30}] * 3
-    ctl = cram.ElasticController.paper("E", networks=networks).build(short_task())
+    ctl = cram.Neuroadaptive.paper("E", networks=networks).build(short_task())
     arm = cram.ElasticArm.paper()
     x = ctl.initial_state()
     with pytest.raises(cram.CapacityError):
@@ -188,7 +188,7 @@ def test_a_full_memory_raises_capacity_error_and_fails_the_trial():
 def test_a_period_given_twice_must_agree():
     """``period=`` and ``trial={"period": …}`` are one setting: different values are an
     error (the trial's used to be ignored), equal ones or either alone are fine."""
-    config = cram.ElasticController.paper("E")
+    config = cram.Neuroadaptive.paper("E")
     with pytest.raises(cram.ConfigError, match="disagree"):
         config.build(short_task(), period=1e-3, trial={"period": 2e-3})
     assert config.build(short_task(), trial={"period": 2e-3}).period == 2e-3
@@ -200,7 +200,7 @@ def test_evaluate_is_step_under_torque_and_rate_limits():
     """With the actuator's limits acting, ``evaluate`` gives the torque ``step`` then gives
     (the same period on a copy, limits included) and changes nothing."""
     trial = {"actuator": {"torque_limit": [2.0], "rate_limit": [200.0]}}
-    ctl = cram.ElasticController.paper("E").build(short_task(), trial=trial)
+    ctl = cram.Neuroadaptive.paper("E").build(short_task(), trial=trial)
     arm = cram.ElasticArm.paper()
     x = ctl.initial_state()
     clipped = 0
@@ -218,18 +218,18 @@ def test_evaluate_is_step_under_torque_and_rate_limits():
 def test_a_controller_for_the_other_arm_says_which_arm_it_drives():
     message = "`rigid_neuroadaptive` drives the rigid arm, but the arm is elastic"
     with pytest.raises(cram.ConfigError, match=message):
-        cram.RigidController().build(arm=cram.ElasticArm.paper())
+        cram.RigidNeuroadaptive().build(arm=cram.ElasticArm.paper())
 
 
 @pytest.mark.parametrize(
     "make",
     [
-        lambda: cram.ElasticController.paper("E", gain=3),
-        lambda: cram.ElasticController.paper("E").with_overrides(gain=3),
+        lambda: cram.Neuroadaptive.paper("E", gain=3),
+        lambda: cram.Neuroadaptive.paper("E").with_overrides(gain=3),
         lambda: cram.ModelBased(gain=3),
-        lambda: cram.MotorPD(gain=3),
-        lambda: cram.RigidController(gain=3),
-        lambda: cram.JointPD(gain=3),
+        lambda: cram.MotorPd(gain=3),
+        lambda: cram.RigidNeuroadaptive(gain=3),
+        lambda: cram.JointPd(gain=3),
     ],
 )
 def test_unknown_controller_options_are_refused_where_given(make):
@@ -239,12 +239,12 @@ def test_unknown_controller_options_are_refused_where_given(make):
 
 def test_bad_controller_values_are_refused_where_given():
     with pytest.raises(cram.ConfigError, match="epsilon"):
-        cram.ElasticController.paper("E", epsilon=-1.0)
-    assert cram.ElasticController.paper("E", epsilon=0.1).config["epsilon"] == 0.1
+        cram.Neuroadaptive.paper("E", epsilon=-1.0)
+    assert cram.Neuroadaptive.paper("E", epsilon=0.1).config["epsilon"] == 0.1
 
 
 def test_a_step_outside_the_trajectory_is_an_error():
-    ctl = cram.ElasticController.paper("E").build(SHORT_MOVE, period=1e-3)
+    ctl = cram.Neuroadaptive.paper("E").build(SHORT_MOVE, period=1e-3)
     x = ctl.initial_state()
     last = (ctl.steps - 1) * ctl.period
     assert np.all(np.isfinite(ctl.step(last, x)))
@@ -262,7 +262,7 @@ def test_a_step_outside_the_trajectory_is_an_error():
 
 @pytest.mark.hardening
 def test_a_controller_saved_in_one_thread_steps_in_another(tmp_path):
-    ctl = cram.ElasticController.paper("E").build(cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3))
+    ctl = cram.Neuroadaptive.paper("E").build(cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3))
     arm = cram.ElasticArm.paper()
     errors: list[BaseException] = []
     stop = threading.Event()

@@ -19,7 +19,9 @@ import cram.envs  # noqa: E402
 
 
 def short_env(**kwargs) -> cram.envs.ElasticArmCatchEnv:
-    return cram.envs.ElasticArmCatchEnv(task=cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3), **kwargs)
+    return cram.envs.ElasticArmCatchEnv(
+        trajectory=cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3), **kwargs
+    )
 
 
 def test_check_env_passes():
@@ -52,7 +54,7 @@ def test_episode_truncates_at_the_end_of_the_task_with_scheme_e_as_policy():
     # The short task's stop is abrupter than the paper's: its peak torque needs a higher limit
     # (a power of two too, so that scaling the action back is exact).
     env = short_env(initial_noise=0.0, torque_limit=256.0)
-    ctl = cram.ElasticController.paper("E").build(env.task, period=env.period, arm=env.arm)
+    ctl = cram.Neuroadaptive.paper("E").build(env.trajectory, period=env.period, arm=env.arm)
     obs, info = env.reset(seed=0)
     ctl.reset()
     rewards, steps = [], 0
@@ -66,7 +68,7 @@ def test_episode_truncates_at_the_end_of_the_task_with_scheme_e_as_policy():
             break
     assert truncated and not terminated and steps == env.steps
     # Without noise the plant is cram's own: the same trial as the controller's own loop.
-    own = cram.Learner(env.arm, env.task, cram.ElasticController.paper("E")).run(1, keep=())
+    own = cram.Learner(env.arm, env.trajectory, cram.Neuroadaptive.paper("E")).run(1, keep=())
     assert ctl.metrics()["rms_tip_error"] == own.rms_tip_error[0]
     assert all(r <= 0 for r in rewards)
     with pytest.raises(RuntimeError, match="reset"):
@@ -96,8 +98,8 @@ def test_env_counts_the_periods_of_a_task_as_the_learner_does():
     zeros = np.zeros((n, 2))
     task = cram.SampledTrajectory(0.5e-3, theta, zeros, zeros)
     assert task.duration == pytest.approx(2.5e-3)
-    env = cram.envs.ElasticArmCatchEnv(task=task, period=1e-3)
-    ctl = cram.ElasticController.paper("E").build(task, period=1e-3)
+    env = cram.envs.ElasticArmCatchEnv(trajectory=task, period=1e-3)
+    ctl = cram.Neuroadaptive.paper("E").build(task, period=1e-3)
     assert ctl.steps == 3
     assert env.steps == ctl.steps
 

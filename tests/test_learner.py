@@ -15,11 +15,11 @@ from cram.results import LOG_FIELDS, METRICS
 T_STEPS = 7550  # 7.55 s at 1 ms
 
 
-def paper_learner(controller=None, arm=None, task=None) -> cram.Learner:
+def paper_learner(controller=None, arm=None, trajectory=None) -> cram.Learner:
     return cram.Learner(
         arm if arm is not None else cram.ElasticArm.paper(),
-        task if task is not None else cram.CatchingTask.paper(),
-        controller if controller is not None else cram.ElasticController.paper("E"),
+        trajectory if trajectory is not None else cram.CatchingTask.paper(),
+        controller if controller is not None else cram.Neuroadaptive.paper("E"),
     )
 
 
@@ -176,10 +176,10 @@ def test_run_argument_checks():
 @pytest.fixture(scope="module")
 def trial_one() -> dict[str, cram.Results]:
     out = {
-        "E": paper_learner(cram.ElasticController.paper("E")).run(trials=1),
-        "A": paper_learner(cram.ElasticController.paper("A")).run(trials=1),
+        "E": paper_learner(cram.Neuroadaptive.paper("E")).run(trials=1),
+        "A": paper_learner(cram.Neuroadaptive.paper("A")).run(trials=1),
         "model-based": paper_learner(cram.ModelBased()).run(trials=1),
-        "PD": paper_learner(cram.MotorPD()).run(trials=1),
+        "PD": paper_learner(cram.MotorPd()).run(trials=1),
     }
     for r in out.values():
         assert r.status == ["completed"]
@@ -203,7 +203,7 @@ def test_robust_scheme_e_beats_scheme_a(trial_one):
 
 
 def test_baselines_do_not_learn():
-    result = paper_learner(cram.MotorPD()).run(trials=2)
+    result = paper_learner(cram.MotorPd()).run(trials=2)
     assert result.rms_tip_error[0] == result.rms_tip_error[1]
     assert np.all(result.stored_cells == 0)
 
@@ -213,7 +213,7 @@ def rigid_learner(controller) -> cram.Learner:
 
 
 def test_rigid_neuroadaptive_learns():
-    result = rigid_learner(cram.RigidController()).run(trials=10)
+    result = rigid_learner(cram.RigidNeuroadaptive()).run(trials=10)
     assert result.status == ["completed"] * 10
     e = result.rms_tip_error
     assert e[-1] < 0.98 * e[0], e  # measured 0.01565 → 0.01505
@@ -223,24 +223,24 @@ def test_rigid_neuroadaptive_learns():
 
 
 def test_rigid_joint_pd_runs():
-    result = rigid_learner(cram.JointPD()).run(trials=2)
+    result = rigid_learner(cram.JointPd()).run(trials=2)
     assert result.status == ["completed"] * 2
     assert 0 < result.rms_tip_error[0] < 0.05  # measured 0.0084 m
     assert result.rms_tip_error[0] == result.rms_tip_error[1]
 
 
 def test_learner_defaults_pick_the_arm_of_the_controller():
-    assert cram.Learner(controller=cram.RigidController()).config()["arm"]["kind"] == "rigid"
-    assert cram.Learner(controller=cram.JointPD()).config()["arm"]["kind"] == "rigid"
+    assert cram.Learner(controller=cram.RigidNeuroadaptive()).config()["arm"]["kind"] == "rigid"
+    assert cram.Learner(controller=cram.JointPd()).config()["arm"]["kind"] == "rigid"
     assert cram.Learner().config()["arm"]["kind"] == "elastic"
 
 
 @pytest.mark.parametrize(
     "controller, arm",
     [
-        (cram.RigidController(), cram.ElasticArm.paper()),
-        (cram.ElasticController.paper("E"), cram.RigidArm.paper()),
-        (cram.MotorPD(), cram.RigidArm.paper()),
+        (cram.RigidNeuroadaptive(), cram.ElasticArm.paper()),
+        (cram.Neuroadaptive.paper("E"), cram.RigidArm.paper()),
+        (cram.MotorPd(), cram.RigidArm.paper()),
     ],
     ids=["rigid-on-elastic", "elastic-on-rigid", "motor-pd-on-rigid"],
 )
@@ -261,7 +261,7 @@ RIGID_VARIANTS = {
 @pytest.fixture(scope="module")
 def rigid_variants() -> dict[str, cram.Results]:
     return {
-        name: rigid_learner(cram.RigidController(**kw)).run(trials=3, keep=[3])
+        name: rigid_learner(cram.RigidNeuroadaptive(**kw)).run(trials=3, keep=[3])
         for name, kw in RIGID_VARIANTS.items()
     }
 
@@ -280,7 +280,7 @@ def test_rigid_variants_stay_bounded(rigid_variants, name):
 
 
 def test_rigid_variants_change_the_control(rigid_variants):
-    base = rigid_learner(cram.RigidController()).run(trials=3)
+    base = rigid_learner(cram.RigidNeuroadaptive()).run(trials=3)
     for name, result in rigid_variants.items():
         assert not np.array_equal(result.rms_torque, base.rms_torque), name
 
@@ -290,7 +290,7 @@ def test_smooth_and_saturation_robust_terms():
 
     def run(kind, d_max):
         robust = {"kind": kind, "d_max": d_max}
-        return rigid_learner(cram.RigidController(robust=robust)).run(trials=1).rms_tip_error[0]
+        return rigid_learner(cram.RigidNeuroadaptive(robust=robust)).run(trials=1).rms_tip_error[0]
 
     assert run("smooth", 1.0) == run("saturation", 1.0)
     assert run("smooth", 2.0) != run("saturation", 2.0)
@@ -305,7 +305,7 @@ def test_sampled_catching_task_matches_the_task(trial_one):
     assert math.isclose(sampled.duration, task.duration, rel_tol=1e-12)
     assert sampled.hold_start == task.hold_start
     np.testing.assert_allclose(sampled.sample(t[:-1:37])[0], th[:-1:37], atol=1e-12)
-    result = paper_learner(task=sampled).run(trials=1)
+    result = paper_learner(trajectory=sampled).run(trials=1)
     assert result.status == ["completed"]
     e_task = trial_one["E"].rms_tip_error[0]
     e_sampled = result.rms_tip_error[0]
@@ -316,7 +316,7 @@ def test_point_to_point_task_runs():
     start = cram.CatchingTask.paper().sample([0.0])[0][0]
     task = cram.PointToPoint(start, start + np.array([0.3, -0.2]), move_time=1.5, hold_time=0.5)
     assert math.isclose(task.duration, 2.0)
-    result = paper_learner(task=task).run(trials=2)
+    result = paper_learner(trajectory=task).run(trials=2)
     assert result.status == ["completed"] * 2
     assert np.all(result.steps == 2000)
     assert result.rms_tip_error[1] < result.rms_tip_error[0]
@@ -325,14 +325,14 @@ def test_point_to_point_task_runs():
 # -- presets and overrides ------------------------------------------------------------------
 def test_unknown_scheme_raises_value_error():
     with pytest.raises(ValueError, match="scheme"):
-        cram.ElasticController.paper("G")
+        cram.Neuroadaptive.paper("G")
 
 
 def test_preset_overrides():
-    c = cram.ElasticController.paper("E", beta=0.5)
+    c = cram.Neuroadaptive.paper("E", beta=0.5)
     assert c.config["beta"] == 0.5
-    assert cram.ElasticController.paper("E").config["beta"] == 1.0  # the preset is untouched
-    d = cram.ElasticController.paper("e", modifications={"robust_term": False})
+    assert cram.Neuroadaptive.paper("E").config["beta"] == 1.0  # the preset is untouched
+    d = cram.Neuroadaptive.paper("e", modifications={"robust_term": False})
     assert d.name == "E"
     assert d.config["modifications"]["robust_term"] is False
     assert d.config["modifications"]["alpha_leakage"] is True  # nested dicts merge
@@ -343,7 +343,7 @@ def test_preset_overrides():
 
 
 def test_schemes_are_sets_of_modifications():
-    mods = {s: cram.ElasticController.paper(s).config["modifications"] for s in cram.SCHEMES}
+    mods = {s: cram.Neuroadaptive.paper(s).config["modifications"] for s in cram.SCHEMES}
     on = {s: {k for k, v in m.items() if v} for s, m in mods.items()}
     assert on["A"] == set()
     assert on["A"] < on["B"] < on["C"] < on["D"] < on["E"]
@@ -351,26 +351,26 @@ def test_schemes_are_sets_of_modifications():
 
 
 def test_override_changes_the_result(trial_one):
-    slow = paper_learner(cram.ElasticController.paper("E", beta=0.5)).run(trials=1)
+    slow = paper_learner(cram.Neuroadaptive.paper("E", beta=0.5)).run(trials=1)
     assert slow.rms_tip_error[0] != trial_one["E"].rms_tip_error[0]
 
 
 def test_bad_override_is_a_config_error():
     with pytest.raises(cram.ConfigError, match="beta"):
-        paper_learner(cram.ElasticController.paper("E", beta=-1.0))
+        paper_learner(cram.Neuroadaptive.paper("E", beta=-1.0))
     with pytest.raises(cram.ConfigError):
-        paper_learner(cram.ElasticController.paper("E", no_such_field=1.0))
+        paper_learner(cram.Neuroadaptive.paper("E", no_such_field=1.0))
 
 
 def test_overriding_a_tagged_section_replaces_it_whole():
     # Switching `robust` from saturation to the modelling-error term must drop `d_max`
     # (a field-by-field merge would leave it behind and the config would be rejected).
-    ctl = cram.RigidController(robust={"kind": "saturation", "d_max": 1.0})
+    ctl = cram.RigidNeuroadaptive(robust={"kind": "saturation", "d_max": 1.0})
     switched = ctl.with_overrides(robust={"kind": "modelling_error"})
     assert switched.config["robust"] == {"kind": "modelling_error"}
     learner = cram.Learner(cram.RigidArm.paper(), cram.CatchingTask.paper(), switched)
     assert learner.run(trials=1, keep=()).status == ["completed"]
     # A plain nested dict still merges field by field.
-    tuned = cram.ElasticController.paper("E", modifications={"robust_term": False})
+    tuned = cram.Neuroadaptive.paper("E", modifications={"robust_term": False})
     assert tuned.config["modifications"]["optimal_factor"] is True
     assert tuned.config["modifications"]["robust_term"] is False

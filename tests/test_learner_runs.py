@@ -111,7 +111,7 @@ def test_divergence_message_is_readable():
 
 @pytest.mark.hardening
 def test_undefined_metrics_are_nan_never_a_perfect_score():
-    ctl = cram.ElasticController.paper("E").build(cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3))
+    ctl = cram.Neuroadaptive.paper("E").build(cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3))
     before = ctl.metrics()
     assert before["steps"] == 0
     undefined = ("rms_tip_error", "peak_torque", "residual_vibration", "rms_torque", "saturated_fraction")
@@ -130,7 +130,7 @@ def test_a_run_that_stops_early_says_so_in_its_result_and_progress_line():
     learner = cram.Learner(
         cram.ElasticArm.paper(),
         SHORT_MOVE,
-        cram.ElasticController.paper("E"),
+        cram.Neuroadaptive.paper("E"),
         trial={"bounds": {"max_joint_error": 1e-4}},
     )
     stream = io.StringIO()

@@ -37,7 +37,7 @@ def sigint_script(before_run: str) -> str:
         signal.signal(signal.SIGINT, signal.default_int_handler)
         import cram
         learner = cram.Learner(cram.ElasticArm.paper(), cram.CatchingTask.paper(),
-                               cram.ElasticController.paper("E"))
+                               cram.Neuroadaptive.paper("E"))
         {}
         result = learner.run(trials=1000)
         print("trials", len(result.status), learner.trials_run, result.interrupted, flush=True)

@@ -44,7 +44,7 @@ def test_trial_one_on_mujoco_agrees_with_crams_loop(scheme):
     example = load_example()
     plant = cram.ElasticArm.paper()
     task = cram.CatchingTask.paper()
-    config = cram.ElasticController.paper(scheme)
+    config = cram.Neuroadaptive.paper(scheme)
     ctl = config.build(task, period=1e-3, arm=plant)
     (mujoco_trial,) = example.run(ctl, example.MujocoArm(plant.params(), 1e-3), trials=1)
     own = cram.Learner(plant, task, config).run(1, keep=())

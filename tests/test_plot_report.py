@@ -440,7 +440,7 @@ def test_learning_curve_axes_read_as_numbers(short_result):
 
     study = {
         "E": short_result,
-        "PD": cram.Learner(cram.ElasticArm.paper(), SHORT_MOVE, cram.MotorPD()).run(trials=2),
+        "PD": cram.Learner(cram.ElasticArm.paper(), SHORT_MOVE, cram.MotorPd()).run(trials=2),
     }
     fig = _drawn(plot.learning_curve(study))
     for ax in fig.axes:

@@ -43,7 +43,7 @@ def test_schemes_and_presets_come_from_the_core():
     assert cram.SCHEMES == _cram.SCHEMES
     assert set(cram.SCHEMES) <= set(_cram.PRESETS)
     for label in cram.SCHEMES:
-        assert cram.ElasticController.paper(label).config["kind"] == "neuroadaptive"
+        assert cram.Neuroadaptive.paper(label).config["kind"] == "neuroadaptive"
     with pytest.raises(ValueError, match="unknown preset"):
         _cram.default_config("nonsense")
 
@@ -55,14 +55,14 @@ def test_the_exceptions_are_the_bindings_own_and_re_exported():
     with pytest.raises(cram.ConfigError, match="lengths"):
         cram.ElasticArm(lengths=[1.0, -1.0])
     with pytest.raises(cram.ConfigError, match="`beta`"):
-        cram.ElasticController.paper("E", beta="fast").build()
+        cram.Neuroadaptive.paper("E", beta="fast").build()
     with pytest.raises(cram.ConfigError, match="`g`"):
-        cram.Learner(controller=cram.RigidController(g=[1.0]))
+        cram.Learner(controller=cram.RigidNeuroadaptive(g=[1.0]))
 
 
 def test_a_learner_takes_over_a_native_controllers_memory():
     arm, task = cram.ElasticArm.paper(), cram.CatchingTask.paper(stop_y=0.1, hold_time=0.3)
-    ctl = cram.ElasticController.paper("E").build(task)
+    ctl = cram.Neuroadaptive.paper("E").build(task)
     for _ in range(2):
         ctl.reset()
         x = ctl.initial_state()

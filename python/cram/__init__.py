@@ -6,7 +6,7 @@ for orchestration, results and plots:
 Examples:
     >>> import cram
     >>> learner = cram.Learner(cram.ElasticArm.paper(), cram.CatchingTask.paper(),
-    ...                        cram.ElasticController.paper("E"))
+    ...                        cram.Neuroadaptive.paper("E"))
     >>> result = learner.run(trials=3, keep=[1, 3])
     >>> result.rms_tip_error.shape                  # one RMS tip error per trial, metres
     (3,)
@@ -23,16 +23,17 @@ Examples:
 from __future__ import annotations
 
 from ._cram import Cram, ElasticArm, RigidArm, __version__
+from ._deprecated import CONTROLLER_RENAMES, TRAJECTORY_RENAMES, module_getattr
 from .controllers import (
     CONTROLLER_KINDS,
     SCHEMES,
     Controller,
     ControllerConfig,
-    ElasticController,
-    JointPD,
+    JointPd,
     ModelBased,
-    MotorPD,
-    RigidController,
+    MotorPd,
+    Neuroadaptive,
+    RigidNeuroadaptive,
 )
 from .errors import BusyError, CapacityError, CheckpointError, ConfigError, CramError
 from .experiment import (
@@ -45,25 +46,25 @@ from .experiment import (
 from .learner import Learner
 from .results import METRICS, Results, TrialLog
 from .sweeps import SweepResults, read_sweep, sweep
-from .tasks import CatchingTask, PointToPoint, SampledTrajectory, Task
+from .trajectories import CatchingTask, PointToPoint, SampledTrajectory, Trajectory
 
 __all__ = [
     "__version__",
     "Cram",
     "ElasticArm",
     "RigidArm",
-    "Task",
+    "Trajectory",
     "CatchingTask",
     "PointToPoint",
     "SampledTrajectory",
     "Controller",
     "ControllerConfig",
     "CONTROLLER_KINDS",
-    "ElasticController",
+    "Neuroadaptive",
     "ModelBased",
-    "MotorPD",
-    "RigidController",
-    "JointPD",
+    "MotorPd",
+    "RigidNeuroadaptive",
+    "JointPd",
     "SCHEMES",
     "Learner",
     "Results",
@@ -83,3 +84,8 @@ __all__ = [
     "CapacityError",
     "BusyError",
 ]
+
+#: The old spellings, kept one release: ``cram.ElasticController`` and the others still work
+#: and warn (`DeprecationWarning`).
+DEPRECATED_NAMES = {**CONTROLLER_RENAMES, **TRAJECTORY_RENAMES}
+__getattr__ = module_getattr(__name__, DEPRECATED_NAMES, globals())

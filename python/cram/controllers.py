@@ -1,14 +1,14 @@
 """Controllers: their configuration, and the native controller built from it.
 
-A [`ControllerConfig`][cram.ControllerConfig] ([`ElasticController`][cram.ElasticController]
+A [`ControllerConfig`][cram.ControllerConfig] ([`Neuroadaptive`][cram.Neuroadaptive]
 for the neuroadaptive schemes, the baselines [`ModelBased`][cram.ModelBased] and
-[`MotorPD`][cram.MotorPD], the rigid-arm [`RigidController`][cram.RigidController] and
-[`JointPD`][cram.JointPD]) is plain data, the ``[controller]`` section of an experiment file.
+[`MotorPd`][cram.MotorPd], the rigid-arm [`RigidNeuroadaptive`][cram.RigidNeuroadaptive] and
+[`JointPd`][cram.JointPd]) is plain data, the ``[controller]`` section of an experiment file.
 Its [`build()`][cram.ControllerConfig.build] gives a [`Controller`][cram.Controller], the
-native controller bound to a task and a control period, to step against any plant:
+native controller bound to a trajectory and a control period, to step against any plant:
 
 ```python
-ctl = cram.ElasticController.paper("E").build(cram.CatchingTask.paper(), period=1e-3)
+ctl = cram.Neuroadaptive.paper("E").build(cram.CatchingTask.paper(), period=1e-3)
 arm = cram.ElasticArm.paper()           # or MuJoCo, or a real arm
 for trial in range(5):
     ctl.reset()                         # begins a trial; what is learned stays
@@ -29,7 +29,8 @@ from typing import Any
 from . import _cram
 from ._config import merge
 from ._cram import ConfigError, Controller
-from .tasks import CatchingTask, Task
+from ._deprecated import CONTROLLER_RENAMES, module_getattr, renamed_argument
+from .trajectories import CatchingTask, Trajectory
 
 SCHEMES: tuple[str, ...] = tuple(_cram.SCHEMES)
 """The labelled schemes of Table II, in the paper's order (from the core)."""
@@ -85,22 +86,24 @@ class ControllerConfig:
 
     def build(
         self,
-        task: Task | None = None,
+        trajectory: Trajectory | None = None,
         period: float | None = None,
         *,
         arm: Any = None,
         trial: dict[str, Any] | None = None,
+        task: Trajectory | None = None,
     ) -> Controller:
         """The controller, bound to a trajectory and a control period, to step from a loop.
 
         Args:
-            task: The trajectory to follow (the paper's catching task by default).
+            trajectory: The trajectory to follow (the paper's catching task by default).
             period: The control period, s: the torque `step` returns is held that long
                 (1 ms unless given here or as `trial["period"]`).
             arm: The controller's model of the plant: the tip kinematics of the metrics, the
                 starting state, the model of model-based control (the paper's arm by default).
             trial: A `[trial]` section: divergence bounds (`{"bounds": {...}}`), actuator
                 limits, RK4 substeps.
+            task: The deprecated name of `trajectory`.
 
         Returns:
             A [`Controller`][cram.Controller].
@@ -109,8 +112,9 @@ class ControllerConfig:
             ConfigError: An invalid argument, naming it; an arm of the other kind; `period`
                 and `trial["period"]` both given and different.
         """
-        task = task if task is not None else CatchingTask.paper()
-        return _cram.Controller(self.config, task.native, period, arm, trial, self.name)
+        trajectory = renamed_argument("build", "task", task, "trajectory", trajectory)
+        trajectory = trajectory if trajectory is not None else CatchingTask.paper()
+        return _cram.Controller(self.config, trajectory.native, period, arm, trial, self.name)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r}, kind={self.config.get('kind')!r})"
@@ -120,11 +124,11 @@ def _preset_controller(preset: str) -> dict[str, Any]:
     return _cram.default_config(preset)["controller"]
 
 
-class ElasticController(ControllerConfig):
+class Neuroadaptive(ControllerConfig):
     """Neuroadaptive backstepping (85)–(88) for the elastic-joint arm."""
 
     @classmethod
-    def paper(cls, scheme: str = "E", **overrides: Any) -> ElasticController:
+    def paper(cls, scheme: str = "E", **overrides: Any) -> Neuroadaptive:
         """A scheme of the paper's Table II (or our F) with its gains, fields replaced.
 
         Args:
@@ -165,7 +169,7 @@ class ModelBased(ControllerConfig):
         super().__init__(merge(config or _preset_controller("model_based"), overrides), name)
 
 
-class MotorPD(ControllerConfig):
+class MotorPd(ControllerConfig):
     """PD on the motor angles: the industrial baseline (gains `kp`, `kd`).
 
     Args:
@@ -181,7 +185,7 @@ class MotorPD(ControllerConfig):
         super().__init__(merge(config or _preset_controller("pd"), overrides), name)
 
 
-class RigidController(ControllerConfig):
+class RigidNeuroadaptive(ControllerConfig):
     """Neuroadaptive control of the rigid arm (Section 2) with its variants as options:
     ``robust={"kind": "saturation", "d_max": 1.0}``, ``dead_band=0.5``, ``online_learning=False``…
 
@@ -198,7 +202,7 @@ class RigidController(ControllerConfig):
         super().__init__(merge(config or _preset_controller("rigid"), overrides), name)
 
 
-class JointPD(ControllerConfig):
+class JointPd(ControllerConfig):
     """PD on the joint angles of the rigid arm.
 
     Args:
@@ -214,14 +218,17 @@ class JointPD(ControllerConfig):
         super().__init__(merge(config or _preset_controller("rigid_pd"), overrides), name)
 
 
+#: The old spellings, kept one release (they warn).
+__getattr__ = module_getattr(__name__, CONTROLLER_RENAMES, globals())
+
 __all__ = [
     "Controller",
     "ControllerConfig",
     "CONTROLLER_KINDS",
-    "ElasticController",
+    "Neuroadaptive",
     "ModelBased",
-    "MotorPD",
-    "RigidController",
-    "JointPD",
+    "MotorPd",
+    "RigidNeuroadaptive",
+    "JointPd",
     "SCHEMES",
 ]

@@ -7,17 +7,17 @@ elastic two-link arm on the catching task, one control period per step.
   desired sample ``(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)`` at the current time.
 - **Action** (2,) in [−1, 1]: the motor torques as fractions of ``torque_limit``, held for one
   period (values outside are clipped). The default, 128 N·m, is above the peaks of schemes
-  A–E on the paper's task (about 100 N·m) and a power of two, so that ``u / limit`` scales
+  A–E on the paper's catching task (about 100 N·m) and a power of two, so that ``u / limit`` scales
   back to ``u`` exactly.
 - **Reward**: ``−(‖tip − tip_d‖² + c·‖u − u_prev‖²)`` after the period, tip error in m,
   torque increment in N·m, ``c = increment_weight``.
 - **terminated** when the arm diverges (a joint error beyond ``max_joint_error``, a rate
-  beyond ``max_rate``, or a state that overflowed); **truncated** at the end of the task.
+  beyond ``max_rate``, or a state that overflowed); **truncated** at the end of the trajectory.
   Either way the episode is over: ``step`` then raises until ``reset``. An action that is
   not two finite numbers is a ``ValueError`` and changes nothing.
 - An episode has at most `MAX_STEPS` periods (the limit of the core's trials); the
   desired motion is sampled period by period, so nothing is allocated per episode.
-- ``reset(seed=…)`` starts at rest at the task's start with the link and motor angles
+- ``reset(seed=…)`` starts at rest at the trajectory's start with the link and motor angles
   perturbed by ``initial_noise`` (rad, normal); the same seed gives the same episode.
 
 The arm is integrated by cram's RK4 ([`cram.ElasticArm.step()`][cram.ElasticArm.step]). The cram
@@ -25,7 +25,7 @@ controller can act as the policy (``examples/gym_scheme_e.py``):
 
 ```python
 env = gymnasium.make("cram/ElasticArmCatch-v0")
-ctl = cram.ElasticController.paper("E").build(env.unwrapped.task, period=env.unwrapped.period)
+ctl = cram.Neuroadaptive.paper("E").build(env.unwrapped.trajectory, period=env.unwrapped.period)
 obs, info = env.reset(seed=0)
 ctl.reset()
 done = False
@@ -46,7 +46,8 @@ from gymnasium import spaces
 
 from . import _cram
 from ._cram import ElasticArm
-from .tasks import CatchingTask, Task
+from ._deprecated import renamed_argument, warn
+from .trajectories import CatchingTask, Trajectory
 
 ENV_ID = "cram/ElasticArmCatch-v0"
 """The id the environment is registered under."""
@@ -56,13 +57,13 @@ MAX_STEPS = 10_000_000
 
 
 class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
-    """The elastic two-link arm on a task (the paper's catching task by default), one control
+    """The elastic two-link arm on a trajectory (the paper's catching task by default), one control
     period per step; see the module's documentation for spaces, reward and episode ends.
 
     Made by `gymnasium.make("cram/ElasticArmCatch-v0", **options)` with these options.
 
     Args:
-        task: The trajectory of every episode (the paper's catching task by default).
+        trajectory: The trajectory of every episode (the paper's catching task by default).
         arm: The plant (the paper's elastic arm by default; an elastic arm).
         period: The control period, s: one `step` integrates the arm this long.
         torque_limit: The torque of an action of ±1, N·m.
@@ -73,6 +74,7 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         max_rate: The joint rate that ends an episode as diverged, rad/s.
         render_mode: Must be None: the environment has no render modes (given for
             ``gymnasium.make(..., render_mode=...)``, which passes it on).
+        task: The deprecated name of `trajectory`.
 
     Raises:
         ValueError: An option out of range (a period giving more than `MAX_STEPS`
@@ -84,7 +86,7 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def __init__(
         self,
-        task: Task | None = None,
+        trajectory: Trajectory | None = None,
         arm: ElasticArm | None = None,
         period: float = 1e-3,
         torque_limit: float = 128.0,
@@ -93,6 +95,8 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         max_joint_error: float = 1.0,
         max_rate: float = 50.0,
         render_mode: str | None = None,
+        *,
+        task: Trajectory | None = None,
     ):
         if render_mode is not None:
             raise ValueError(
@@ -100,7 +104,8 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             )
         if arm is not None and not isinstance(arm, ElasticArm):
             raise TypeError(
-                f"`arm` must be a cram.ElasticArm (this is the elastic arm's task), got {type(arm).__name__}"
+                "`arm` must be a cram.ElasticArm (this environment is the elastic arm's), "
+                f"got {type(arm).__name__}"
             )
         self.render_mode = None
         for name, value in [
@@ -114,7 +119,8 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         for name, value in [("increment_weight", increment_weight), ("initial_noise", initial_noise)]:
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"`{name}` must be finite and >= 0, got {value}")
-        self.task = task if task is not None else CatchingTask.paper()
+        trajectory = renamed_argument("ElasticArmCatchEnv", "task", task, "trajectory", trajectory)
+        self.trajectory = trajectory if trajectory is not None else CatchingTask.paper()
         self.arm = arm if arm is not None else ElasticArm.paper()
         self.period = float(period)
         self.torque_limit = float(torque_limit)
@@ -122,15 +128,16 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.initial_noise = float(initial_noise)
         self.max_joint_error = float(max_joint_error)
         self.max_rate = float(max_rate)
-        periods = self.task.duration / self.period
+        periods = self.trajectory.duration / self.period
         if not periods <= MAX_STEPS:
             raise ValueError(
-                f"`period` = {period:g} s gives {periods:.3g} periods for the {self.task.duration:g} s task, "
+                f"`period` = {period:g} s gives {periods:.3g} periods for the "
+                f"{self.trajectory.duration:g} s trajectory, "
                 f"more than the {MAX_STEPS:.0e} an episode may have"
             )
-        #: Control periods in one episode: the task's duration over the period, counted as
+        #: Control periods in one episode: the trajectory's duration over the period, counted as
         #: the core counts a trial's periods (halves round up, not to even).
-        self.steps = _cram.trial_steps(self.task.duration, self.period)
+        self.steps = _cram.trial_steps(self.trajectory.duration, self.period)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(14,), dtype=np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self._x = np.zeros(8)
@@ -141,8 +148,14 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def _sample(self, k: int) -> np.ndarray:
         """The desired sample (θ_d, θ̇_d, θ̈_d) at period ``k`` (6,)."""
-        theta, theta_dot, theta_ddot = self.task.sample(np.array([k * self.period]))
+        theta, theta_dot, theta_ddot = self.trajectory.sample(np.array([k * self.period]))
         return np.concatenate([theta[0], theta_dot[0], theta_ddot[0]])
+
+    @property
+    def task(self) -> Trajectory:
+        """The deprecated name of `trajectory`."""
+        warn("ElasticArmCatchEnv.task", "ElasticArmCatchEnv.trajectory")
+        return self.trajectory
 
     @property
     def time(self) -> float:

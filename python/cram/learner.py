@@ -1,4 +1,4 @@
-"""The learner: an arm, a task and a controller, run for trials with learning carried over.
+"""The learner: an arm, a trajectory and a controller, run for trials with learning carried over.
 
 Each trial runs whole in Rust with the GIL released, so learners in several Python threads
 run in parallel; Python only loops over trials (for progress, interrupts and logs).
@@ -13,10 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from . import _cram
-from .controllers import ControllerConfig, ElasticController
+from ._deprecated import renamed_argument
+from .controllers import ControllerConfig, Neuroadaptive
 from .progress import Progress
 from .results import Results, TrialLog, keep_set
-from .tasks import CatchingTask, Task
+from .trajectories import CatchingTask, Trajectory
 
 ArmType = Any  # _cram.ElasticArm | _cram.RigidArm
 
@@ -34,7 +35,7 @@ class Learner:
 
     Examples:
         >>> from cram import ElasticArm
-        >>> learner = Learner(ElasticArm.paper(), CatchingTask.paper(), ElasticController.paper("E"))
+        >>> learner = Learner(ElasticArm.paper(), CatchingTask.paper(), Neuroadaptive.paper("E"))
         >>> result = learner.run(trials=2, keep=[2])
         >>> learner.trials_run, sorted(result.logs)
         (2, [2])
@@ -45,32 +46,34 @@ class Learner:
     def __init__(
         self,
         arm: ArmType | None = None,
-        task: Task | None = None,
+        trajectory: Trajectory | None = None,
         controller: ControllerConfig | _cram.Controller | None = None,
         *,
         trial: dict[str, Any] | None = None,
         name: str | None = None,
+        task: Trajectory | None = None,
     ):
         """A learner for an arm, a trajectory and a controller (the paper's by default).
 
-        Arm, task and controller reach the core as they are, with no config round-trip.
+        Arm, trajectory and controller reach the core as they are, with no config round-trip.
 
         Args:
             arm: The plant: an [`ElasticArm`][cram.ElasticArm] or [`RigidArm`][cram.RigidArm]
                 (the paper's arm of the controller's kind by default).
-            task: The trajectory of every trial (the paper's catching task by default).
-            controller: A controller config ([`ElasticController`][cram.ElasticController] …;
+            trajectory: The trajectory of every trial (the paper's catching task by default).
+            controller: A controller config ([`Neuroadaptive`][cram.Neuroadaptive] …;
                 scheme E by default) or a built [`Controller`][cram.Controller], whose learned
                 memory the learner takes over (and its period and bounds, unless `trial` is
                 given).
             trial: A `[trial]` section: the control period, RK4 substeps, divergence bounds,
                 actuator, sensors, payload.
             name: The label of the results (the controller's by default).
+            task: The deprecated name of `trajectory`.
 
         Raises:
             ConfigError: An invalid config, naming the field; an arm of the other kind.
         """
-        controller = controller if controller is not None else ElasticController.paper("E")
+        controller = controller if controller is not None else Neuroadaptive.paper("E")
         if isinstance(controller, _cram.Controller):
             rigid = controller.state_size == 4
             native: dict[str, Any] | _cram.Controller = controller
@@ -81,8 +84,9 @@ class Learner:
             label = name or controller.name
         if arm is None:
             arm = _cram.RigidArm.paper() if rigid else _cram.ElasticArm.paper()
-        task = task if task is not None else CatchingTask.paper()
-        self._native = _cram.Learner.from_parts(arm, task.native, native, trial, label)
+        trajectory = renamed_argument("Learner", "task", task, "trajectory", trajectory)
+        trajectory = trajectory if trajectory is not None else CatchingTask.paper()
+        self._native = _cram.Learner.from_parts(arm, trajectory.native, native, trial, label)
 
     @classmethod
     def from_config(cls, config: Any) -> Learner:
