@@ -8,7 +8,7 @@ a Numba port of the same scheme-E step, and MuJoCo for the plant.
    - NumPy: `np_derivative` / `np_rk4` below, a readable transcription of
      `crates/cram-core/src/plant/elastic.rs` and `plant/chain.rs`;
    - MuJoCo: link hinges and rotor hinges coupled by fixed tendons with the joint stiffness
-     and damping (`mujoco_model`), `integrator="RK4"`, stepped from Python and by `rollout`.
+     and damping (`cram.mujoco`), `integrator="RK4"`, stepped from Python and by `rollout`.
    NumPy and MuJoCo must agree with cram on a 2 s open-loop run to 1e-9 (max over every state
    component and step) before any time is compared.
 2. The scheme-E control step (controller plus plant): cram's whole paper trial (7.5 s) divided
@@ -30,13 +30,9 @@ import time
 import numpy as np
 
 import cram
+from cram.mujoco import MujocoArm
 
 # Table I of the paper (the defaults of `ElasticArmParams`).
-def _f(v) -> str:
-    """A number for the MJCF, exactly (shortest round-trip repr)."""
-    return repr(float(v))
-
-
 LINK_MASSES = np.array([1.0, 1.0])
 TIP_MASSES = np.array([2.0, 1.0])
 LENGTHS = np.array([1.0, 1.0])
@@ -96,85 +92,14 @@ def np_simulate(x0: np.ndarray, torques: np.ndarray) -> np.ndarray:
     return out
 
 
-# --------------------------------------------------------------------------------------------
-# The same arm in MuJoCo: links in the horizontal plane, rotors on their own hinges (Spong's
-# assumption: a rotor's kinetic energy is that of its own spin), coupled by fixed tendons
-# L_i = θ_i − φ_i with stiffness K_i and damping D_i.
-
-
-def _link_inertial(i: int) -> str:
-    m, mt, l = LINK_MASSES[i], TIP_MASSES[i], LENGTHS[i]
-    mass = m + mt
-    com = (m * l / 2 + mt * l) / mass
-    izz_joint = m * l * l / 3 + mt * l * l
-    izz = izz_joint - mass * com * com
-    return f'<inertial pos="{_f(com)} 0 0" mass="{_f(mass)}" diaginertia="{_f(izz)} {_f(izz)} {_f(izz)}"/>'
-
-
-def mujoco_model() -> str:
-    rotors = "".join(
-        f'<body name="rotor{i}"><joint name="phi{i}" type="hinge" axis="0 0 1"/>'
-        f'<inertial pos="0 0 0" mass="1" diaginertia="{_f(MOTOR_INERTIAS[i])} {_f(MOTOR_INERTIAS[i])} '
-        f'{_f(MOTOR_INERTIAS[i])}"/></body>'
-        for i in range(2)
-    )
-    tendons = "".join(
-        f'<fixed name="spring{i}" stiffness="{_f(STIFFNESS[i])}" damping="{_f(DAMPING[i])}" springlength="0">'
-        f'<joint joint="theta{i}" coef="1"/><joint joint="phi{i}" coef="-1"/></fixed>'
-        for i in range(2)
-    )
-    return f"""
-<mujoco model="spong-elastic-two-link">
-  <option timestep="{_f(H)}" integrator="RK4" gravity="0 0 0">
-    <flag contact="disable" constraint="disable"/>
-  </option>
-  <worldbody>
-    <body name="link0"><joint name="theta0" type="hinge" axis="0 0 1"/>{_link_inertial(0)}
-      <body name="link1" pos="{_f(LENGTHS[0])} 0 0"><joint name="theta1" type="hinge" axis="0 0 1"/>{_link_inertial(1)}</body>
-    </body>
-    {rotors}
-  </worldbody>
-  <tendon>{tendons}</tendon>
-</mujoco>"""
-
-
-class MujocoArm:
-    def __init__(self, mujoco):
-        self.mj = mujoco
-        self.model = mujoco.MjModel.from_xml_string(mujoco_model())
-        self.data = mujoco.MjData(self.model)
-        j = [self.model.joint(n) for n in ("theta0", "theta1", "phi0", "phi1")]
-        self.qpos = np.array([x.qposadr[0] for x in j])
-        self.dof = np.array([x.dofadr[0] for x in j])
-
-    def reset(self, x0: np.ndarray) -> None:
-        d = self.data
-        self.mj.mj_resetData(self.model, d)
-        d.qpos[self.qpos] = np.concatenate([x0[0:2], x0[4:6]])
-        d.qvel[self.dof] = np.concatenate([x0[2:4], x0[6:8]])
-
-    def state(self) -> np.ndarray:
-        q, v = self.data.qpos[self.qpos], self.data.qvel[self.dof]
-        return np.array([q[0], q[1], v[0], v[1], q[2], q[3], v[2], v[3]])
-
-    def simulate(self, x0: np.ndarray, torques: np.ndarray) -> np.ndarray:
-        self.reset(x0)
-        out = np.empty((len(torques) + 1, 8))
-        out[0] = self.state()
-        f = self.data.qfrc_applied
-        for k, u in enumerate(torques):
-            f[self.dof[2]], f[self.dof[3]] = u
-            self.mj.mj_step(self.model, self.data)
-            out[k + 1] = self.state()
-        return out
-
-    def run(self, torques: np.ndarray) -> None:
-        """Timing loop: mj_step only (state read-out left out)."""
-        f, d2, d3, m, d, step = self.data.qfrc_applied, self.dof[2], self.dof[3], self.model, self.data, self.mj.mj_step
-        for u0, u1 in torques:
-            f[d2] = u0
-            f[d3] = u1
-            step(m, d)
+def mj_run(mj: MujocoArm, torques: np.ndarray) -> None:
+    """Timing loop over the MuJoCo arm: mj_step only (state read-out left out)."""
+    step = mj._mj.mj_step
+    f, d2, d3, m, d = mj.data.qfrc_applied, mj.dof[2], mj.dof[3], mj.model, mj.data
+    for u0, u1 in torques:
+        f[d2] = u0
+        f[d3] = u1
+        step(m, d)
 
 
 # --------------------------------------------------------------------------------------------
@@ -570,7 +495,7 @@ def main() -> int:
     try:
         import mujoco
 
-        mj = MujocoArm(mujoco)
+        mj = MujocoArm(arm.params(), H)
         err_mj = float(np.abs(mj.simulate(x0, torques) - ref).max())
         print(f"plant, 2 s open loop: |MuJoCo {mujoco.__version__} - cram| max = {err_mj:.2e}")
         if not err_mj <= 1e-9:
@@ -589,7 +514,7 @@ def main() -> int:
     if mj is not None:
         def run_mj():
             mj.reset(x0)
-            mj.run(torques)
+            mj_run(mj, torques)
 
         t_mj = median_time(run_mj, reps) / steps
         print(f"  MuJoCo mj_step (Python loop) {t_mj * 1e9:10.1f} ns/step   ({t_mj / t_cram:8.1f} x cram)")

@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -192,6 +193,16 @@ def sweep_results(tmp_path_factory: pytest.TempPathFactory) -> cram.SweepResults
     base = cram.ExperimentConfig.from_toml(short_move_toml("short", 2))
     with ThreadPoolExecutor(2) as pool:
         return cram.sweep(base, {"trial.period": [1e-3, 2e-3]}, pool, out=out)
+
+
+def in_threads(target, args_list) -> None:
+    """Run ``target(*args)`` for each ``args`` of ``args_list``, each in its own thread, all at
+    once, and wait for every one."""
+    threads = [threading.Thread(target=target, args=args) for args in args_list]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
 
 
 def run_cram(*args: str, timeout: float = 300, **kwargs) -> subprocess.CompletedProcess:

@@ -8,7 +8,6 @@ import struct
 import subprocess
 import sys
 import textwrap
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from conftest import (
     assert_same_results,
     blowing_up,
     call_cleanly,
+    in_threads,
     outcome,
     paper_learner,
     short_config,
@@ -408,11 +408,7 @@ def test_concurrent_saves_to_one_path(tmp_path):
             except BaseException as exc:
                 errors.append(exc)
 
-    threads = [threading.Thread(target=save, args=(lr,)) for lr in learners]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    in_threads(save, [(lr,) for lr in learners])
     assert cram.Learner.load(target).trials_run in (1, 2)
     assert os.listdir(tmp_path) == ["shared.ckpt"]
     assert not errors, f"{len(errors)} of 60 saves failed, e.g. {errors[0]!r}"

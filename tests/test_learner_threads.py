@@ -19,6 +19,7 @@ from conftest import (
     LONG_TRIAL,
     SHORT_TASK,
     assert_same_results,
+    in_threads,
     paper_learner,
     short_config,
 )
@@ -161,11 +162,7 @@ def test_learners_in_threads_match_sequential_runs():
         except BaseException as exc:  # surfaces in the main thread below
             errors.append(exc)
 
-    threads = [threading.Thread(target=run, args=(s,)) for s in schemes]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    in_threads(run, [(s,) for s in schemes])
     assert not errors, errors
     for s in schemes:
         assert_same_results(threaded[s], sequential[s])
@@ -188,11 +185,7 @@ def test_one_learner_shared_by_two_threads_fails_cleanly():
         except BaseException as exc:
             outcomes.append(exc)
 
-    threads = [threading.Thread(target=run) for _ in range(2)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    in_threads(run, [() for _ in range(2)])
     for o in outcomes:
         if isinstance(o, BaseException):
             assert isinstance(o, cram.BusyError) and "busy" in str(o), repr(o)

@@ -1,5 +1,5 @@
-"""The cram controller on the arm built in MuJoCo (examples/mujoco_arm.py) agrees with cram's
-own loop. Runs where MuJoCo is installed (the `mujoco` extra)."""
+"""The arm built in MuJoCo (cram.mujoco) and the cram controller on it (examples/mujoco_arm.py)
+agree with cram's own plant and loop. Runs where MuJoCo is installed (the `mujoco` extra)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ import cram
 
 pytest.importorskip("mujoco")
 
+from cram.mujoco import MujocoArm, mjcf  # noqa: E402
+
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "mujoco_arm.py"
 
 
@@ -25,9 +27,8 @@ def load_example():
 
 
 def test_mujoco_open_loop_matches_cram_rk4():
-    example = load_example()
     plant = cram.ElasticArm.paper()
-    arm = example.MujocoArm(plant.params(), 1e-3)
+    arm = MujocoArm(plant.params(), 1e-3)
     x = np.array([0.3, 0.9, 0.0, 0.0, 0.25, 0.95, 0.0, 0.0])
     arm.reset(x)
     for k in range(500):
@@ -46,10 +47,25 @@ def test_trial_one_on_mujoco_agrees_with_crams_loop(scheme):
     task = cram.CatchingTask.paper()
     config = cram.Neuroadaptive.paper(scheme)
     ctl = config.build(task, period=1e-3, arm=plant)
-    (mujoco_trial,) = example.run(ctl, example.MujocoArm(plant.params(), 1e-3), trials=1)
+    (mujoco_trial,) = example.run(ctl, MujocoArm(plant.params(), 1e-3), trials=1)
     own = cram.Learner(plant, task, config).run(1, keep=())
     assert mujoco_trial["status"] == "completed"
     assert mujoco_trial["steps"] == own.steps[0] == 7550
     ours = float(own.rms_tip_error[0])
     assert abs(mujoco_trial["rms_tip_error"] - ours) <= 1e-12 * ours
     assert mujoco_trial["rms_tip_error"] != ours  # a different integrator: not the same bits
+
+
+def test_simulate_is_the_steps_and_gravity_is_refused():
+    plant = cram.ElasticArm.paper()
+    arm = MujocoArm(plant.params(), 1e-3)
+    x = np.array([0.3, 0.9, 0.0, 0.0, 0.25, 0.95, 0.0, 0.0])
+    torques = np.array([[1.0, -0.5], [0.2, 0.3], [0.0, 0.0]])
+    states = arm.simulate(x, torques)
+    arm.reset(x)
+    for k, u in enumerate(torques):
+        arm.step(u)
+        assert np.array_equal(arm.state(), states[k + 1])
+    assert states.shape == (4, 8) and np.array_equal(states[0], x)
+    with pytest.raises(ValueError, match="horizontal plane"):
+        mjcf({**plant.params(), "gravity": 9.81}, 1e-3)

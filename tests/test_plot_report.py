@@ -17,7 +17,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.image import imread  # noqa: E402
 
 import cram  # noqa: E402
-from conftest import SHORT_MOVE  # noqa: E402
+from conftest import SHORT_MOVE, in_threads  # noqa: E402
 from cram import (  # noqa: E402
     plot,
     report,
@@ -114,7 +114,6 @@ def test_save_all_in_worker_processes_writes_the_same_files(study, tmp_path):
 def test_save_all_from_two_threads_at_once(study, tmp_path):
     # Each call draws its own figures, though the workers' list is module-wide: two different
     # studies saved at once give the files each gives alone.
-    import threading
 
     first = next(iter(study))
     studies = {"a": study, "b": {first: study[first]}}
@@ -124,11 +123,7 @@ def test_save_all_from_two_threads_at_once(study, tmp_path):
     def save(name):
         paths[name] = plot.save_all(studies[name], tmp_path / name, processes=2)
 
-    threads = [threading.Thread(target=save, args=(n,)) for n in studies]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    in_threads(save, [(n,) for n in studies])
     for name in studies:
         assert [p.name for p in paths[name]] == [p.name for p in alone[name]]
         for p, q in zip(paths[name], alone[name]):
@@ -176,11 +171,26 @@ def test_learning_curve_lines_and_styles(study):
     )
 
 
+def test_the_scheme_stored_in_the_config_gives_the_style_whatever_the_name():
+    from cram.plot import _style
+
+    mine = fake("my-run")
+    mine.config["controller"]["scheme"] = "F"
+    styles = _style._styles({"E": fake("E"), "my-run": mine, "custom": fake("custom")})
+    f_style = _style._styles({"F": fake("F")})["F"]
+    assert styles["my-run"] == f_style and styles["my-run"]["linestyle"] == "-."  # F: ours
+    assert "marker" not in styles["custom"]  # neither a scheme name nor a stored scheme
+    assert _style._scheme("my-run", mine) == "F" and _style._scheme("custom", fake("custom")) is None
+    assert _style._display("my-run", mine) == f"my-run ({plot.NOT_THE_PAPERS})"  # F is ours
+
+
 def test_styles_follow_the_core_scheme_list(monkeypatch):
     """A scheme the core lists that is not the paper's is drawn dash-dotted and labelled so."""
-    monkeypatch.setattr(plot, "SCHEMES", (*cram.SCHEMES, "Z"))
+    from cram.plot import _style
+
+    monkeypatch.setattr(_style, "SCHEMES", (*cram.SCHEMES, "Z"))
     results = {"E": fake("E"), "Z": fake("Z"), "PD": fake("PD", kind="motor_pd")}
-    styles = plot._styles(results)
+    styles = _style._styles(results)
     assert styles["E"]["linestyle"] == "-" and styles["Z"]["linestyle"] == "-."
     assert styles["Z"]["color"] != styles["E"]["color"] and styles["Z"]["marker"] != styles["E"]["marker"]
     fig = plot.learning_curve(results)

@@ -17,6 +17,44 @@ METRICS: tuple[str, ...] = tuple(name for name, _, _ in _cram.METRIC_FIELDS)
 UNITS: dict[str, str] = {name: unit for name, unit, _ in _cram.METRIC_FIELDS}
 """Units of each metric, for tables and axis labels."""
 
+#: The name each metric is shown by in plots (axes, titles, colour bars); the one table both
+#: `cram.plot` and `cram.sweeps.plot` read. (The core's metric table has names and units;
+#: these display names sit beside it until it carries them too.)
+METRIC_NAMES: dict[str, str] = {
+    "rms_tip_error": "RMS tip error",
+    "peak_tip_error": "peak tip error",
+    "rms_tip_velocity_error": "RMS tip velocity error",
+    "residual_vibration": "residual vibration",
+    "hold_rms_tip_error": "RMS tip error while holding",
+    "rms_torque": "RMS torque",
+    "rms_torque_increment": "RMS torque increment",
+    "peak_torque": "peak torque",
+    "saturated_fraction": "fraction of periods at a torque limit",
+    "stored_cells": "stored cells",
+    "weight_norm": "weight norm",
+    "steps": "control periods",
+}
+#: The scale and unit a metric in a base unit is shown in: lengths in mm, velocities in mm/s.
+DISPLAY_UNITS: dict[str, tuple[float, str]] = {"m": (1e3, "mm"), "m/s": (1e3, "mm/s")}
+
+
+def metric_name(metric: str) -> str:
+    """The display name of ``metric`` (``"RMS tip error"``)."""
+    return METRIC_NAMES.get(metric, metric.replace("_", " "))
+
+
+def metric_scale(metric: str) -> tuple[float, str]:
+    """The factor a value of ``metric`` is shown multiplied by, and the unit it is then in."""
+    unit = UNITS.get(metric, "")
+    return DISPLAY_UNITS.get(unit, (1.0, unit))
+
+
+def metric_label(metric: str) -> str:
+    """An axis label for ``metric``: its display name and unit (``"RMS tip error [mm]"``)."""
+    _, unit = metric_scale(metric)
+    return f"{metric_name(metric)} [{unit}]" if unit else metric_name(metric)
+
+
 COUNT_METRICS: tuple[str, ...] = tuple(name for name, _, count in _cram.METRIC_FIELDS if count)
 """The metrics that count (periods, cells), held as integers."""
 
@@ -468,4 +506,16 @@ def keep_set(keep: Iterable[int] | None, first: int, last: int) -> set[int]:
     return out
 
 
-__all__ = ["Results", "TrialLog", "METRICS", "UNITS", "COUNT_METRICS", "LOG_FIELDS", "from_arrays"]
+__all__ = [
+    "Results",
+    "TrialLog",
+    "METRICS",
+    "UNITS",
+    "METRIC_NAMES",
+    "metric_name",
+    "metric_label",
+    "metric_scale",
+    "COUNT_METRICS",
+    "LOG_FIELDS",
+    "from_arrays",
+]

@@ -14,26 +14,13 @@ from typing import Any, Union
 
 import numpy as np
 
-from ..results import METRICS, UNITS
+from ..results import METRICS, metric_name, metric_scale
+from ..results import metric_label as results_metric_label
 from .store import SweepResults, read_sweep, trial_label
 
 SweepLike = Union[SweepResults, str, Path]
 
-_DISPLAY = {"m": (1e3, "mm"), "m/s": (1e3, "mm/s")}
 _BAD_COLOUR = "#d62728"
-_NAMES = {
-    "rms_tip_error": "RMS tip error",
-    "peak_tip_error": "peak tip error",
-    "rms_tip_velocity_error": "RMS tip velocity error",
-    "residual_vibration": "residual vibration",
-    "hold_rms_tip_error": "RMS tip error while holding",
-    "rms_torque": "RMS torque",
-    "rms_torque_increment": "RMS torque increment",
-    "peak_torque": "peak torque",
-    "stored_cells": "stored cells",
-    "weight_norm": "weight norm",
-    "steps": "control periods",
-}
 
 
 def _results(results: SweepLike) -> SweepResults:
@@ -41,9 +28,13 @@ def _results(results: SweepLike) -> SweepResults:
 
 
 def metric_label(metric: str) -> str:
-    scale, unit = _scale(metric)
-    name = _NAMES.get(metric, metric.replace("_", " "))
-    return f"{name} [{unit}]" if unit else name
+    """An axis label for ``metric``: its display name and unit (``"RMS tip error [mm]"``).
+
+    Raises:
+        KeyError: Not a metric.
+    """
+    _scale(metric)
+    return results_metric_label(metric)
 
 
 def axis_label(results: SweepLike, path: str) -> str:
@@ -64,8 +55,7 @@ def axis_label(results: SweepLike, path: str) -> str:
 def _scale(metric: str) -> tuple[float, str]:
     if metric not in METRICS:
         raise KeyError(f"no metric {metric!r}: expected one of {', '.join(METRICS)}")
-    unit = UNITS.get(metric, "")
-    return _DISPLAY.get(unit, (1.0, unit))
+    return metric_scale(metric)
 
 
 def _figure(ax: Any, size: tuple[float, float]) -> tuple[Any, Any]:
@@ -185,7 +175,7 @@ def metric_vs_axis(
         ax.set_yscale("log", nonpositive="mask")
     ax.set_xlabel(axis_label(res, x))
     ax.set_ylabel(metric_label(metric))
-    title = f"{_NAMES.get(metric, metric)} at {_trial_text(trial)}"
+    title = f"{metric_name(metric)} at {_trial_text(trial)}"
     if aggregated:
         over = [a for a in res.axes if a not in (x, lines)]
         shown = "min to max" if band == "range" else "± 1 s.d."
@@ -261,7 +251,7 @@ def heatmap(
     colorbar = fig.colorbar(image, ax=ax)
     colorbar.set_label(metric_label(metric))
     over = [a for a in res.axes if a not in (x, y)]
-    title = f"{_NAMES.get(metric, metric)} at {_trial_text(trial)}"
+    title = f"{metric_name(metric)} at {_trial_text(trial)}"
     if over:
         title += f"\nmean over {', '.join(over)}"
     ax.set_title(title, fontsize="medium")

@@ -1,0 +1,121 @@
+"""Time series of one trial: Cartesian coordinates and errors (Figs. 9 and 10), torques."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from .._study import ResultsLike, as_study
+from ..results import Results, TrialLog
+from ._style import (
+    _DESIRED,
+    _axes_list,
+    _group_panels,
+    _label,
+    _new_figure,
+    _plain,
+    _styles,
+    _trial_logs,
+    _trial_title,
+)
+
+
+def _time_grid(
+    results: dict[str, Results],
+    logs: dict[str, tuple[int, TrialLog]],
+    axes: Any,
+    draw: Any,
+    title: str,
+    ylabels: Sequence[str],
+) -> Any:
+    """Rows ``ylabels`` against time: on the two axes given, every experiment; on a new
+    figure, a column per group ([`groups()`][cram.plot.groups]), each panel with its own scale."""
+    styles = _styles(results)
+    if axes is not None:
+        fig, axes = _axes_list(axes, len(ylabels), (0, 0))
+        columns: list[tuple[str | None, list[str], Any]] = [(None, list(logs), axes)]
+    else:
+        panels = _group_panels(logs, results)
+        fig, flat = _new_figure(
+            len(ylabels), len(panels), size=(4.6 * len(panels) + 0.6, 2.8 * len(ylabels) + 0.8), sharex=True
+        )
+        columns = [(g, names, flat[c :: len(panels)]) for c, (g, names) in enumerate(panels)]
+    for group, names, col in columns:
+        for i, a in enumerate(col):
+            for name in names:
+                k, log = logs[name]
+                draw(a, i, log, _label(name, k, logs, results), _plain(styles[name]))
+            draw(a, i, None, None, None)
+            a.set_ylabel(ylabels[i])
+            a.grid(True, alpha=0.4)
+        col[-1].set_xlabel("t [s]")
+        if group is not None:
+            col[0].set_title(group)
+        col[0].legend(fontsize="small", ncol=2 if len(names) > 4 else 1)
+    fig.suptitle(f"{title}, {_trial_title(logs)}")
+    return fig
+
+
+def cartesian_time(results: ResultsLike, trial: int, axes: Any = None) -> Any:
+    """Fig. 9: tip x(t) and y(t) of ``trial``, desired and actual, in two rows: on the two
+    ``axes`` given, or on a new figure with a column per group of experiments
+    ([`groups()`][cram.plot.groups]), each on its own scale."""
+    results = as_study(results)
+    logs = _trial_logs(results, trial)
+    first = next(iter(logs.values()))[1]
+
+    def draw(a: Any, i: int, log: TrialLog | None, label: str | None, style: Any) -> None:
+        if log is None:
+            a.plot(first.t, first.tip_d[:, i], zorder=5, **_DESIRED)
+        else:
+            a.plot(log.t, log.tip[:, i], label=f"{label}, actual", **style)
+
+    return _time_grid(results, logs, axes, draw, "Tip position, desired and actual", ("x [m]", "y [m]"))
+
+
+def cartesian_errors(results: ResultsLike, trial: int, axes: Any = None) -> Any:
+    """Fig. 10: tip errors x − x_d and y − y_d (mm) of ``trial`` against time, in two rows: on
+    the two ``axes`` given, or on a new figure with a column per group of experiments
+    ([`groups()`][cram.plot.groups]), each on its own scale."""
+    results = as_study(results)
+    logs = _trial_logs(results, trial)
+
+    def draw(a: Any, i: int, log: TrialLog | None, label: str | None, style: Any) -> None:
+        if log is None:
+            a.axhline(0.0, color="black", linewidth=0.6)
+        else:
+            a.plot(log.t, log.tip_error[:, i] * 1e3, label=label, **style)
+
+    labels = tuple(f"{c} − {c}$_d$ [mm]" for c in "xy")
+    return _time_grid(results, logs, axes, draw, "Tip error", labels)
+
+
+def torques(results: ResultsLike, trial: int, axes: Any = None) -> Any:
+    """Motor torque of each joint (N·m) of ``trial`` against time. On a new figure, one row
+    per controller and a column per joint, each panel on its own scale; on the axes given
+    (one per joint), every controller overlaid."""
+    results = as_study(results)
+    logs = _trial_logs(results, trial)
+    styles = _styles(results)
+    joints = next(iter(logs.values()))[1].torque.shape[1]
+    if axes is not None:
+        fig, axes = _axes_list(axes, joints, (0, 0))
+        rows = [(list(logs), axes)]
+    else:
+        n = len(logs)
+        fig, flat = _new_figure(n, joints, size=(5.0 * joints, 1.9 * n + 0.8), sharex=True)
+        rows = [([name], flat[r * joints : (r + 1) * joints]) for r, name in enumerate(logs)]
+    for names, row in rows:
+        for j, a in enumerate(row):
+            for name in names:
+                k, log = logs[name]
+                if j < log.torque.shape[1]:
+                    label = _label(name, k, logs, results)
+                    a.plot(log.t, log.torque[:, j], label=label, **{**_plain(styles[name]), "linewidth": 1.0})
+            a.set_ylabel(f"u$_{j + 1}$ [N·m]")
+            a.grid(True, alpha=0.4)
+        row[0].legend(fontsize="small", loc="upper right", ncol=2 if len(names) > 4 else 1)
+    for a in rows[-1][1] if axes is None else axes[-1:]:
+        a.set_xlabel("t [s]")
+    fig.suptitle(f"Motor torques, {_trial_title(logs)}")
+    return fig
