@@ -355,7 +355,7 @@ def test_a_sweep_script_without_the_main_guard_stops_with_one_line(tmp_path: Pat
 def test_the_main_guard_check_accepts_a_guarded_call(tmp_path: Path):
     script = tmp_path / "guarded.py"
     script.write_text(
-        "from cram.sweeps.executors import unguarded_main_line\n"
+        "from cram.sweeps.processes import unguarded_main_line\n"
         "def main():\n"
         "    return unguarded_main_line()\n"
         "print('top', unguarded_main_line() is not None)\n"
