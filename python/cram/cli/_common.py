@@ -44,6 +44,11 @@ def positive_int(text: str) -> int:
     return value
 
 
+def count_option(p: argparse.ArgumentParser, flag: str, metavar: str, default: Any, help: str) -> None:
+    """Add the option ``flag METAVAR`` that takes an integer >= 1 (a number of trials, jobs…)."""
+    p.add_argument(flag, metavar=metavar, type=positive_int, default=default, help=help)
+
+
 def trial_number(text: str) -> int | str:
     """An argument that is a trial number (>= 1) or ``last``."""
     if text.strip().lower() == "last":

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import _cram
-from ._common import positive_int
+from ._common import count_option
 
 #: Preset names (`cram config NAME`) and the schemes' labels, both defined in the core.
 PRESETS: tuple[str, ...] = tuple(_cram.PRESETS)
@@ -43,12 +43,12 @@ def add_parsers(sub: Any) -> None:
         "model_based, pd (baselines), "
         "rigid (the neuroadaptive controller of Section 2 on the rigid arm) or rigid_pd (default: E)",
     )
-    p.add_argument(
+    count_option(
+        p,
         "--trials",
-        metavar="N",
-        type=positive_int,
-        default=None,
-        help="number of trials to put in the config (default: the preset's, 100)",
+        "N",
+        None,
+        "number of trials to put in the config (default: the preset's, 100)",
     )
 
     sub.add_parser(

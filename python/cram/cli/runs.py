@@ -15,10 +15,10 @@ from ._common import (
     EXIT_INTERRUPTED,
     KEEP,
     CliError,
+    count_option,
     default_jobs,
     deferred_interrupts,
     in_file,
-    positive_int,
     write_outputs,
 )
 
@@ -50,12 +50,12 @@ def _add_output_options(p: argparse.ArgumentParser) -> None:
         help="directory to write the figures, summary.csv, summary.md, results.npz and config.toml "
         "into; created if needed, files in it are overwritten (default: ./cram-results)",
     )
-    p.add_argument(
+    count_option(
+        p,
         "--jobs",
-        metavar="N",
-        type=positive_int,
-        default=default_jobs(),
-        help="experiments run at the same time, each in its own thread "
+        "N",
+        default_jobs(),
+        "experiments run at the same time, each in its own thread "
         f"(default: the number of CPUs, here {default_jobs()})",
     )
     p.add_argument("--no-plots", action="store_true", help="write the tables and data but no figures")
@@ -84,12 +84,12 @@ def add_parsers(sub: Any) -> None:
         "(exact numbers), summary.md, results.npz (every metric and the logs of trials 1, 10 and the "
         "last) and config.toml, with which `cram run DIR/config.toml` repeats the run.",
     )
-    p.add_argument(
+    count_option(
+        p,
         "--trials",
-        metavar="N",
-        type=positive_int,
-        default=100,
-        help="learning trials per experiment (default: 100, as in the paper)",
+        "N",
+        100,
+        "learning trials per experiment (default: 100, as in the paper)",
     )
     p.add_argument(
         "--schemes",
@@ -106,12 +106,12 @@ def add_parsers(sub: Any) -> None:
         help="also run the baselines: model-based backstepping (a perfect model) and PD on the motor "
         "angles (default: on; --no-baselines to skip them)",
     )
-    p.add_argument(
+    count_option(
+        p,
         "--realizations",
-        metavar="K",
-        type=positive_int,
-        default=REPRODUCE_REALIZATIONS,
-        help="realizations of each chaotic scheme (D, E, F): K runs whose initial states differ by "
+        "K",
+        REPRODUCE_REALIZATIONS,
+        "realizations of each chaotic scheme (D, E, F): K runs whose initial states differ by "
         "1e-12, summarised as median and 10–90 %% band (the other experiments run once; default: "
         f"{REPRODUCE_REALIZATIONS}, which keeps the study within about twice a single run's time)",
     )
@@ -126,19 +126,19 @@ def add_parsers(sub: Any) -> None:
         "field, and exits with code 2.",
     )
     p.add_argument("config", metavar="CONFIG.toml", type=Path, help="the experiment config file")
-    p.add_argument(
+    count_option(
+        p,
         "--trials",
-        metavar="N",
-        type=positive_int,
-        default=None,
-        help="run N trials of every experiment instead of the `trials` of the file",
+        "N",
+        None,
+        "run N trials of every experiment instead of the `trials` of the file",
     )
-    p.add_argument(
+    count_option(
+        p,
         "--realizations",
-        metavar="K",
-        type=positive_int,
-        default=None,
-        help="run K realizations of every experiment (initial states perturbed by 1e-12, results "
+        "K",
+        None,
+        "run K realizations of every experiment (initial states perturbed by 1e-12, results "
         "as median and 10–90 %% band) instead of the `realizations` of the file",
     )
     _add_output_options(p)

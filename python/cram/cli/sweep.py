@@ -14,6 +14,7 @@ from ..sweeps.executors import EXECUTORS, ExecutorError
 from ._common import (
     EXIT_INTERRUPTED,
     CliError,
+    count_option,
     in_file,
     list_written,
     positive_int,
@@ -58,13 +59,12 @@ def add_parsers(sub: Any) -> None:
         default="local",
         help="where points run: local processes (default), a Dask cluster or a Ray cluster",
     )
-    p.add_argument(
+    count_option(
+        p,
         "--jobs",
-        metavar="N",
-        type=positive_int,
-        default=None,
-        help="worker processes of a local executor, local Dask cluster or local Ray "
-        "(default: the number of CPUs)",
+        "N",
+        None,
+        "worker processes of a local executor, local Dask cluster or local Ray (default: the number of CPUs)",
     )
     p.add_argument(
         "--address",
@@ -73,12 +73,12 @@ def add_parsers(sub: Any) -> None:
         help="a running Dask scheduler (tcp://host:8786, or a scheduler file's address) or Ray "
         "cluster (auto, ray://host:10001); without it, one is started on this machine",
     )
-    p.add_argument(
+    count_option(
+        p,
         "--trials",
-        metavar="N",
-        type=positive_int,
-        default=None,
-        help="trials per point instead of the file's",
+        "N",
+        None,
+        "trials per point instead of the file's",
     )
     p.add_argument("--dry-run", action="store_true", help="check the sweep and list its points; run nothing")
     p.add_argument(
