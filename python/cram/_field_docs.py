@@ -187,7 +187,12 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                 'factor_width': ('f64',
                                                  "Width of the smooth optimal factor's ramp in the cosine "
                                                  'between `z_i` and `Γ_iŵ_i` (0 < width ≤ 1); used with '
-                                                 '`smooth_factor`.')},
+                                                 '`smooth_factor`.'),
+                                'fit': ('Fit',
+                                        'Whether the gains and cell sizes above are used as written '
+                                        '(`as_written`, the default of a config file) or, written for the '
+                                        "paper's catching task, fitted to the trajectory the controller is "
+                                        "built for (`trajectory`, scheme F's preset): see [`Fit`].")},
  'NeuroadaptiveRigidConfig': {'lambda': ('SVector', 'Λ (diagonal) of `z = Λe1 + e2`.'),
                               'g': ('SVector', 'G (diagonal), the feedback on z.'),
                               'beta': ('f64', 'β, the adaptation gain.'),
@@ -347,4 +352,5 @@ TAGGED: dict[str, dict[str, tuple[str, Any]]] = {'ArmConfig': {'elastic': ('The 
 # Enum of plain values -> the values.
 CHOICES: dict[str, list[str]] = {'BasisKind': ['cram', 'cmac', 'binary'],
  'Blend': ['quintic', 'septic'],
+ 'Fit': ['as_written', 'trajectory'],
  'OffsetScheme': ['uniform', 'asymmetric']}

@@ -6,7 +6,10 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use super::{check_period, optimal_factor, robust_term, Controller, ControllerError, Modifications, Scheme, Signals};
+use super::{
+    check_period, optimal_factor, robust_term, Controller, ControllerError, Fit, Modifications, Scheme, Signals,
+    TrajectoryExtent,
+};
 use crate::network::{BasisKind, Cram, CramConfig, LeakTarget, OffsetScheme, Positions, Site};
 use crate::plant::ElasticState;
 use crate::trajectory::{Desired, Trajectory};
@@ -127,6 +130,11 @@ pub struct NeuroadaptiveElasticConfig<const N: usize> {
     /// (0 < width ≤ 1); used with `smooth_factor`.
     #[serde(default = "neuroadaptive_elastic_config_defaults::factor_width")]
     pub factor_width: f64,
+    /// Whether the gains and cell sizes above are used as written (`as_written`, the default
+    /// of a config file) or, written for the paper's catching task, fitted to the trajectory
+    /// the controller is built for (`trajectory`, scheme F's preset): see [`Fit`].
+    #[serde(default)]
+    pub fit: Fit,
 }
 
 crate::field_defaults!(neuroadaptive_elastic_config_defaults, NeuroadaptiveElasticConfig { lambda: SVector<f64, N>, g1: SVector<f64, N>, g2: SVector<f64, N>, g3: SVector<f64, N> } { modifications: Modifications, beta: f64, nu: f64, eta: f64, gamma: [f64; 3], epsilon: f64, networks: [NetworkParams; 3], robust_gain_limit: [f64; 3], difference_filter: f64, robust_filter: f64, factor_width: f64 });
@@ -156,14 +164,44 @@ impl<const N: usize> NeuroadaptiveElasticConfig<N> {
             difference_filter: 0.01,
             robust_filter: 0.005,
             factor_width: 1.0,
+            fit: Fit::AsWritten,
         };
         match scheme {
             Scheme::F => {
                 let stiffer = SVector::repeat(3.0);
-                Self { lambda: stiffer, g1: stiffer, g2: stiffer, g3: stiffer, nu: 2.0, ..base }
+                Self { lambda: stiffer, g1: stiffer, g2: stiffer, g3: stiffer, nu: 2.0, fit: Fit::Trajectory, ..base }
             }
             _ => base,
         }
+    }
+
+    /// The config the controller is built with for `trajectory` at control period `period`:
+    /// itself with [`Fit::AsWritten`]; with [`Fit::Trajectory`], the gains and cell sizes
+    /// fitted to the trajectory's [`TrajectoryExtent`] (and `fit` set to `as_written`, so
+    /// fitting the result again changes nothing). With `s` its
+    /// [`speed_factor`](TrajectoryExtent::speed_factor): Λ, G1, G2, G3 × s; `k1` of
+    /// `robust_gain_limit` ÷ s; every network's `cell_theta`, `cell_rate`, `cell_accel` at
+    /// least the trajectory's range, peak rate and peak acceleration. On the paper's catching
+    /// task every value stays as written.
+    pub fn fitted<T: Trajectory<N>>(&self, trajectory: &T, period: f64) -> Self {
+        let mut c = self.clone();
+        if self.fit == Fit::AsWritten {
+            return c;
+        }
+        let extent = TrajectoryExtent::of(trajectory, period);
+        let s = extent.speed_factor();
+        c.lambda *= s;
+        c.g1 *= s;
+        c.g2 *= s;
+        c.g3 *= s;
+        c.robust_gain_limit[0] /= s;
+        for net in &mut c.networks {
+            net.cell_theta = net.cell_theta.max(extent.range);
+            net.cell_rate = net.cell_rate.max(extent.peak_rate);
+            net.cell_accel = net.cell_accel.max(extent.peak_acceleration);
+        }
+        c.fit = Fit::AsWritten;
+        c
     }
 
     /// Reject out-of-range gains, naming the field.
@@ -197,7 +235,28 @@ impl<const N: usize> NeuroadaptiveElasticConfig<N> {
                 .validate()
                 .map_err(|source| ControllerError::Network { network: NETWORK_NAMES[i], source })?;
         }
+        let bytes = self.footprint();
+        crate::budget::check_memory(
+            "networks",
+            || {
+                format!(
+                    "three networks for {N} joints at their max_cells ({:?})",
+                    self.networks.iter().map(|p| p.max_cells).collect::<Vec<_>>()
+                )
+            },
+            bytes,
+        )?;
         Ok(())
+    }
+
+    /// Bytes the three networks Γ1, Γ2, Γ3 of an `N`-joint arm may hold at most, together:
+    /// each at its `max_cells`, with `3N` index inputs, `2N`, `3N`, `4N` state inputs and `N`
+    /// outputs ([`CramConfig::footprint`]).
+    pub fn footprint(&self) -> u128 {
+        self.networks
+            .iter()
+            .enumerate()
+            .fold(0u128, |sum, (i, p)| sum.saturating_add(p.cram_config(N, (i + 2) * N).footprint()))
     }
 }
 
@@ -310,7 +369,8 @@ const NETWORK_NAMES: [&str; 3] = ["gamma1", "gamma2", "gamma3"];
 impl<const N: usize> NeuroadaptiveElastic<N> {
     /// Build the controller and its (empty) networks.
     pub fn new(config: NeuroadaptiveElasticConfig<N>) -> Result<Self, ControllerError> {
-        config.validate()?;
+        // Every network's config and their memory together, before anything is allocated.
+        config.check()?;
         let mut networks = Vec::with_capacity(3);
         for (i, p) in config.networks.iter().enumerate() {
             let net = Cram::new(p.cram_config(N, (i + 2) * N))
@@ -594,5 +654,32 @@ impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
 
     fn networks(&self) -> &[Cram] {
         &self.networks
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::budget::{BudgetError, MEMORY_BYTES};
+
+    /// The three networks are checked together before any is allocated: at seven joints the
+    /// defaults fit the budget, while twice their `max_cells` passes each network's own check
+    /// and not the sum (a per-network check alone lets it through and fails here).
+    #[test]
+    fn the_networks_memory_is_checked_together_before_allocating() {
+        let config = NeuroadaptiveElasticConfig::<7>::paper(Scheme::F);
+        assert!(config.footprint() <= MEMORY_BYTES as u128, "{}", config.footprint());
+        config.check().unwrap();
+        let mut big = config.clone();
+        for p in &mut big.networks {
+            p.max_cells *= 2;
+        }
+        for (i, p) in big.networks.iter().enumerate() {
+            p.cram_config(7, (i + 2) * 7).validate().unwrap();
+        }
+        assert!(matches!(big.check(), Err(ControllerError::Budget(BudgetError::Memory { field: "networks", .. }))));
+        assert!(matches!(NeuroadaptiveElastic::new(big), Err(ControllerError::Budget(_))));
+        // Two joints keep the paper's headroom.
+        assert!(NeuroadaptiveElasticConfig::<2>::paper(Scheme::F).footprint() < MEMORY_BYTES as u128 / 4);
     }
 }

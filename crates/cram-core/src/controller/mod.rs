@@ -6,12 +6,14 @@
 //! measured state and the desired trajectory, and writes nothing but its own scratch space.
 
 mod elastic;
+mod fit;
 mod model_based;
 mod pd;
 mod rigid;
 mod scheme;
 
 pub use elastic::{NetworkParams, NeuroadaptiveElastic, NeuroadaptiveElasticConfig};
+pub use fit::{Fit, TrajectoryExtent, REFERENCE_RATE};
 pub use model_based::{ModelBasedElastic, ModelBasedElasticConfig};
 pub use pd::{JointPd, JointPdConfig, MotorPd, MotorPdConfig};
 pub use rigid::{NeuroadaptiveRigid, NeuroadaptiveRigidConfig, RobustTerm};
@@ -35,6 +37,9 @@ pub enum ControllerError {
     /// The control period is not positive and finite.
     #[error("control period must be finite and > 0, got {0}")]
     Period(f64),
+    /// The networks together may need more memory than the budget.
+    #[error(transparent)]
+    Budget(#[from] crate::budget::BudgetError),
 }
 
 /// Signals a controller exposes for logs and metrics: the norms of the backstepping errors

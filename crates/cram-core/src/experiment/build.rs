@@ -101,7 +101,10 @@ impl ExperimentConfig {
                 let arm = ElasticArm::new(*params)?;
                 let controller = match &self.controller {
                     ControllerConfig::Neuroadaptive(c) => {
-                        ElasticController::Neuroadaptive(NeuroadaptiveElastic::new(c.clone())?)
+                        // Scheme F's gains and cells follow the trajectory (`Fit`).
+                        ElasticController::Neuroadaptive(NeuroadaptiveElastic::new(
+                            c.fitted(&trajectory, self.trial.period),
+                        )?)
                     }
                     ControllerConfig::ModelBased(c) => {
                         let model = match c.model {
@@ -157,7 +160,12 @@ impl ExperimentConfig {
             _ => Vec::new(),
         };
         let nets = networks.iter().fold(0u128, |sum, c| sum.saturating_add(c.footprint()));
-        let log = TrialLog::bytes(2, steps);
+        let tip_dims = match &self.arm {
+            ArmConfig::Elastic(p) if p.spatial.is_some() => 3,
+            ArmConfig::Rigid(p) if p.spatial.is_some() => 3,
+            _ => 2,
+        };
+        let log = TrialLog::bytes(2, tip_dims, steps);
         let table = budget::bytes(&[(steps.min(MAX_TABLE_STEPS), 8 * (3 * 2 + 4))]);
         budget::check_memory(
             "controller.networks",

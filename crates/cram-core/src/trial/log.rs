@@ -70,10 +70,12 @@ pub(crate) struct Row<'a, const N: usize> {
 }
 
 impl TrialLog {
-    /// Bytes [`with_capacity`](Self::with_capacity) allocates for `rows` rows of `joints`
-    /// joints (for the memory budget).
-    pub fn bytes(joints: usize, rows: usize) -> u128 {
-        crate::budget::bytes(&[(rows, 8 * (1 + 9 * joints + 4 * 2 + 2 * 3))])
+    /// Bytes [`with_tip_dims`](Self::with_tip_dims) allocates for `rows` rows of `joints`
+    /// joints with tip arrays of `tip_dims` coordinates (2 planar, 3 spatial; for the memory
+    /// budget).
+    pub fn bytes(joints: usize, tip_dims: usize, rows: usize) -> u128 {
+        let tip_dims = tip_dims.clamp(2, 3);
+        crate::budget::bytes(&[(rows, 8 * (1 + 9 * joints + 4 * tip_dims + 2 * 3))])
     }
 
     /// A log with room for `rows` rows of a `joints`-joint arm, all allocated now.
@@ -221,6 +223,17 @@ fn planar_tip() -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The budget's count is what a log allocates, for planar (2) and spatial (3) tips: a
+    /// count with a fixed two tip columns under-estimates the spatial log and fails here.
+    #[test]
+    fn bytes_count_every_column_a_log_allocates() {
+        for (joints, tip_dims) in [(1, 2), (2, 2), (2, 3), (7, 3)] {
+            let log = TrialLog::with_tip_dims(joints, tip_dims, 5);
+            let floats: usize = log.into_columns().iter().map(|(_, values, _)| values.len()).sum();
+            assert_eq!(TrialLog::bytes(joints, tip_dims, 5), 8 * floats as u128, "{joints} joints, {tip_dims}-D tip");
+        }
+    }
 
     #[test]
     fn columns_name_every_time_series_once_with_its_width() {

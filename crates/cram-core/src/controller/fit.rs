@@ -1,0 +1,163 @@
+//! Fitting the neuroadaptive controller's gains and cell sizes to the trajectory it is built
+//! for (`docs/controllers.md`, "Gains for other trajectories").
+//!
+//! The paper's gains and cell sizes are made for its catching task: desired joint
+//! accelerations below 1 rad/s², rates below 0.2 rad/s, angles within 3 rad. A faster move on
+//! the same arm needs spring deflections `M θ̈_d / K` several times larger; with the paper's
+//! feedback the first trial lags by centimetres, the robust terms' gains (the size of the
+//! unlearned deflection, per unit `z1`) make the link loop faster than the motor loops it
+//! commands, and the motor loops fall into a 10 Hz oscillation of hundreds of N·m that
+//! diverges. The rule, with `s = max(1, v / v_ref)`, `v` the largest desired joint rate of
+//! the trajectory and `v_ref` = [`REFERENCE_RATE`]:
+//!
+//! - the feedback gains Λ, G1, G2, G3 are multiplied by `s` (a trajectory followed with a lag
+//!   `1/ω` is missed by `v/ω`: feedback `s` times faster keeps the error of a move `s` times
+//!   faster);
+//! - the cap `k1` of the first robust term is divided by `s` (so the link loop stays slower
+//!   than the motor loops under it);
+//! - each network's cell sizes are at least the trajectory's extent along that input: the
+//!   angle range, the largest rate, the largest acceleration of any joint (so the index
+//!   spans about as many cells as the catching task's does).
+//!
+//! Every factor is exactly 1 (and every `max` keeps the written value) on the catching task,
+//! so the paper's results keep every bit.
+
+use serde::{Deserialize, Serialize};
+
+use crate::trajectory::Trajectory;
+
+/// The desired joint rate the written gains are made for, rad/s (the catching task peaks at
+/// 0.15; the paper's rate cells are 0.2 wide).
+pub const REFERENCE_RATE: f64 = 0.2;
+
+/// Most samples taken of a trajectory to measure it (longer trajectories are sampled at a
+/// multiple of the control period).
+const MAX_SAMPLES: usize = 1 << 20;
+
+/// Whether the gains and cell sizes of a neuroadaptive config are used as written or fitted
+/// to the trajectory the controller is built for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fit {
+    /// As written.
+    #[default]
+    AsWritten,
+    /// Written for the paper's catching task, fitted to the trajectory by the rule of
+    /// `docs/controllers.md`: feedback gains × s and the first robust cap ÷ s, with
+    /// `s = max(1, peak |θ̇_d| / 0.2 rad/s)`; cell sizes at least the trajectory's angle range,
+    /// peak rate and peak acceleration. The same values on the catching task.
+    Trajectory,
+}
+
+/// How far and fast a trajectory moves: what the fit rule reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectoryExtent {
+    /// Largest `max θ_d − min θ_d` of any joint, rad.
+    pub range: f64,
+    /// Largest `|θ̇_d|` of any joint, rad/s.
+    pub peak_rate: f64,
+    /// Largest `|θ̈_d|` of any joint, rad/s².
+    pub peak_acceleration: f64,
+}
+
+impl TrajectoryExtent {
+    /// Measured at the times the controller samples it: every control period `period` over
+    /// the trajectory's duration (at most 2^20 samples, evenly spread).
+    pub fn of<const N: usize, T: Trajectory<N>>(trajectory: &T, period: f64) -> Self {
+        let duration = trajectory.duration();
+        let periods = if period > 0.0 && duration.is_finite() { (duration / period).ceil().max(0.0) } else { 0.0 };
+        let periods = if periods.is_finite() { periods as usize } else { 0 };
+        let stride = periods.div_ceil(MAX_SAMPLES).max(1);
+        let first = trajectory.sample(0.0);
+        let (mut lo, mut hi) = (first.theta, first.theta);
+        let (mut rate, mut acceleration) = (0.0f64, 0.0f64);
+        for k in (0..=periods).step_by(stride) {
+            let d = trajectory.sample(k as f64 * period);
+            lo = lo.inf(&d.theta);
+            hi = hi.sup(&d.theta);
+            rate = rate.max(d.theta_dot.amax());
+            acceleration = acceleration.max(d.theta_ddot.amax());
+        }
+        let range = (hi - lo).amax();
+        Self { range, peak_rate: rate, peak_acceleration: acceleration }
+    }
+
+    /// The rule's factor `s = max(1, peak_rate / REFERENCE_RATE)` (1 for a non-finite
+    /// extent).
+    pub fn speed_factor(&self) -> f64 {
+        let s = self.peak_rate / REFERENCE_RATE;
+        if s.is_finite() {
+            s.max(1.0)
+        } else {
+            1.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{NeuroadaptiveElasticConfig, Scheme};
+    use crate::trajectory::{CatchingTask, PointToPoint, PointToPointParams};
+    use nalgebra::Vector2;
+
+    fn one_second_move() -> PointToPoint<2> {
+        PointToPoint::new(PointToPointParams {
+            start: Vector2::new(-0.93, 1.85),
+            goal: Vector2::new(-0.43, 1.85),
+            move_time: 1.0,
+            ..Default::default()
+        })
+        .unwrap()
+    }
+
+    /// The catching task lies inside the references, so every preset fits it to itself: a
+    /// rule that moved any value there would change the paper's results and fails here.
+    #[test]
+    fn the_catching_task_keeps_every_written_value() {
+        let task = CatchingTask::paper();
+        let extent = TrajectoryExtent::of(&task, 1e-3);
+        assert!(extent.peak_rate < REFERENCE_RATE, "{extent:?}");
+        assert!(extent.peak_rate > 0.1, "{extent:?}");
+        assert!(extent.peak_acceleration < 1.0 && extent.range < 3.0, "{extent:?}");
+        assert_eq!(extent.speed_factor(), 1.0);
+        for scheme in Scheme::ALL {
+            let config = NeuroadaptiveElasticConfig::<2>::paper(scheme);
+            let fitted = config.fitted(&task, 1e-3);
+            assert_eq!(fitted, NeuroadaptiveElasticConfig { fit: Fit::AsWritten, ..config }, "{scheme:?}");
+        }
+    }
+
+    /// The 1 s move of joint 1 by 0.5 rad peaks at 0.5·2.1875 rad/s and 0.5·7.513 rad/s² (the
+    /// septic blend): F's gains scale by 5.47, its first robust cap shrinks by it, and its
+    /// cells cover the move.
+    #[test]
+    fn a_fast_move_scales_gains_and_cells() {
+        let task = one_second_move();
+        let extent = TrajectoryExtent::of(&task, 1e-3);
+        assert!((extent.peak_acceleration - 0.5 * 7.5132).abs() < 1e-3, "{extent:?}");
+        assert!((extent.peak_rate - 0.5 * 2.1875).abs() < 1e-3, "{extent:?}");
+        assert!((extent.range - 0.5).abs() < 1e-12, "{extent:?}");
+        let s = extent.speed_factor();
+        assert_eq!(s, extent.peak_rate / REFERENCE_RATE);
+        let config = NeuroadaptiveElasticConfig::<2>::paper(Scheme::F);
+        let fitted = config.fitted(&task, 1e-3);
+        assert_eq!(fitted.lambda, config.lambda * s);
+        assert_eq!(fitted.g1, config.g1 * s);
+        assert_eq!(fitted.g2, config.g2 * s);
+        assert_eq!(fitted.g3, config.g3 * s);
+        assert_eq!(fitted.robust_gain_limit[0], config.robust_gain_limit[0] / s);
+        assert_eq!(fitted.robust_gain_limit[1..], config.robust_gain_limit[1..]);
+        for net in &fitted.networks {
+            assert_eq!(
+                (net.cell_theta, net.cell_rate, net.cell_accel),
+                (3.0, extent.peak_rate, extent.peak_acceleration)
+            );
+        }
+        assert_eq!(fitted.fit, Fit::AsWritten);
+        assert_eq!(fitted.fitted(&task, 1e-3), fitted, "fitting twice changes nothing");
+        // The paper's schemes keep their published gains unless asked.
+        let e = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+        assert_eq!(e.fitted(&task, 1e-3), e);
+    }
+}
