@@ -32,7 +32,7 @@ import numpy as np
 import cram
 from cram.mujoco import MujocoArm
 
-# Table I of the paper (the defaults of `ElasticArmParams`).
+# Table I of the paper (the defaults of `ElasticArmConfig`).
 LINK_MASSES = np.array([1.0, 1.0])
 TIP_MASSES = np.array([2.0, 1.0])
 LENGTHS = np.array([1.0, 1.0])

@@ -28,7 +28,7 @@ def _snake(name: str) -> str:
 
 
 def _type_name(rust: str) -> str:
-    """The config type a field's Rust type names: `[NetworkParams; 3]` → NetworkParams,
+    """The config type a field's Rust type names: `[NetworkConfig; 3]` → NetworkConfig,
     `Option<f64>` → f64, `ArmConfig` → ArmConfig, `SVector<f64, N>` → SVector."""
     rust = rust.strip().rstrip(",")
     array = re.match(r"^\[\s*([^;\]]+)\s*;", rust)
@@ -176,11 +176,11 @@ def test_generated_table_matches_the_rust_doc_comments():
     table = extract(SOURCES)
     assert table["structs"] == _field_docs.STRUCTS, "run `python tests/test_config_file.py` to regenerate"
     assert table["tagged"] == _field_docs.TAGGED and table["choices"] == _field_docs.CHOICES
-    assert _field_docs.STRUCTS["ElasticArmParams"]["stiffness"] == (
+    assert _field_docs.STRUCTS["ElasticArmConfig"]["stiffness"] == (
         "SVector",
         "Joint stiffnesses, the diagonal of K, N·m/rad.",
     )
-    assert _field_docs.TAGGED["ArmConfig"]["rigid"] == ("The rigid arm (Section 2).", "RigidArmParams")
+    assert _field_docs.TAGGED["ArmConfig"]["rigid"] == ("The rigid arm (Section 2).", "RigidArmConfig")
     assert _field_docs.CHOICES["OffsetScheme"] == ["uniform", "asymmetric"]
 
 

@@ -572,7 +572,7 @@ class Trajectory:
     def from_config(config: dict[str, Any]) -> Trajectory: ...
     @staticmethod
     def sampled(
-        dt: float,
+        sample_period: float,
         theta: npt.ArrayLike,
         theta_dot: npt.ArrayLike,
         theta_ddot: npt.ArrayLike,

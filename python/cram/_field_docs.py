@@ -19,7 +19,7 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
  'Bounds': {'max_joint_error': ('f64', 'Largest |θ − θ_d| of any joint, rad.'),
             'max_rate': ('f64', 'Largest |θ̇| or |φ̇| of any joint, rad/s.'),
             'max_torque': ('f64', 'Largest |u| of any joint, N·m.')},
- 'CatchingTaskParams': {'start': ('f64',
+ 'CatchingTaskConfig': {'start': ('f64',
                                   'Tip position at rest at `t = 0`, `(x, y)` in m; the path runs along +y at '
                                   'this x.'),
                         'speed': ('f64',
@@ -38,7 +38,7 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                         'elbow_up': ('bool',
                                      'Elbow branch of the inverse kinematics: `true` takes θ2 > 0 (the '
                                      "paper's start θ(0) ≈ (−0.9273, 1.8546) rad), `false` takes θ2 < 0.")},
- 'ElasticArmParams': {'link_masses': ('SVector', 'Mass of each uniform rod, kg.'),
+ 'ElasticArmConfig': {'link_masses': ('SVector', 'Mass of each uniform rod, kg.'),
                       'tip_masses': ('SVector', 'Point mass at the end of each link, kg.'),
                       'lengths': ('SVector', 'Length of each link, m.'),
                       'gravity': ('f64',
@@ -87,16 +87,15 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                   'predict': ('bool',
                               "Predict the estimate over the sensors' delay, so it stands for the present "
                               'period.')},
- 'ModelBasedElasticConfig': {'lambda': ('SVector', 'Λ (diagonal) of `z1 = Λe1 + e2`.'),
-                             'g1': ('SVector', 'G1 (diagonal), feedback on z1 in x3*.'),
-                             'g2': ('SVector', 'G2 (diagonal), feedback on z2 in x4*.'),
-                             'g3': ('SVector', 'G3 (diagonal), feedback on z3 in u.'),
-                             'derivative_step': ('f64',
-                                                 'Time step δ of the central differences along the flow, s.'),
-                             'model': ('ElasticArmParams',
-                                       'The arm the controller believes it drives; absent: exactly the '
-                                       'plant. A model that differs from the plant (or a payload the model '
-                                       'does not know) shows what model error costs the baseline.')},
+ 'ModelBasedConfig': {'lambda': ('SVector', 'Λ (diagonal) of `z1 = Λe1 + e2`.'),
+                      'g1': ('SVector', 'G1 (diagonal), feedback on z1 in x3*.'),
+                      'g2': ('SVector', 'G2 (diagonal), feedback on z2 in x4*.'),
+                      'g3': ('SVector', 'G3 (diagonal), feedback on z3 in u.'),
+                      'derivative_step': ('f64', 'Time step δ of the central differences along the flow, s.'),
+                      'model': ('ElasticArmConfig',
+                                'The arm the controller believes it drives; absent: exactly the plant. A '
+                                'model that differs from the plant (or a payload the model does not know) '
+                                'shows what model error costs the baseline.')},
  'ModelObserverConfig': {'bandwidth': ('f64',
                                        'Natural frequency ω of the correction, rad/s (ω × period at most '
                                        '0.5): the estimate error of a right model decays like a critically '
@@ -147,7 +146,7 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                              'effect without a limit).')},
  'MotorPdConfig': {'kp': ('SVector', 'Proportional gain per joint, N·m/rad.'),
                    'kd': ('SVector', 'Derivative gain per joint, N·m·s/rad.')},
- 'NetworkParams': {'cell_theta': ('f64', 'Cell size along each θ_d input, rad (Table III: 0.4–3.0).'),
+ 'NetworkConfig': {'cell_theta': ('f64', 'Cell size along each θ_d input, rad (Table III: 0.4–3.0).'),
                    'cell_rate': ('f64', 'Cell size along each θ̇_d input, rad/s (Table III: 0.15–0.2).'),
                    'cell_accel': ('f64', 'Cell size along each θ̈_d input, rad/s² (Table III: 0.4–1.0).'),
                    'layers': ('usize', 'Number of CMAC layers L (the paper: 25).'),
@@ -158,65 +157,39 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                    'reserve_cells': ('usize',
                                      'Cells preallocated so that learning allocates nothing until that many '
                                      'exist.')},
- 'NeuroadaptiveElasticConfig': {'modifications': ('Modifications',
-                                                  'Which performance modifications are on (Table II).'),
-                                'lambda': ('SVector', 'Λ (diagonal) of `z1 = Λe1 + e2`.'),
-                                'g1': ('SVector',
-                                       'G1 (diagonal), feedback on z1 in the virtual control x3* (85).'),
-                                'g2': ('SVector',
-                                       'G2 (diagonal), feedback on z2 in the virtual control x4* (86).'),
-                                'g3': ('SVector', 'G3 (diagonal), feedback on z3 in the torque u (87).'),
-                                'beta': ('f64', 'β, the adaptation gain of (88).'),
-                                'nu': ('f64', 'ν, the leakage (e-modification) gain of (88).'),
-                                'eta': ('f64', 'η, the on-line learning gain of (88).'),
-                                'gamma': ('f64', 'γ_i of the optimal factor (84), one per network.'),
-                                'epsilon': ('f64', 'ε of the robust terms `‖r‖z/(‖z‖ + ε)`.'),
-                                'networks': ('NetworkParams', 'Layout of the networks Γ1, Γ2, Γ3.'),
-                                'robust_gain_limit': ('f64',
-                                                      '`k_i`, the largest gain `‖r_i‖/(‖z_i‖ + ε + '
-                                                      '‖r_i‖/k_i)` of each robust term, per stage (rad per '
-                                                      'unit z1, rad/s per rad, N·m per rad/s); used with '
-                                                      '`gain_limited_robust`.'),
-                                'difference_filter': ('f64',
-                                                      'Time constant of the low-pass on the backward '
-                                                      'differences `ẋ2`, `ẋ3*`, s; used with '
-                                                      '`filtered_differences`.'),
-                                'robust_filter': ('f64',
-                                                  'Time constant of the low-pass on the robust gains '
-                                                  '`‖r_i‖`, s; used with `filtered_robust_gain`.'),
-                                'factor_width': ('f64',
-                                                 "Width of the smooth optimal factor's ramp in the cosine "
-                                                 'between `z_i` and `Γ_iŵ_i` (0 < width ≤ 1); used with '
-                                                 '`smooth_factor`.'),
-                                'fit': ('Fit',
-                                        'Whether the gains and cell sizes above are used as written '
-                                        '(`as_written`, the default of a config file) or, written for the '
-                                        "paper's catching task, fitted to the trajectory the controller is "
-                                        "built for (`trajectory`, scheme F's preset): see [`Fit`].")},
- 'NeuroadaptiveRigidConfig': {'lambda': ('SVector', 'Λ (diagonal) of `z = Λe1 + e2`.'),
-                              'g': ('SVector', 'G (diagonal), the feedback on z.'),
-                              'beta': ('f64', 'β, the adaptation gain.'),
-                              'nu': ('f64',
-                                     'ν, the e-modification leakage gain of (25); 0 turns leakage off.'),
-                              'eta': ('f64', 'η, the on-line learning gain of (40).'),
-                              'gamma': ('f64', 'γ of the optimal factor (33).'),
-                              'epsilon': ('f64',
-                                          'ε of the saturation-type and modelling-error robust terms.'),
-                              'optimal_factor': ('bool',
-                                                 'Smooth optimal factor `s` of (33)–(34) on the network '
-                                                 'term.'),
-                              'online_learning': ('bool', 'On-line, direct learning (40).'),
-                              'alpha_leakage': ('bool',
-                                                'Leak toward the mean of the active weights instead of '
-                                                'toward zero.'),
-                              'robust': ('RobustTerm', 'The robust term in the control.'),
-                              'dead_band': ('f64',
-                                            'Dead band (13): with `Some(d_max)`, no weight update while `‖z‖ '
-                                            '≤ d_max/λ_min(G)`.'),
-                              'network': ('NetworkParams', 'Layout of the network Γ.')},
+ 'NeuroadaptiveConfig': {'modifications': ('Modifications',
+                                           'Which performance modifications are on (Table II).'),
+                         'lambda': ('SVector', 'Λ (diagonal) of `z1 = Λe1 + e2`.'),
+                         'g1': ('SVector', 'G1 (diagonal), feedback on z1 in the virtual control x3* (85).'),
+                         'g2': ('SVector', 'G2 (diagonal), feedback on z2 in the virtual control x4* (86).'),
+                         'g3': ('SVector', 'G3 (diagonal), feedback on z3 in the torque u (87).'),
+                         'beta': ('f64', 'β, the adaptation gain of (88).'),
+                         'nu': ('f64', 'ν, the leakage (e-modification) gain of (88).'),
+                         'eta': ('f64', 'η, the on-line learning gain of (88).'),
+                         'gamma': ('f64', 'γ_i of the optimal factor (84), one per network.'),
+                         'epsilon': ('f64', 'ε of the robust terms `‖r‖z/(‖z‖ + ε)`.'),
+                         'networks': ('NetworkConfig', 'Layout of the networks Γ1, Γ2, Γ3.'),
+                         'robust_gain_limit': ('f64',
+                                               '`k_i`, the largest gain `‖r_i‖/(‖z_i‖ + ε + ‖r_i‖/k_i)` of '
+                                               'each robust term, per stage (rad per unit z1, rad/s per rad, '
+                                               'N·m per rad/s); used with `gain_limited_robust`.'),
+                         'difference_filter': ('f64',
+                                               'Time constant of the low-pass on the backward differences '
+                                               '`ẋ2`, `ẋ3*`, s; used with `filtered_differences`.'),
+                         'robust_filter': ('f64',
+                                           'Time constant of the low-pass on the robust gains `‖r_i‖`, s; '
+                                           'used with `filtered_robust_gain`.'),
+                         'factor_width': ('f64',
+                                          "Width of the smooth optimal factor's ramp in the cosine between "
+                                          '`z_i` and `Γ_iŵ_i` (0 < width ≤ 1); used with `smooth_factor`.'),
+                         'fit': ('Fit',
+                                 'Whether the gains and cell sizes above are used as written (`as_written`, '
+                                 "the default of a config file) or, written for the paper's catching task, "
+                                 'fitted to the trajectory the controller is built for (`trajectory`, scheme '
+                                 "F's preset): see [`Fit`].")},
  'PayloadConfig': {'mass': ('f64', 'Added tip mass, kg (0: no payload).'),
                    'at': ('PayloadTime', 'When it is added: `"stop"` or `{ time = 5.0 }`.')},
- 'PointToPointParams': {'start': ('SVector', 'Joint angles at the start, rad.'),
+ 'PointToPointConfig': {'start': ('SVector', 'Joint angles at the start, rad.'),
                         'goal': ('SVector', 'Joint angles at the end of the move, rad.'),
                         'move_time': ('f64',
                                       "Duration of the move, s (the trajectory's [`Trajectory::duration`] "
@@ -237,7 +210,7 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                 'Standard deviation of the perturbation added to every component of the '
                                 "initial state (rad, rad/s; at most 1e-6), far below any encoder's "
                                 'resolution.')},
- 'RigidArmParams': {'link_masses': ('SVector', 'Mass of each uniform rod, kg.'),
+ 'RigidArmConfig': {'link_masses': ('SVector', 'Mass of each uniform rod, kg.'),
                     'tip_masses': ('SVector', 'Point mass at the end of each link, kg.'),
                     'lengths': ('SVector', 'Length of each link, m.'),
                     'gravity': ('f64',
@@ -250,13 +223,37 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                 'A spatial link model (joint axes, origins and full inertias in 3-D, as from '
                                 'a URDF) that replaces the planar rods: when set, `link_masses`, '
                                 '`tip_masses`, `lengths` and `gravity` are not used.')},
- 'SampledParams': {'dt': ('f64', 'Sample period, s; sample `k` is at `t = k·dt`.'),
-                   'theta': ('Vec', 'Desired joint angles at each sample, rad.'),
-                   'theta_dot': ('Vec', 'Desired joint rates at each sample, rad/s.'),
-                   'theta_ddot': ('Vec', 'Desired joint accelerations at each sample, rad/s².'),
-                   'hold_start': ('f64',
-                                  'Start of the final rest phase, s, if the trajectory has one (for the '
-                                  'residual-vibration metric); within `[0, (len − 1)·dt]`.')},
+ 'RigidNeuroadaptiveConfig': {'lambda': ('SVector', 'Λ (diagonal) of `z = Λe1 + e2`.'),
+                              'g': ('SVector', 'G (diagonal), the feedback on z.'),
+                              'beta': ('f64', 'β, the adaptation gain.'),
+                              'nu': ('f64',
+                                     'ν, the e-modification leakage gain of (25); 0 turns leakage off.'),
+                              'eta': ('f64', 'η, the on-line learning gain of (40).'),
+                              'gamma': ('f64', 'γ of the optimal factor (33).'),
+                              'epsilon': ('f64',
+                                          'ε of the saturation-type and modelling-error robust terms.'),
+                              'optimal_factor': ('bool',
+                                                 'Smooth optimal factor `s` of (33)–(34) on the network '
+                                                 'term.'),
+                              'online_learning': ('bool', 'On-line, direct learning (40).'),
+                              'alpha_leakage': ('bool',
+                                                'Leak toward the mean of the active weights instead of '
+                                                'toward zero.'),
+                              'robust': ('RobustTerm', 'The robust term in the control.'),
+                              'dead_band': ('f64',
+                                            'Dead band (13): with `Some(d_max)`, no weight update while `‖z‖ '
+                                            '≤ d_max/λ_min(G)`.'),
+                              'network': ('NetworkConfig', 'Layout of the network Γ.')},
+ 'SampledTrajectoryConfig': {'sample_period': ('f64',
+                                               'Spacing of the samples, s; sample `k` is at `t = '
+                                               'k·sample_period` (TOML also reads the older name `dt`).'),
+                             'theta': ('Vec', 'Desired joint angles at each sample, rad.'),
+                             'theta_dot': ('Vec', 'Desired joint rates at each sample, rad/s.'),
+                             'theta_ddot': ('Vec', 'Desired joint accelerations at each sample, rad/s².'),
+                             'hold_start': ('f64',
+                                            'Start of the final rest phase, s, if the trajectory has one '
+                                            '(for the residual-vibration metric); within `[0, (len − '
+                                            '1)·sample_period]`.')},
  'SensorConfig': {'seed': ('u64',
                            'Seed of the noise. Trial `k` of a learner draws from its own stream of this seed '
                            '(and of `realization.index` when it is not 0), so the same seed gives the same '
@@ -310,17 +307,17 @@ STRUCTS: dict[str, dict[str, tuple[str, str]]] = {'ActuatorConfig': {'torque_lim
                                  'far below any sensor; realization 0 is exact).')}}
 
 # Tagged enum -> kind -> (its doc, the payload: a type, a table of fields, or None).
-TAGGED: dict[str, dict[str, tuple[str, Any]]] = {'ArmConfig': {'elastic': ('The elastic-joint arm (Section 3).', 'ElasticArmParams'),
-               'rigid': ('The rigid arm (Section 2).', 'RigidArmParams')},
+TAGGED: dict[str, dict[str, tuple[str, Any]]] = {'ArmConfig': {'elastic': ('The elastic-joint arm (Section 3).', 'ElasticArmConfig'),
+               'rigid': ('The rigid arm (Section 2).', 'RigidArmConfig')},
  'ControllerConfig': {'neuroadaptive': ('Neuroadaptive backstepping (85)–(88) on the elastic arm; schemes '
                                         'A–E are presets.',
-                                        'NeuroadaptiveElasticConfig'),
+                                        'NeuroadaptiveConfig'),
                       'model_based': ('Model-based backstepping on the elastic arm, with the plant itself as '
                                       'the model.',
-                                      'ModelBasedElasticConfig'),
+                                      'ModelBasedConfig'),
                       'motor_pd': ('PD on the motor angles of the elastic arm.', 'MotorPdConfig'),
                       'rigid_neuroadaptive': ('Neuroadaptive control of the rigid arm (Section 2).',
-                                              'NeuroadaptiveRigidConfig'),
+                                              'RigidNeuroadaptiveConfig'),
                       'joint_pd': ('PD on the joint angles of the rigid arm.', 'JointPdConfig')},
  'EstimatorConfig': {'none': ('None: the controller sees the measurements as the sensors give them, rates '
                               'included.',
@@ -345,9 +342,10 @@ TAGGED: dict[str, dict[str, tuple[str, Any]]] = {'ArmConfig': {'elastic': ('The 
                 'modelling_error': ('Modelling-error robust term `‖r‖z/(‖z‖ + ε)` (46), `r` from on-line '
                                     'learning (44).',
                                     None)},
- 'TrajectoryConfig': {'catching': ("The paper's catching task (`docs/experiment.md`).", 'CatchingTaskParams'),
-                      'point_to_point': ('A joint-space rest-to-rest move and hold.', 'PointToPointParams'),
-                      'sampled': ('A user-supplied sampled trajectory, arrays inline.', 'SampledParams')}}
+ 'TrajectoryConfig': {'catching': ("The paper's catching task (`docs/experiment.md`).", 'CatchingTaskConfig'),
+                      'point_to_point': ('A joint-space rest-to-rest move and hold.', 'PointToPointConfig'),
+                      'sampled': ('A user-supplied sampled trajectory, arrays inline.',
+                                  'SampledTrajectoryConfig')}}
 
 # Enum of plain values -> the values.
 CHOICES: dict[str, list[str]] = {'BasisKind': ['cram', 'cmac', 'binary'],

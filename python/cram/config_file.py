@@ -33,16 +33,16 @@ from typing import Any
 from ._field_docs import CHOICES, STRUCTS, TAGGED
 
 UNITS = {
-    "NeuroadaptiveElasticConfig.lambda": "1/s",
-    "NeuroadaptiveElasticConfig.g1": "s",
-    "NeuroadaptiveElasticConfig.g2": "1/s",
-    "NeuroadaptiveElasticConfig.g3": "N·m·s/rad",
-    "ModelBasedElasticConfig.lambda": "1/s",
-    "ModelBasedElasticConfig.g1": "s",
-    "ModelBasedElasticConfig.g2": "1/s",
-    "ModelBasedElasticConfig.g3": "N·m·s/rad",
-    "NeuroadaptiveRigidConfig.lambda": "1/s",
-    "NeuroadaptiveRigidConfig.g": "N·m·s/rad",
+    "NeuroadaptiveConfig.lambda": "1/s",
+    "NeuroadaptiveConfig.g1": "s",
+    "NeuroadaptiveConfig.g2": "1/s",
+    "NeuroadaptiveConfig.g3": "N·m·s/rad",
+    "ModelBasedConfig.lambda": "1/s",
+    "ModelBasedConfig.g1": "s",
+    "ModelBasedConfig.g2": "1/s",
+    "ModelBasedConfig.g3": "N·m·s/rad",
+    "RigidNeuroadaptiveConfig.lambda": "1/s",
+    "RigidNeuroadaptiveConfig.g": "N·m·s/rad",
 }
 """Units of the fields whose doc comment does not state one (``Type.field`` → unit): the backstepping gains,
 whose units follow from ``z1 = Λe1 + e2`` (rad/s), ``x3* = … − G1 z1`` (rad), ``x4* = … − G2 z2`` (rad/s)

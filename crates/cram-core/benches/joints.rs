@@ -7,16 +7,16 @@
 
 use std::hint::black_box;
 
-use cram_core::controller::{NeuroadaptiveElastic, NeuroadaptiveElasticConfig, Scheme};
-use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, LinkParams, SpatialChainConfig};
-use cram_core::trajectory::{PointToPoint, PointToPointParams};
+use cram_core::controller::{Neuroadaptive, NeuroadaptiveConfig, Scheme};
+use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, LinkConfig, SpatialChainConfig};
+use cram_core::trajectory::{PointToPoint, PointToPointConfig};
 use cram_core::trial::{Learner, TrialConfig};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use nalgebra::SVector;
 
 fn arm<const N: usize>() -> ElasticArm<N> {
-    let links = LinkParams::<N> { gravity: 9.81, ..Default::default() };
-    let params = ElasticArmParams::<N> { spatial: Some(SpatialChainConfig::planar(&links)), ..Default::default() };
+    let links = LinkConfig::<N> { gravity: 9.81, ..Default::default() };
+    let params = ElasticArmConfig::<N> { spatial: Some(SpatialChainConfig::planar(&links)), ..Default::default() };
     ElasticArm::new(params).expect("valid arm")
 }
 
@@ -31,7 +31,7 @@ fn plant_step<const N: usize>(c: &mut criterion::BenchmarkGroup<'_, criterion::m
 fn closed_loop<const N: usize>(c: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>) {
     let arm = arm::<N>();
     let start = SVector::<f64, N>::from_fn(|i, _| 0.3 + 0.1 * i as f64);
-    let trajectory = PointToPoint::new(PointToPointParams {
+    let trajectory = PointToPoint::new(PointToPointConfig {
         start,
         goal: start.add_scalar(0.3),
         move_time: 1.0,
@@ -39,7 +39,7 @@ fn closed_loop<const N: usize>(c: &mut criterion::BenchmarkGroup<'_, criterion::
         blend: Default::default(),
     })
     .expect("valid move");
-    let controller = NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::<N>::paper(Scheme::F)).expect("valid");
+    let controller = Neuroadaptive::new(NeuroadaptiveConfig::<N>::paper(Scheme::F)).expect("valid");
     let mut learner = Learner::new(arm, controller, trajectory, TrialConfig::default());
     learner.run_trial(None);
     let steps = learner.new_log().capacity() as u64;

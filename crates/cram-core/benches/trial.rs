@@ -7,7 +7,7 @@
 use std::hint::black_box;
 
 use cram_core::controller::Scheme;
-use cram_core::experiment::{AnyTaskController, ControllerConfig, ExperimentConfig};
+use cram_core::experiment::{AnyController, ControllerConfig, ExperimentConfig};
 use cram_core::integrator::rk4_step;
 use cram_core::plant::{ElasticArm, ElasticState, RigidArm, RigidState};
 use cram_core::trial::run_trial;
@@ -69,10 +69,10 @@ fn trials(c: &mut Criterion) {
         // As the learner runs its trials (trajectory tabulated once).
         group.bench_function(name, |b| b.iter(|| black_box(learner.run_trial(None).rms_tip_error)));
         if name == "scheme_e" {
-            let AnyTaskController::Elastic(l) = &mut learner.controller else { unreachable!() };
+            let AnyController::Elastic(l) = &mut learner.controller else { unreachable!() };
             // The same trial evaluating the trajectory and its kinematics at every period.
             group.bench_function("scheme_e (trajectory evaluated)", |b| {
-                b.iter(|| black_box(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None)))
+                b.iter(|| black_box(run_trial(&l.arm, &mut l.law, &l.trajectory, &l.config, None)))
             });
         }
     }

@@ -5,7 +5,7 @@
 //! A third argument `bits` prints every trial's metrics whole, at full precision, to check that
 //! a change keeps every bit of the results.
 
-use cram_core::controller::{ModelBasedElasticConfig, MotorPdConfig, Scheme};
+use cram_core::controller::{ModelBasedConfig, MotorPdConfig, Scheme};
 use cram_core::experiment::{ControllerConfig, ExperimentConfig};
 
 fn main() {
@@ -14,10 +14,9 @@ fn main() {
     let trials: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
     let bits = args.get(3).is_some_and(|s| s == "bits");
     let config = match which {
-        "model_based" => ExperimentConfig::with_controller(
-            "model-based",
-            ControllerConfig::ModelBased(ModelBasedElasticConfig::default()),
-        ),
+        "model_based" => {
+            ExperimentConfig::with_controller("model-based", ControllerConfig::ModelBased(ModelBasedConfig::default()))
+        }
         "pd" => ExperimentConfig::with_controller("PD", ControllerConfig::MotorPd(MotorPdConfig::default())),
         path if path.ends_with(".toml") => {
             let text = std::fs::read_to_string(path).expect("a readable experiment file");

@@ -8,7 +8,7 @@
 //! per period and returns the torque, held until the next period (zero-order hold).
 
 use cram_core::controller::Scheme;
-use cram_core::experiment::{AnyTaskController, ExperimentConfig};
+use cram_core::experiment::{AnyController, ExperimentConfig};
 use cram_core::integrator::Dynamics;
 use cram_core::plant::{ElasticArm, ElasticState};
 use nalgebra::Vector2;
@@ -43,7 +43,7 @@ fn main() {
     // Scheme E on the paper's catching task at h = 1 ms; the arm of the config is the
     // controller's model (tip kinematics for the metrics, the starting state).
     let config = ExperimentConfig::scheme(Scheme::E);
-    let AnyTaskController::Elastic(mut controller) = config.build_controller().expect("valid config") else {
+    let AnyController::Elastic(mut controller) = config.build_controller().expect("valid config") else {
         unreachable!("scheme E drives the elastic arm")
     };
     let h = controller.period();

@@ -9,11 +9,10 @@
 //! error (m), RMS torque increment, peak |u|/effort limit, saturated fraction.
 
 use cram_core::controller::{
-    Controller, ModelBasedElastic, ModelBasedElasticConfig, MotorPd, MotorPdConfig, NeuroadaptiveElastic,
-    NeuroadaptiveElasticConfig, Scheme,
+    FeedbackLaw, ModelBased, ModelBasedConfig, MotorPd, MotorPdConfig, Neuroadaptive, NeuroadaptiveConfig, Scheme,
 };
-use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, UrdfChain};
-use cram_core::trajectory::{PointToPoint, PointToPointParams};
+use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, UrdfChain};
+use cram_core::trajectory::{PointToPoint, PointToPointConfig};
 use cram_core::trial::{ActuatorConfig, Learner, TrialConfig};
 use nalgebra::{SVector, Vector3};
 
@@ -26,7 +25,11 @@ struct Args {
     excursion: f64,
 }
 
-fn run<const N: usize, C: Controller<N, State = ElasticState<N>> + Clone>(a: &Args, arm: ElasticArm<N>, controller: C) {
+fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
+    a: &Args,
+    arm: ElasticArm<N>,
+    controller: L,
+) {
     let start = SVector::<f64, N>::from_fn(|i, _| {
         let (lo, hi) = a.chain.joints[i].range;
         if lo.is_finite() && hi.is_finite() {
@@ -39,7 +42,7 @@ fn run<const N: usize, C: Controller<N, State = ElasticState<N>> + Clone>(a: &Ar
         let (lo, hi) = a.chain.joints[i].range;
         (start[i] + a.excursion).min(hi - 1e-3).max(lo + 1e-3)
     });
-    let trajectory = PointToPoint::new(PointToPointParams {
+    let trajectory = PointToPoint::new(PointToPointConfig {
         start,
         goal,
         move_time: 2.0,
@@ -88,7 +91,7 @@ fn run<const N: usize, C: Controller<N, State = ElasticState<N>> + Clone>(a: &Ar
 
 fn study<const N: usize>(a: &Args) {
     let spatial = a.chain.config::<N>(Vector3::new(0.0, 0.0, -9.81)).expect("joint count matches");
-    let params = ElasticArmParams::<N> {
+    let params = ElasticArmConfig::<N> {
         stiffness: SVector::repeat(a.stiffness),
         motor_inertias: SVector::repeat(a.motor_inertia),
         damping: SVector::zeros(),
@@ -98,10 +101,10 @@ fn study<const N: usize>(a: &Args) {
     let arm = ElasticArm::new(params).expect("valid arm");
     match a.controller.as_str() {
         "pd" => run(a, arm, MotorPd::new(MotorPdConfig::<N>::default()).unwrap()),
-        "model_based" => run(a, arm, ModelBasedElastic::new(ModelBasedElasticConfig::<N>::default(), arm).unwrap()),
+        "model_based" => run(a, arm, ModelBased::new(ModelBasedConfig::<N>::default(), arm).unwrap()),
         s => {
             let scheme = Scheme::from_label(s).expect("pd, model_based or A-F");
-            run(a, arm, NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::<N>::paper(scheme)).unwrap())
+            run(a, arm, Neuroadaptive::new(NeuroadaptiveConfig::<N>::paper(scheme)).unwrap())
         }
     }
 }

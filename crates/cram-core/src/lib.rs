@@ -27,7 +27,7 @@ pub mod serial;
 pub mod trajectory;
 pub mod validate;
 
-pub use plant::{ElasticArm, ElasticArmParams, ElasticState, PlantError, RigidArm, RigidArmParams, RigidState};
+pub use plant::{ElasticArm, ElasticArmConfig, ElasticState, PlantError, RigidArm, RigidArmConfig, RigidState};
 pub mod container;
 pub mod controller;
 pub mod experiment;

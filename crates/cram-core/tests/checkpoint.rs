@@ -43,11 +43,11 @@ fn resumed_learners_match_uninterrupted_ones() {
 
 #[test]
 fn networks_of_different_index_geometry_share_nothing_and_resume() {
-    use cram_core::controller::NeuroadaptiveElasticConfig;
+    use cram_core::controller::NeuroadaptiveConfig;
     use cram_core::trial::TrialStatus;
     // Γ2 with other cell sizes, Γ3 with other layers: neither may take Γ1's positions (which
     // would fail the evaluation), before and after a reload.
-    let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+    let mut c = NeuroadaptiveConfig::<2>::paper(Scheme::E);
     c.networks[1].cell_rate *= 1.5;
     c.networks[2].layers = 17;
     let config = ExperimentConfig::with_controller("mixed", ControllerConfig::Neuroadaptive(c));
@@ -125,7 +125,7 @@ fn version_1_checkpoints_still_load_and_resume_bitwise() {
     }
     // A controller's checkpoint (no history) of the same format.
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/old_E.ctl");
-    let (config, controller) = cram_core::experiment::AnyTaskController::load(&path).unwrap();
+    let (config, controller) = cram_core::experiment::AnyController::load(&path).unwrap();
     assert_eq!(controller.kind(), "neuroadaptive");
     assert!(controller.stored_cells() > 0);
     assert_eq!(config.controller, ExperimentConfig::scheme(Scheme::E).controller);

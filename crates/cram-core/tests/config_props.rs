@@ -2,10 +2,10 @@
 //! negative — in any gain or parameter never panic; they build or fail with a named field, and
 //! a config that builds runs a short trial without NaN in its metrics.
 
-use cram_core::controller::{NeuroadaptiveElasticConfig, Scheme};
+use cram_core::controller::{NeuroadaptiveConfig, Scheme};
 use cram_core::experiment::{ArmConfig, ControllerConfig, ExperimentConfig};
-use cram_core::plant::ElasticArmParams;
-use cram_core::trajectory::{CatchingTaskParams, TrajectoryConfig};
+use cram_core::plant::ElasticArmConfig;
+use cram_core::trajectory::{CatchingTaskConfig, TrajectoryConfig};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
@@ -34,14 +34,14 @@ proptest! {
         beta in any_float(), nu in any_float(), eps in any_float(), lambda in any_float(), sigma in any_float(),
         cell in any_float(),
     ) {
-        let arm = ElasticArmParams::<2> {
+        let arm = ElasticArmConfig::<2> {
             link_masses: Vector2::new(mass, 1.0),
             stiffness: Vector2::new(10.0, stiffness),
             damping: Vector2::new(damping, 0.0),
             motor_inertias: Vector2::new(inertia, 0.2),
             ..Default::default()
         };
-        let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+        let mut c = NeuroadaptiveConfig::<2>::paper(Scheme::E);
         c.beta = beta;
         c.nu = nu;
         c.epsilon = eps;
@@ -67,7 +67,7 @@ proptest! {
     fn trajectory_configs_never_panic(
         speed in any_float(), ramp in any_float(), stop_y in any_float(), hold in any_float(), x in any_float(),
     ) {
-        let p = CatchingTaskParams { speed, ramp_time: ramp, stop_y, hold_time: hold, start: [x, 0.0], ..Default::default() };
+        let p = CatchingTaskConfig { speed, ramp_time: ramp, stop_y, hold_time: hold, start: [x, 0.0], ..Default::default() };
         if let Ok(t) = TrajectoryConfig::Catching(p).build() {
             use cram_core::trajectory::Trajectory;
             let d = t.sample(t.duration() * 0.5);

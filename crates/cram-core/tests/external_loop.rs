@@ -1,16 +1,16 @@
 //! A loop that integrates the plant itself, stepping the controller one period at a time,
 //! reproduces the built-in trial bitwise, for every controller kind.
 
-use cram_core::controller::{Controller, Scheme};
-use cram_core::experiment::{AnyTaskController, ArmConfig, ControllerConfig, ExperimentConfig};
+use cram_core::controller::{FeedbackLaw, Scheme};
+use cram_core::experiment::{AnyController, ArmConfig, ControllerConfig, ExperimentConfig};
 use cram_core::plant::ElasticState;
-use cram_core::trajectory::{CatchingTaskParams, TrajectoryConfig};
+use cram_core::trajectory::{CatchingTaskConfig, TrajectoryConfig};
 use cram_core::trial::{Arm, TrialMetrics};
 
 /// Every controller kind, on a short task so the test stays fast.
 fn configs() -> Vec<ExperimentConfig> {
     // The catching task with a shorter path and hold (1.6 s).
-    let short = TrajectoryConfig::Catching(CatchingTaskParams { stop_y: 0.1, hold_time: 0.3, ..Default::default() });
+    let short = TrajectoryConfig::Catching(CatchingTaskConfig { stop_y: 0.1, hold_time: 0.3, ..Default::default() });
     let mut out: Vec<ExperimentConfig> = Scheme::ALL.iter().map(|&s| ExperimentConfig::scheme(s)).collect();
     out.push(ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default())));
     out.push(ExperimentConfig::with_controller("pd", ControllerConfig::MotorPd(Default::default())));
@@ -32,10 +32,10 @@ fn configs() -> Vec<ExperimentConfig> {
 }
 
 /// One trial of `controller` against its own arm model, integrated here.
-fn external_trial(controller: &mut AnyTaskController) -> TrialMetrics {
+fn external_trial(controller: &mut AnyController) -> TrialMetrics {
     controller.reset();
     match controller {
-        AnyTaskController::Elastic(c) => {
+        AnyController::Elastic(c) => {
             let arm = c.arm;
             let mut x: ElasticState<2> = c.initial_state();
             for k in 0..c.steps() {
@@ -43,7 +43,7 @@ fn external_trial(controller: &mut AnyTaskController) -> TrialMetrics {
                 arm.advance(&mut x, &u, c.period(), c.config.substeps);
             }
         }
-        AnyTaskController::Rigid(c) => {
+        AnyController::Rigid(c) => {
             let arm = c.arm;
             let mut x = c.initial_state();
             for k in 0..c.steps() {
@@ -98,24 +98,24 @@ fn evaluate_matches_step_under_torque_and_rate_limits() {
 /// With `limited`, some period's torque must have been changed by the actuator's limits.
 fn evaluate_matches_step(config: ExperimentConfig, limited: bool) {
     let mut controller = config.build_controller().unwrap();
-    let AnyTaskController::Elastic(c) = &mut controller else { panic!("elastic") };
+    let AnyController::Elastic(c) = &mut controller else { panic!("elastic") };
     let arm = c.arm;
     let mut x = c.initial_state();
     let mut clipped = false;
     for k in 0..200 {
         let t = k as f64 * c.period();
-        let before = (c.controller.clone(), c.metrics());
+        let before = (c.law.clone(), c.metrics());
         let evaluated = c.evaluate(t, &x, None).unwrap();
-        assert_eq!(c.controller, before.0, "evaluate changed the controller");
+        assert_eq!(c.law, before.0, "evaluate changed the controller");
         // Bitwise (an undefined metric is NaN before the first step, and NaN != NaN).
         let bits =
             |m: &cram_core::trial::TrialMetrics| format!("{:?} {:?}", m.status, m.values().map(|v| format!("{v:?}")));
         assert_eq!(bits(&c.metrics()), bits(&before.1), "evaluate changed the metrics");
-        let record = c.period_at(t, &x, None).unwrap();
+        let record = c.step_record(t, &x, None).unwrap();
         assert_eq!(evaluated, record.torque, "t = {t}");
         clipped |= record.limited;
         arm.advance(&mut x, &record.torque, c.period(), 1);
     }
-    assert!(c.controller.stored_cells() > 0);
+    assert!(c.law.stored_cells() > 0);
     assert_eq!(clipped, limited, "whether a limit acted");
 }

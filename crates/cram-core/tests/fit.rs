@@ -5,13 +5,13 @@
 
 use cram_core::controller::Fit;
 use cram_core::experiment::{ControllerConfig, ExperimentConfig};
-use cram_core::trajectory::{PointToPointParams, TrajectoryConfig};
+use cram_core::trajectory::{PointToPointConfig, TrajectoryConfig};
 use cram_core::trial::TrialStatus;
 use nalgebra::Vector2;
 
 fn one_second_move(fit: Fit) -> ExperimentConfig {
     let mut config = ExperimentConfig::preset("F").unwrap();
-    config.trajectory = TrajectoryConfig::PointToPoint(PointToPointParams {
+    config.trajectory = TrajectoryConfig::PointToPoint(PointToPointConfig {
         start: Vector2::new(-0.93, 1.85),
         goal: Vector2::new(-0.43, 1.85),
         move_time: 1.0,

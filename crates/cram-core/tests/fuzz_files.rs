@@ -9,7 +9,7 @@ use std::cell::Cell;
 use cram_core::container;
 use cram_core::experiment::{AnyLearner, ExperimentConfig, ExperimentError};
 use cram_core::network::{Cram, NetworkError};
-use cram_core::trajectory::{CatchingTaskParams, TrajectoryConfig};
+use cram_core::trajectory::{CatchingTaskConfig, TrajectoryConfig};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRng, TestRunner};
 use serde::Serialize;
@@ -103,7 +103,7 @@ fn network_file(raw: &RawNetwork) -> Vec<u8> {
 fn base_checkpoint() -> serde_json::Value {
     let config = ExperimentConfig {
         trials: 1,
-        trajectory: TrajectoryConfig::Catching(CatchingTaskParams { hold_time: 0.1, ..Default::default() }),
+        trajectory: TrajectoryConfig::Catching(CatchingTaskConfig { hold_time: 0.1, ..Default::default() }),
         ..ExperimentConfig::default()
     };
     let mut learner = config.build().unwrap();

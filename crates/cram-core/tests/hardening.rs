@@ -9,13 +9,13 @@ use cram_core::container::{self, TEMP_PREFIX};
 use cram_core::controller::Scheme;
 use cram_core::experiment::{AnyLearner, ExperimentConfig, ExperimentError};
 use cram_core::network::{Cram, CramConfig, NetworkError};
-use cram_core::trajectory::{CatchingTaskParams, TrajectoryConfig};
+use cram_core::trajectory::{CatchingTaskConfig, TrajectoryConfig};
 use cram_core::trial::TrialStatus;
 
 /// The paper's experiment on the catching task with a short hold (5650 periods a trial).
 fn short(scheme: Scheme) -> ExperimentConfig {
     ExperimentConfig {
-        trajectory: TrajectoryConfig::Catching(CatchingTaskParams { hold_time: 0.1, ..Default::default() }),
+        trajectory: TrajectoryConfig::Catching(CatchingTaskConfig { hold_time: 0.1, ..Default::default() }),
         ..ExperimentConfig::scheme(scheme)
     }
 }

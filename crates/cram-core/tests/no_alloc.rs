@@ -5,7 +5,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use cram_core::controller::Scheme;
-use cram_core::experiment::{AnyTaskController, ControllerConfig, ExperimentConfig};
+use cram_core::experiment::{AnyController, ControllerConfig, ExperimentConfig};
 use cram_core::trial::{run_trial, EstimatorConfig, Quantization, SignalNoise};
 
 struct Counting;
@@ -97,10 +97,10 @@ fn a_whole_trial_allocates_nothing() {
         let mut learner = config.build().unwrap();
         learner.run_trial(None);
         let mut log = learner.new_log();
-        let AnyTaskController::Elastic(l) = &mut learner.controller else { panic!("elastic arm") };
+        let AnyController::Elastic(l) = &mut learner.controller else { panic!("elastic arm") };
         let mut status = None;
         let n = allocations_in(|| {
-            status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log)).status)
+            status = Some(run_trial(&l.arm, &mut l.law, &l.trajectory, &l.config, Some(&mut log)).status)
         });
         assert_eq!(status.unwrap().label(), "completed");
         assert_eq!(n, 0, "{}: {n} allocations in a logged trial", config.name);
@@ -117,12 +117,12 @@ fn the_counter_sees_allocations() {
 
 #[test]
 fn an_external_loop_allocates_nothing() {
-    use cram_core::experiment::AnyTaskController;
+    use cram_core::experiment::AnyController;
     use cram_core::trial::Arm;
     let mut controller = ExperimentConfig::scheme(Scheme::E).build_controller().unwrap();
-    let AnyTaskController::Elastic(c) = &mut controller else { panic!("elastic arm") };
+    let AnyController::Elastic(c) = &mut controller else { panic!("elastic arm") };
     let arm = c.arm;
-    let trial = |c: &mut cram_core::trial::TaskController<2, _, _, _>| {
+    let trial = |c: &mut cram_core::trial::Controller<2, _, _, _>| {
         c.reset();
         let mut x = c.initial_state();
         for k in 0..c.steps() {
@@ -138,17 +138,17 @@ fn an_external_loop_allocates_nothing() {
 
 #[test]
 fn a_spatial_arm_trial_allocates_nothing() {
-    use cram_core::controller::{ModelBasedElastic, NeuroadaptiveElastic, NeuroadaptiveElasticConfig};
-    use cram_core::plant::{ElasticArm, ElasticArmParams, LinkParams, SpatialChainConfig};
-    use cram_core::trajectory::{PointToPoint, PointToPointParams};
+    use cram_core::controller::{ModelBased, Neuroadaptive, NeuroadaptiveConfig};
+    use cram_core::plant::{ElasticArm, ElasticArmConfig, LinkConfig, SpatialChainConfig};
+    use cram_core::trajectory::{PointToPoint, PointToPointConfig};
     use cram_core::trial::{Learner, TrialConfig};
     use nalgebra::SVector;
 
     // The paper's links as a spatial chain: the general CRBA / RNEA path, not the closed form.
-    let spatial = SpatialChainConfig::<2>::planar(&LinkParams::default());
-    let arm = ElasticArm::new(ElasticArmParams::<2> { spatial: Some(spatial), ..Default::default() }).unwrap();
+    let spatial = SpatialChainConfig::<2>::planar(&LinkConfig::default());
+    let arm = ElasticArm::new(ElasticArmConfig::<2> { spatial: Some(spatial), ..Default::default() }).unwrap();
     let start = SVector::<f64, 2>::new(-0.9, 1.8);
-    let trajectory = PointToPoint::new(PointToPointParams {
+    let trajectory = PointToPoint::new(PointToPointConfig {
         start,
         goal: start.add_scalar(0.1),
         move_time: 1.0,
@@ -156,26 +156,26 @@ fn a_spatial_arm_trial_allocates_nothing() {
         blend: Default::default(),
     })
     .unwrap();
-    let f = NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::<2>::paper(Scheme::F)).unwrap();
+    let f = Neuroadaptive::new(NeuroadaptiveConfig::<2>::paper(Scheme::F)).unwrap();
     let mut learner = Learner::new(arm, f, trajectory, TrialConfig::default());
     learner.run_trial(None);
     let mut log = learner.new_log();
     let l = &mut learner.controller;
     let mut status = None;
     let n = allocations_in(|| {
-        status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, Some(&mut log)).status);
+        status = Some(run_trial(&l.arm, &mut l.law, &l.trajectory, &l.config, Some(&mut log)).status);
     });
     let status = status.unwrap();
     assert_eq!(status.label(), "completed", "{:?}", status.message());
     assert_eq!(n, 0, "scheme F on a spatial arm: {n} allocations in a logged trial");
     assert_eq!(log.tip_dims, 3);
-    let mb = ModelBasedElastic::new(Default::default(), arm).unwrap();
+    let mb = ModelBased::new(Default::default(), arm).unwrap();
     let mut learner = Learner::new(arm, mb, trajectory, TrialConfig::default());
     learner.run_trial(None);
     let l = &mut learner.controller;
     let mut status = None;
     let n = allocations_in(|| {
-        status = Some(run_trial(&l.arm, &mut l.controller, &l.trajectory, &l.config, None).status);
+        status = Some(run_trial(&l.arm, &mut l.law, &l.trajectory, &l.config, None).status);
     });
     assert_eq!(status.unwrap().label(), "completed");
     assert_eq!(n, 0, "model-based on a spatial arm: {n} allocations in a trial");

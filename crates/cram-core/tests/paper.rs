@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
-use cram_core::controller::{MotorPdConfig, NeuroadaptiveElasticConfig, Scheme};
+use cram_core::controller::{MotorPdConfig, NeuroadaptiveConfig, Scheme};
 use cram_core::experiment::{ControllerConfig, ExperimentConfig};
 use cram_core::network::BasisKind;
 use cram_core::trial::{TrialMetrics, TrialStatus};
@@ -101,7 +101,7 @@ fn plain_cmac_basis_on_the_elastic_arm() {
     // spline basis of (95) (smooth, zero on cell boundaries) and the index taken from the
     // desired trajectory, scheme E without the RBF factor stays stable on the catching task:
     // the claim does not carry over to this network. This records that behaviour.
-    let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+    let mut c = NeuroadaptiveConfig::<2>::paper(Scheme::E);
     for n in &mut c.networks {
         n.basis = BasisKind::Cmac;
     }
@@ -128,7 +128,7 @@ fn binary_hypercube_cmac_on_the_elastic_arm() {
     // destabilise an elastic robot, because the network output, hence the torque, jumps every
     // time a layer changes cell. Scheme E with the binary basis for 30 trials; this records
     // what happens (see the printed figures and the observation below).
-    let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+    let mut c = NeuroadaptiveConfig::<2>::paper(Scheme::E);
     for n in &mut c.networks {
         n.basis = BasisKind::Binary;
     }
@@ -157,7 +157,7 @@ fn binary_hypercube_cmac_on_the_elastic_arm() {
 
 #[test]
 fn unstable_config_ends_diverged_without_nan() {
-    let mut c = NeuroadaptiveElasticConfig::<2>::paper(Scheme::A);
+    let mut c = NeuroadaptiveConfig::<2>::paper(Scheme::A);
     c.beta = 1e6;
     c.g3 *= 1e4;
     let config = ExperimentConfig::with_controller("unstable", ControllerConfig::Neuroadaptive(c));

@@ -1,11 +1,11 @@
 //! The plant of `docs/model.md`: energy conservation, modes, RK4 order, mass matrix, determinism.
 
 use cram_core::integrator::{rk4_step, Dynamics};
-use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, PlantError, RigidArm, RigidState};
+use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, PlantError, RigidArm, RigidState};
 use nalgebra::{Matrix2, Vector2};
 
 fn undamped() -> ElasticArm<2> {
-    ElasticArm::new(ElasticArmParams { damping: Vector2::zeros(), ..Default::default() }).unwrap()
+    ElasticArm::new(ElasticArmConfig { damping: Vector2::zeros(), ..Default::default() }).unwrap()
 }
 
 fn excited() -> ElasticState<2> {
@@ -34,7 +34,7 @@ fn energy_is_conserved_without_damping_or_torque() {
 #[test]
 fn energy_is_conserved_with_gravity() {
     let arm =
-        ElasticArm::new(ElasticArmParams { damping: Vector2::zeros(), gravity: 9.81, ..Default::default() }).unwrap();
+        ElasticArm::new(ElasticArmConfig { damping: Vector2::zeros(), gravity: 9.81, ..Default::default() }).unwrap();
     let mut x = excited();
     let e0 = arm.energy(&x);
     for _ in 0..20_000 {
@@ -250,7 +250,7 @@ fn step_keeps_non_finite_states_non_finite() {
 #[test]
 fn step_without_the_closed_form_is_the_generic_rk4() {
     // With gravity the arm takes the generic path, bitwise.
-    let arm = ElasticArm::new(ElasticArmParams { gravity: 9.81, ..Default::default() }).unwrap();
+    let arm = ElasticArm::new(ElasticArmConfig { gravity: 9.81, ..Default::default() }).unwrap();
     let u = Vector2::new(0.1, 0.2);
     let (mut a, mut b) = (excited(), excited());
     for _ in 0..100 {
@@ -277,11 +277,11 @@ fn derivative_satisfies_equations_of_motion() {
 
 #[test]
 fn invalid_parameters_are_named() {
-    let bad = ElasticArmParams { stiffness: Vector2::new(10.0, -1.0), ..Default::default() };
+    let bad = ElasticArmConfig { stiffness: Vector2::new(10.0, -1.0), ..Default::default() };
     let err = ElasticArm::new(bad).unwrap_err();
     assert!(matches!(err, PlantError::Parameter(_)));
     assert!(err.to_string().contains("stiffness"), "{err}");
-    let nan = ElasticArmParams { lengths: Vector2::new(f64::NAN, 1.0), ..Default::default() };
+    let nan = ElasticArmConfig { lengths: Vector2::new(f64::NAN, 1.0), ..Default::default() };
     assert!(ElasticArm::new(nan).unwrap_err().to_string().contains("lengths"));
 }
 
@@ -297,9 +297,9 @@ fn flat_state_round_trips() {
 
 #[test]
 fn three_link_chain_conserves_energy() {
-    use cram_core::plant::ElasticArmParams;
+    use cram_core::plant::ElasticArmConfig;
     use nalgebra::Vector3;
-    let p = ElasticArmParams::<3> {
+    let p = ElasticArmConfig::<3> {
         link_masses: Vector3::new(1.0, 0.8, 0.5),
         tip_masses: Vector3::new(0.5, 0.3, 0.2),
         lengths: Vector3::new(0.7, 0.6, 0.4),
@@ -329,7 +329,7 @@ fn two_link_closed_form_matches_the_general_chain() {
     // The N = 2 fast path (no gravity) against the general path (gravity on, then removed).
     let flat = ElasticArm::paper();
     let g = 9.81;
-    let heavy = ElasticArm::new(ElasticArmParams { gravity: g, ..Default::default() }).unwrap();
+    let heavy = ElasticArm::new(ElasticArmConfig { gravity: g, ..Default::default() }).unwrap();
     for (th, thd) in [((0.3, 1.2), (0.5, -0.7)), ((-2.0, -0.4), (1.5, 2.5)), ((0.0, 0.0), (0.0, 0.0))] {
         let (th, thd) = (Vector2::new(th.0, th.1), Vector2::new(thd.0, thd.1));
         let (m1, f1) = flat.chain().mass_and_bias(&th, &thd);

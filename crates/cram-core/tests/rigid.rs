@@ -1,6 +1,6 @@
 //! The rigid-robot controller of Section 2 and its variants on the rigid arm.
 
-use cram_core::controller::{JointPdConfig, NeuroadaptiveRigidConfig, RobustTerm};
+use cram_core::controller::{JointPdConfig, RigidNeuroadaptiveConfig, RobustTerm};
 use cram_core::experiment::{ArmConfig, ControllerConfig, ExperimentConfig};
 use cram_core::trial::{TrialMetrics, TrialStatus};
 
@@ -26,7 +26,7 @@ fn rigid_neuroadaptive_learns_and_beats_pd() {
     );
     // Against PD with the same feedback (u = −G(Λe + ė) is PD with Kp = GΛ, Kd = G): what the
     // network adds. (The default JointPd is far stiffer than the paper's G = Λ = 2I.)
-    let c = NeuroadaptiveRigidConfig::<2>::default();
+    let c = RigidNeuroadaptiveConfig::<2>::default();
     let same_feedback = JointPdConfig { kp: c.g.component_mul(&c.lambda), kd: c.g };
     let pd = run(&rigid("pd", ControllerConfig::JointPd(same_feedback)), 1);
     assert!(
@@ -39,24 +39,24 @@ fn rigid_neuroadaptive_learns_and_beats_pd() {
 
 #[test]
 fn every_variant_of_section_2_stays_bounded() {
-    let base = NeuroadaptiveRigidConfig::<2> {
+    let base = RigidNeuroadaptiveConfig::<2> {
         optimal_factor: false,
         online_learning: false,
         alpha_leakage: false,
         robust: RobustTerm::None,
         ..Default::default()
     };
-    let variants: Vec<(&str, NeuroadaptiveRigidConfig<2>)> = vec![
-        ("dead-band (13)", NeuroadaptiveRigidConfig { nu: 0.0, dead_band: Some(0.05), ..base.clone() }),
-        ("min-max (14)", NeuroadaptiveRigidConfig { robust: RobustTerm::MinMax { d_max: 0.5 }, ..base.clone() }),
-        ("saturation (18)", NeuroadaptiveRigidConfig { robust: RobustTerm::Saturation { d_max: 0.5 }, ..base.clone() }),
-        ("smooth (23)", NeuroadaptiveRigidConfig { robust: RobustTerm::Smooth { d_max: 0.5 }, ..base.clone() }),
+    let variants: Vec<(&str, RigidNeuroadaptiveConfig<2>)> = vec![
+        ("dead-band (13)", RigidNeuroadaptiveConfig { nu: 0.0, dead_band: Some(0.05), ..base.clone() }),
+        ("min-max (14)", RigidNeuroadaptiveConfig { robust: RobustTerm::MinMax { d_max: 0.5 }, ..base.clone() }),
+        ("saturation (18)", RigidNeuroadaptiveConfig { robust: RobustTerm::Saturation { d_max: 0.5 }, ..base.clone() }),
+        ("smooth (23)", RigidNeuroadaptiveConfig { robust: RobustTerm::Smooth { d_max: 0.5 }, ..base.clone() }),
         ("e-modification (25)", base.clone()),
-        ("optimal (34)", NeuroadaptiveRigidConfig { optimal_factor: true, ..base.clone() }),
-        ("on-line (40)", NeuroadaptiveRigidConfig { online_learning: true, ..base.clone() }),
+        ("optimal (34)", RigidNeuroadaptiveConfig { optimal_factor: true, ..base.clone() }),
+        ("on-line (40)", RigidNeuroadaptiveConfig { online_learning: true, ..base.clone() }),
         (
             "modelling-error robust (46)",
-            NeuroadaptiveRigidConfig { online_learning: true, robust: RobustTerm::ModellingError, ..base.clone() },
+            RigidNeuroadaptiveConfig { online_learning: true, robust: RobustTerm::ModellingError, ..base.clone() },
         ),
     ];
     let plain = run(&rigid("plain", ControllerConfig::RigidNeuroadaptive(base.clone())), 5)[4].rms_tip_error;

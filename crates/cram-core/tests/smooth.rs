@@ -5,9 +5,9 @@
 
 use std::sync::OnceLock;
 
-use cram_core::controller::{ModelBasedElasticConfig, NeuroadaptiveElasticConfig, Scheme};
+use cram_core::controller::{ModelBasedConfig, NeuroadaptiveConfig, Scheme};
 use cram_core::experiment::{AnyLearner, ControllerConfig, ExperimentConfig, ExperimentSet};
-use cram_core::trajectory::{PointToPointParams, TrajectoryConfig};
+use cram_core::trajectory::{PointToPointConfig, TrajectoryConfig};
 use cram_core::trial::{PayloadTime, TrialConfig, TrialLog, TrialMetrics, TrialStatus};
 
 fn run(config: &ExperimentConfig, trials: usize) -> Vec<TrialMetrics> {
@@ -227,11 +227,11 @@ fn payload_changes_the_plant_from_its_time_on() {
 #[test]
 fn model_based_baseline_pays_for_a_wrong_model() {
     let exact = ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default()));
-    let mut wrong_params = cram_core::ElasticArmParams::<2>::default();
+    let mut wrong_params = cram_core::ElasticArmConfig::<2>::default();
     wrong_params.tip_masses[1] *= 1.2;
     let wrong = ExperimentConfig::with_controller(
         "mb-wrong",
-        ControllerConfig::ModelBased(ModelBasedElasticConfig { model: Some(wrong_params), ..Default::default() }),
+        ControllerConfig::ModelBased(ModelBasedConfig { model: Some(wrong_params), ..Default::default() }),
     );
     let (a, b) = (run(&exact, 1), run(&wrong, 1));
     assert!(b[0].rms_tip_error > 10.0 * a[0].rms_tip_error, "{} vs {}", b[0].rms_tip_error, a[0].rms_tip_error);
@@ -255,7 +255,7 @@ fn bad_hardware_values_name_the_field() {
     assert!(error(&|t| t.sensors.delay = 1000).contains("sensors.delay"));
     assert!(error(&|t| t.payload.mass = -0.5).contains("payload.mass"));
     let mut p2p = ExperimentConfig::scheme(Scheme::E);
-    p2p.trajectory = TrajectoryConfig::PointToPoint(PointToPointParams::default());
+    p2p.trajectory = TrajectoryConfig::PointToPoint(PointToPointConfig::default());
     p2p.trial.payload.mass = 0.5;
     assert!(p2p.build().err().unwrap().to_string().contains("trial.payload.at"));
     p2p.trial.payload.at = PayloadTime::Time(1.0);
@@ -281,8 +281,8 @@ fn hardware_sections_round_trip_through_toml() {
 
 #[test]
 fn scheme_f_is_e_plus_five_independent_flags() {
-    let e = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
-    let f = NeuroadaptiveElasticConfig::<2>::paper(Scheme::F);
+    let e = NeuroadaptiveConfig::<2>::paper(Scheme::E);
+    let f = NeuroadaptiveConfig::<2>::paper(Scheme::F);
     let (me, mf) = (e.modifications, f.modifications);
     assert!(mf.optimal_factor && mf.online_learning && mf.robust_term && mf.alpha_leakage);
     assert!(mf.gain_limited_robust && mf.robust_free_torque_error && mf.filtered_differences);

@@ -5,8 +5,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use cram_core::trajectory::{
-    AnyTrajectory, Blend, CatchingTask, CatchingTaskParams, Desired, PointToPoint, PointToPointParams, Sampled,
-    SampledParams, Trajectory, TrajectoryConfig, TrajectoryError,
+    AnyTrajectory, Blend, CatchingTask, CatchingTaskConfig, Desired, PointToPoint, PointToPointConfig,
+    SampledTrajectory, SampledTrajectoryConfig, Trajectory, TrajectoryConfig, TrajectoryError,
 };
 use cram_core::validate::ValueError;
 use nalgebra::{SVector, Vector2, Vector3};
@@ -205,7 +205,7 @@ fn catching_is_c3_at_every_phase_boundary() {
 
 #[test]
 fn catching_lower_elbow_tracks_the_same_path() {
-    let task = CatchingTask::new(CatchingTaskParams { elbow_up: false, ..Default::default() }).unwrap();
+    let task = CatchingTask::new(CatchingTaskConfig { elbow_up: false, ..Default::default() }).unwrap();
     let th0 = task.initial_theta();
     assert!(close(th0[0], 0.9273, 1e-4) && close(th0[1], -1.8546, 1e-4), "θ(0) = {th0:?}");
     for k in 0..=100 {
@@ -219,7 +219,7 @@ fn catching_lower_elbow_tracks_the_same_path() {
 /// A path at x < 0 that crosses y = 0: the base angle must not wrap by 2π.
 #[test]
 fn catching_path_behind_the_base_does_not_wrap() {
-    let p = CatchingTaskParams { start: [-1.2, -0.3], stop_y: 0.5, ..Default::default() };
+    let p = CatchingTaskConfig { start: [-1.2, -0.3], stop_y: 0.5, ..Default::default() };
     let task = CatchingTask::new(p).unwrap();
     let n = 5000;
     let mut prev = task.sample(0.0).theta;
@@ -237,53 +237,53 @@ fn catching_path_behind_the_base_does_not_wrap() {
 
 #[test]
 fn catching_validation_names_the_field() {
-    let bad = |p: CatchingTaskParams| CatchingTask::new(p).unwrap_err();
-    let d = CatchingTaskParams::default();
+    let bad = |p: CatchingTaskConfig| CatchingTask::new(p).unwrap_err();
+    let d = CatchingTaskConfig::default();
     assert_eq!(
-        bad(CatchingTaskParams { speed: -0.1, ..d }),
+        bad(CatchingTaskConfig { speed: -0.1, ..d }),
         TrajectoryError::Value(ValueError::OutOfRange { field: "speed", value: -0.1, min: 1e-6, max: 1e3 })
     );
     assert_eq!(
-        bad(CatchingTaskParams { ramp_time: 0.0, ..d }),
+        bad(CatchingTaskConfig { ramp_time: 0.0, ..d }),
         TrajectoryError::Value(ValueError::OutOfRange { field: "ramp_time", value: 0.0, min: 1e-3, max: 1e5 })
     );
     assert_eq!(
-        bad(CatchingTaskParams { stop_time: 0.0, ..d }),
+        bad(CatchingTaskConfig { stop_time: 0.0, ..d }),
         TrajectoryError::Value(ValueError::OutOfRange { field: "stop_time", value: 0.0, min: 1e-3, max: 1e5 })
     );
     assert_eq!(
-        bad(CatchingTaskParams { hold_time: -1.0, ..d }),
+        bad(CatchingTaskConfig { hold_time: -1.0, ..d }),
         TrajectoryError::Value(ValueError::OutOfRange { field: "hold_time", value: -1.0, min: 0.0, max: 1e5 })
     );
     assert!(matches!(
-        bad(CatchingTaskParams { start: [f64::NAN, 0.0], ..d }),
+        bad(CatchingTaskConfig { start: [f64::NAN, 0.0], ..d }),
         TrajectoryError::Value(ValueError::NotFinite { field: "start", .. })
     ));
     assert!(matches!(
-        bad(CatchingTaskParams { lengths: [1.0, 0.0], ..d }),
+        bad(CatchingTaskConfig { lengths: [1.0, 0.0], ..d }),
         TrajectoryError::Value(ValueError::NotPositive { field: "lengths", .. })
     ));
     // The ramp covers speed·ramp_time/2 = 3.75 cm.
-    match bad(CatchingTaskParams { stop_y: 0.03, ..d }) {
+    match bad(CatchingTaskConfig { stop_y: 0.03, ..d }) {
         TrajectoryError::StopInRamp { stop_y, ramp_end_y } => {
             assert_eq!(stop_y, 0.03);
             assert!(close(ramp_end_y, 0.0375, 1e-15));
         }
         e => panic!("{e}"),
     }
-    assert!(CatchingTask::new(CatchingTaskParams { stop_y: 0.04, ..d }).is_ok());
+    assert!(CatchingTask::new(CatchingTaskConfig { stop_y: 0.04, ..d }).is_ok());
     // √(1.2² + 1.6²) = 2.0: the end of the path touches the outer boundary.
     assert!(matches!(
-        bad(CatchingTaskParams { stop_y: 1.6, ..d }),
+        bad(CatchingTaskConfig { stop_y: 1.6, ..d }),
         TrajectoryError::Unreachable { field: "stop_y", max, .. } if max == 2.0
     ));
-    assert!(CatchingTask::new(CatchingTaskParams { stop_y: 1.55, ..d }).is_ok());
+    assert!(CatchingTask::new(CatchingTaskConfig { stop_y: 1.55, ..d }).is_ok());
     assert!(matches!(
-        bad(CatchingTaskParams { start: [2.1, 0.0], ..d }),
+        bad(CatchingTaskConfig { start: [2.1, 0.0], ..d }),
         TrajectoryError::Unreachable { field: "start", .. }
     ));
     // Unequal links leave a hole of radius 0.5 around the base; the path at x = 0.3 crosses it.
-    let e = bad(CatchingTaskParams { start: [0.3, -0.5], lengths: [1.0, 0.5], ..d });
+    let e = bad(CatchingTaskConfig { start: [0.3, -0.5], lengths: [1.0, 0.5], ..d });
     assert!(matches!(e, TrajectoryError::Unreachable { field: "start", y, min, .. } if y == 0.0 && min == 0.5), "{e}");
     assert!(e.to_string().contains("start"), "{e}");
 }
@@ -293,7 +293,7 @@ fn catching_validation_names_the_field() {
 
 #[test]
 fn point_to_point_septic_is_c3_rest_to_rest() {
-    let p = PointToPointParams {
+    let p = PointToPointConfig {
         start: Vector3::new(0.1, -0.2, 0.3),
         goal: Vector3::new(0.6, 0.3, -0.7),
         move_time: 2.0,
@@ -325,7 +325,7 @@ fn point_to_point_septic_is_c3_rest_to_rest() {
 
 #[test]
 fn point_to_point_quintic_is_c2_with_a_jerk_step() {
-    let p = PointToPointParams { blend: Blend::Quintic, ..PointToPointParams::default() };
+    let p = PointToPointConfig { blend: Blend::Quintic, ..PointToPointConfig::default() };
     let traj = PointToPoint::new(p).unwrap();
     assert_eq!(traj.duration(), 5.0);
     // Off the ends, where the jerk steps and central differences lose an order.
@@ -340,24 +340,24 @@ fn point_to_point_quintic_is_c2_with_a_jerk_step() {
 
 #[test]
 fn point_to_point_validation_names_the_field() {
-    let d = PointToPointParams::default();
+    let d = PointToPointConfig::default();
     let err = |p| PointToPoint::<2>::new(p).unwrap_err();
     assert_eq!(
-        err(PointToPointParams { move_time: 0.0, ..d }),
+        err(PointToPointConfig { move_time: 0.0, ..d }),
         TrajectoryError::Value(ValueError::OutOfRange { field: "move_time", value: 0.0, min: 1e-3, max: 1e5 })
     );
     assert_eq!(
-        err(PointToPointParams { hold_time: -0.5, ..d }),
+        err(PointToPointConfig { hold_time: -0.5, ..d }),
         TrajectoryError::Value(ValueError::OutOfRange { field: "hold_time", value: -0.5, min: 0.0, max: 1e5 })
     );
     assert!(matches!(
-        err(PointToPointParams { goal: Vector2::new(0.0, f64::INFINITY), ..d }),
+        err(PointToPointConfig { goal: Vector2::new(0.0, f64::INFINITY), ..d }),
         TrajectoryError::Value(ValueError::NotFinite { field: "goal", .. })
     ));
 }
 
 // ---------------------------------------------------------------------------------------------
-// Sampled.
+// SampledTrajectory.
 
 /// θ_d, θ̇_d, θ̈_d arrays.
 type Samples = (Vec<Vector2<f64>>, Vec<Vector2<f64>>, Vec<Vector2<f64>>);
@@ -374,7 +374,7 @@ fn sine_samples(dt: f64, n: usize) -> Samples {
 #[test]
 fn sampled_interpolates_linearly_and_holds_the_ends_as_given() {
     let (th, thd, thdd) = sine_samples(0.01, 101);
-    let traj = Sampled::new(0.01, th.clone(), thd.clone(), thdd.clone()).unwrap();
+    let traj = SampledTrajectory::new(0.01, th.clone(), thd.clone(), thdd.clone()).unwrap();
     assert_eq!(traj.len(), 101);
     assert!(close(traj.duration(), 1.0, 1e-12));
     assert_eq!(traj.hold_start(), None);
@@ -403,17 +403,17 @@ fn sampled_interpolates_linearly_and_holds_the_ends_as_given() {
 fn sampled_from_flat_is_row_major() {
     let theta = [0.0, 10.0, 1.0, 11.0, 2.0, 12.0];
     let zeros = [0.0; 6];
-    let traj = Sampled::<2>::from_flat(0.5, &theta, &zeros, &zeros).unwrap();
+    let traj = SampledTrajectory::<2>::from_flat(0.5, &theta, &zeros, &zeros).unwrap();
     assert_eq!(traj.len(), 3);
-    assert_eq!(traj.dt(), 0.5);
+    assert_eq!(traj.sample_period(), 0.5);
     assert_eq!(traj.sample(0.5).theta, Vector2::new(1.0, 11.0));
     assert_eq!(traj.sample(0.75).theta, Vector2::new(1.5, 11.5));
     assert_eq!(
-        Sampled::<2>::from_flat(0.5, &theta[..5], &zeros[..5], &zeros[..5]).unwrap_err(),
+        SampledTrajectory::<2>::from_flat(0.5, &theta[..5], &zeros[..5], &zeros[..5]).unwrap_err(),
         TrajectoryError::NotRows { field: "theta", len: 5, joints: 2 }
     );
     assert_eq!(
-        Sampled::<2>::from_flat(0.5, &theta, &zeros[..4], &zeros).unwrap_err(),
+        SampledTrajectory::<2>::from_flat(0.5, &theta, &zeros[..4], &zeros).unwrap_err(),
         TrajectoryError::Length { field: "theta_dot", expected: 3, actual: 2 }
     );
 }
@@ -422,24 +422,24 @@ fn sampled_from_flat_is_row_major() {
 fn sampled_validation_names_the_field() {
     let (th, thd, thdd) = sine_samples(0.01, 5);
     assert_eq!(
-        Sampled::new(0.0, th.clone(), thd.clone(), thdd.clone()).unwrap_err(),
-        TrajectoryError::Value(ValueError::NotPositive { field: "dt", value: 0.0 })
+        SampledTrajectory::new(0.0, th.clone(), thd.clone(), thdd.clone()).unwrap_err(),
+        TrajectoryError::Value(ValueError::NotPositive { field: "sample_period", value: 0.0 })
     );
     assert_eq!(
-        Sampled::new(0.01, th[..1].to_vec(), thd[..1].to_vec(), thdd[..1].to_vec()).unwrap_err(),
+        SampledTrajectory::new(0.01, th[..1].to_vec(), thd[..1].to_vec(), thdd[..1].to_vec()).unwrap_err(),
         TrajectoryError::TooFewSamples { field: "theta", min: 2, actual: 1 }
     );
     assert_eq!(
-        Sampled::new(0.01, th.clone(), thd.clone(), thdd[..4].to_vec()).unwrap_err(),
+        SampledTrajectory::new(0.01, th.clone(), thd.clone(), thdd[..4].to_vec()).unwrap_err(),
         TrajectoryError::Length { field: "theta_ddot", expected: 5, actual: 4 }
     );
     let mut bad = thd.clone();
     bad[3][1] = f64::NAN;
-    match Sampled::new(0.01, th.clone(), bad, thdd.clone()).unwrap_err() {
+    match SampledTrajectory::new(0.01, th.clone(), bad, thdd.clone()).unwrap_err() {
         TrajectoryError::NotFiniteSample { field: "theta_dot", sample: 3, joint: 1, value } => assert!(value.is_nan()),
         e => panic!("{e}"),
     }
-    let traj = Sampled::new(0.01, th, thd, thdd).unwrap();
+    let traj = SampledTrajectory::new(0.01, th, thd, thdd).unwrap();
     assert!(matches!(
         traj.with_hold_start(0.05).unwrap_err(),
         TrajectoryError::OutOfRange { field: "hold_start", value: 0.05, .. }
@@ -464,7 +464,7 @@ fn config_toml_defaults_and_overrides() {
 
     let cfg: TrajectoryConfig =
         toml::from_str("kind = \"point_to_point\"\nstart = [0.0, 0.0]\ngoal = [1.0, -1.0]\nmove_time = 2.0").unwrap();
-    let expected = PointToPointParams {
+    let expected = PointToPointConfig {
         start: Vector2::zeros(),
         goal: Vector2::new(1.0, -1.0),
         move_time: 2.0,
@@ -476,7 +476,7 @@ fn config_toml_defaults_and_overrides() {
         "kind = \"point_to_point\"\nstart = [0.0, 0.0]\ngoal = [1.0, -1.0]\nmove_time = 2.0\nblend = \"quintic\"",
     )
     .unwrap();
-    assert_eq!(cfg, TrajectoryConfig::PointToPoint(PointToPointParams { blend: Blend::Quintic, ..expected }));
+    assert_eq!(cfg, TrajectoryConfig::PointToPoint(PointToPointConfig { blend: Blend::Quintic, ..expected }));
 
     let bad: TrajectoryConfig = toml::from_str("kind = \"catching\"\nspeed = -1.0").unwrap();
     assert_eq!(
@@ -500,10 +500,10 @@ fn config_as_a_toml_section() {
 fn config_round_trips_every_kind() {
     let (th, thd, thdd) = sine_samples(0.1, 4);
     let configs = [
-        TrajectoryConfig::Catching(CatchingTaskParams { stop_y: 0.5, ..Default::default() }),
-        TrajectoryConfig::PointToPoint(PointToPointParams::default()),
-        TrajectoryConfig::Sampled(SampledParams {
-            dt: 0.1,
+        TrajectoryConfig::Catching(CatchingTaskConfig { stop_y: 0.5, ..Default::default() }),
+        TrajectoryConfig::PointToPoint(PointToPointConfig::default()),
+        TrajectoryConfig::Sampled(SampledTrajectoryConfig {
+            sample_period: 0.1,
             theta: th,
             theta_dot: thd,
             theta_ddot: thdd,
@@ -526,7 +526,7 @@ fn config_round_trips_every_kind() {
         let direct: Box<dyn Trajectory<2>> = match &cfg {
             TrajectoryConfig::Catching(p) => Box::new(CatchingTask::new(*p).unwrap()),
             TrajectoryConfig::PointToPoint(p) => Box::new(PointToPoint::new(*p).unwrap()),
-            TrajectoryConfig::Sampled(p) => Box::new(Sampled::from_params(p.clone()).unwrap()),
+            TrajectoryConfig::Sampled(p) => Box::new(SampledTrajectory::from_params(p.clone()).unwrap()),
         };
         assert_eq!(built.duration(), direct.duration());
         assert_eq!(built.hold_start(), direct.hold_start());
@@ -546,8 +546,8 @@ fn sampling_does_not_allocate() {
     let (th, thd, thdd) = sine_samples(0.001, 1000);
     let trajectories: [AnyTrajectory; 3] = [
         CatchingTask::paper().into(),
-        PointToPoint::new(PointToPointParams::default()).unwrap().into(),
-        Sampled::new(0.001, th, thd, thdd).unwrap().into(),
+        PointToPoint::new(PointToPointConfig::default()).unwrap().into(),
+        SampledTrajectory::new(0.001, th, thd, thdd).unwrap().into(),
     ];
     for traj in &trajectories {
         let mut acc = 0.0;

@@ -1,7 +1,7 @@
 //! `ElasticArm` and `RigidArm`: the plants, with whole simulations run with the GIL released.
 
 use cram_core::integrator::{rk4_hold, Dynamics};
-use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, RigidArm, RigidArmParams, RigidState};
+use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, RigidArm, RigidArmConfig, RigidState};
 use nalgebra::{SVector, Vector2};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
@@ -376,8 +376,8 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
         kind: Option<&str>,
     ) -> PyResult<Self> {
         check_kind_arg(kind, "elastic")?;
-        let d = ElasticArmParams::<2>::default();
-        let params = ElasticArmParams {
+        let d = ElasticArmConfig::<2>::default();
+        let params = ElasticArmConfig {
             link_masses: param("link_masses", link_masses, d.link_masses)?,
             tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
             lengths: param("lengths", lengths, d.lengths)?,
@@ -414,7 +414,7 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
         let dict = params.cast::<PyDict>()?.copy()?;
         check_kind(&dict, "elastic")?;
-        let p: ElasticArmParams<2> = crate::convert::from_python("arm", dict.as_any())?;
+        let p: ElasticArmConfig<2> = crate::convert::from_python("arm", dict.as_any())?;
         Ok(Self { inner: ElasticArm::new(p).or_py()? })
     }
 
@@ -481,8 +481,8 @@ arm_methods!(PyRigidArm, RigidState, 4, {
         kind: Option<&str>,
     ) -> PyResult<Self> {
         check_kind_arg(kind, "rigid")?;
-        let d = RigidArmParams::<2>::default();
-        let params = RigidArmParams {
+        let d = RigidArmConfig::<2>::default();
+        let params = RigidArmConfig {
             link_masses: param("link_masses", link_masses, d.link_masses)?,
             tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
             lengths: param("lengths", lengths, d.lengths)?,
@@ -516,7 +516,7 @@ arm_methods!(PyRigidArm, RigidState, 4, {
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
         let dict = params.cast::<PyDict>()?.copy()?;
         check_kind(&dict, "rigid")?;
-        let p: RigidArmParams<2> = crate::convert::from_python("arm", dict.as_any())?;
+        let p: RigidArmConfig<2> = crate::convert::from_python("arm", dict.as_any())?;
         Ok(Self { inner: RigidArm::new(p).or_py()? })
     }
 });

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use cram_core::experiment::{section_error, AnyTaskController, ArmConfig, ControllerConfig, ExperimentConfig};
+use cram_core::experiment::{section_error, AnyController, ArmConfig, ControllerConfig, ExperimentConfig};
 use cram_core::trajectory::Desired;
 use cram_core::trial::TrialConfig;
 use nalgebra::{SVector, Vector2};
@@ -79,7 +79,7 @@ fn torque_out<'py>(py: Python<'py>, t: f64, u: SVector<f64, 2>) -> PyResult<Boun
 #[pyclass(name = "Controller", module = "cram._cram")]
 pub struct PyController {
     config: ExperimentConfig,
-    inner: AnyTaskController,
+    inner: AnyController,
 }
 
 impl PyController {
@@ -104,7 +104,7 @@ impl PyController {
     }
 
     /// The built controller.
-    pub fn built(&self) -> &AnyTaskController {
+    pub fn built(&self) -> &AnyController {
         &self.inner
     }
 }
@@ -391,7 +391,7 @@ impl PyController {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         crate::convert::existing_file(&path)?;
-        let (config, inner) = py.detach(|| AnyTaskController::load(&path)).or_py()?;
+        let (config, inner) = py.detach(|| AnyController::load(&path)).or_py()?;
         Ok(Self { config, inner })
     }
 

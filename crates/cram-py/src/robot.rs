@@ -3,7 +3,7 @@
 //! time among the monomorphised sizes.
 
 use cram_core::integrator::rk4_hold;
-use cram_core::plant::{ElasticArm, ElasticArmParams, ElasticState, UrdfChain};
+use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, UrdfChain};
 use nalgebra::{SVector, Vector3};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
@@ -65,7 +65,7 @@ fn build<const N: usize>(
 ) -> PyResult<ElasticArm<N>> {
     let spatial = chain.config::<N>(gravity).map_err(|e| ConfigError::new_err(e.to_string()))?;
     let v = |s: &[f64]| SVector::<f64, N>::from_column_slice(s);
-    let params = ElasticArmParams {
+    let params = ElasticArmConfig {
         stiffness: v(stiffness),
         motor_inertias: v(motor_inertia),
         damping: v(damping),

@@ -1,6 +1,6 @@
 //! `Trajectory`: any desired joint trajectory of the two-link arm, built from a config dict.
 
-use cram_core::trajectory::{AnyTrajectory, Sampled, Trajectory, TrajectoryConfig};
+use cram_core::trajectory::{AnyTrajectory, SampledTrajectory, Trajectory, TrajectoryConfig};
 use numpy::PyArray2;
 use pyo3::prelude::*;
 
@@ -23,11 +23,11 @@ impl PyTrajectory {
         Ok(Self { inner: c.build().or_py()? })
     }
 
-    /// A trajectory sampled at period `dt`: arrays (T, 2) of θ_d, θ̇_d, θ̈_d.
+    /// A trajectory sampled every `sample_period` seconds: arrays (T, 2) of θ_d, θ̇_d, θ̈_d.
     #[staticmethod]
-    #[pyo3(signature = (dt, theta, theta_dot, theta_ddot, hold_start=None))]
+    #[pyo3(signature = (sample_period, theta, theta_dot, theta_ddot, hold_start=None))]
     fn sampled(
-        dt: f64,
+        sample_period: f64,
         theta: &Bound<'_, PyAny>,
         theta_dot: &Bound<'_, PyAny>,
         theta_ddot: &Bound<'_, PyAny>,
@@ -36,7 +36,8 @@ impl PyTrajectory {
         let (th, _) = matrix("theta", theta, 2)?;
         let (thd, _) = matrix("theta_dot", theta_dot, 2)?;
         let (thdd, _) = matrix("theta_ddot", theta_ddot, 2)?;
-        let mut s = Sampled::<2>::from_flat(positive("dt", dt)?, &th, &thd, &thdd).or_py()?;
+        let mut s =
+            SampledTrajectory::<2>::from_flat(positive("sample_period", sample_period)?, &th, &thd, &thdd).or_py()?;
         if let Some(t) = hold_start {
             s = s.with_hold_start(t).or_py()?;
         }

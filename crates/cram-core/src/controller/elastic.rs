@@ -7,7 +7,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use super::{
-    check_period, optimal_factor, robust_term, Controller, ControllerError, Fit, Modifications, Scheme, Signals,
+    check_period, optimal_factor, robust_term, ControllerError, FeedbackLaw, Fit, Modifications, Scheme, Signals,
     TrajectoryExtent,
 };
 use crate::network::{BasisKind, Cram, CramConfig, LeakTarget, OffsetScheme, Positions, Site};
@@ -20,7 +20,7 @@ use crate::validate;
 /// inside Table III's ranges.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct NetworkParams {
+pub struct NetworkConfig {
     /// Cell size along each θ_d input, rad (Table III: 0.4–3.0).
     pub cell_theta: f64,
     /// Cell size along each θ̇_d input, rad/s (Table III: 0.15–0.2).
@@ -41,7 +41,7 @@ pub struct NetworkParams {
     pub reserve_cells: usize,
 }
 
-impl Default for NetworkParams {
+impl Default for NetworkConfig {
     fn default() -> Self {
         Self {
             cell_theta: 3.0,
@@ -57,7 +57,7 @@ impl Default for NetworkParams {
     }
 }
 
-impl NetworkParams {
+impl NetworkConfig {
     /// The network configuration for `joints` joints with `state_dim` state inputs and
     /// `joints` outputs, indexed by `(θ_d, θ̇_d, θ̈_d)`.
     pub fn cram_config(&self, joints: usize, state_dim: usize) -> CramConfig {
@@ -80,7 +80,7 @@ impl NetworkParams {
 /// `Default` is scheme E with the paper's gains (`docs/controllers.md`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct NeuroadaptiveElasticConfig<const N: usize> {
+pub struct NeuroadaptiveConfig<const N: usize> {
     /// Which performance modifications are on (Table II).
     #[serde(default = "neuroadaptive_elastic_config_defaults::modifications")]
     pub modifications: Modifications,
@@ -113,7 +113,7 @@ pub struct NeuroadaptiveElasticConfig<const N: usize> {
     pub epsilon: f64,
     /// Layout of the networks Γ1, Γ2, Γ3.
     #[serde(default = "neuroadaptive_elastic_config_defaults::networks")]
-    pub networks: [NetworkParams; 3],
+    pub networks: [NetworkConfig; 3],
     /// `k_i`, the largest gain `‖r_i‖/(‖z_i‖ + ε + ‖r_i‖/k_i)` of each robust term, per stage
     /// (rad per unit z1, rad/s per rad, N·m per rad/s); used with `gain_limited_robust`.
     #[serde(default = "neuroadaptive_elastic_config_defaults::robust_gain_limit")]
@@ -137,9 +137,9 @@ pub struct NeuroadaptiveElasticConfig<const N: usize> {
     pub fit: Fit,
 }
 
-crate::field_defaults!(neuroadaptive_elastic_config_defaults, NeuroadaptiveElasticConfig { lambda: SVector<f64, N>, g1: SVector<f64, N>, g2: SVector<f64, N>, g3: SVector<f64, N> } { modifications: Modifications, beta: f64, nu: f64, eta: f64, gamma: [f64; 3], epsilon: f64, networks: [NetworkParams; 3], robust_gain_limit: [f64; 3], difference_filter: f64, robust_filter: f64, factor_width: f64 });
+crate::field_defaults!(neuroadaptive_elastic_config_defaults, NeuroadaptiveConfig { lambda: SVector<f64, N>, g1: SVector<f64, N>, g2: SVector<f64, N>, g3: SVector<f64, N> } { modifications: Modifications, beta: f64, nu: f64, eta: f64, gamma: [f64; 3], epsilon: f64, networks: [NetworkConfig; 3], robust_gain_limit: [f64; 3], difference_filter: f64, robust_filter: f64, factor_width: f64 });
 
-impl<const N: usize> NeuroadaptiveElasticConfig<N> {
+impl<const N: usize> NeuroadaptiveConfig<N> {
     /// The preset of `scheme`. For A–E, the paper's gains with that scheme's modifications:
     /// Λ = G1 = G2 = G3 = 2I, β = ν = η = 1, γ_i = 1e-6, ε = 0.01, σ_s = 0.1, L = 25. F is ours,
     /// not the paper's: E's modifications and our five, with Λ = G1 = G2 = G3 = 3I and ν = 2
@@ -159,7 +159,7 @@ impl<const N: usize> NeuroadaptiveElasticConfig<N> {
             eta: 1.0,
             gamma: [1e-6; 3],
             epsilon: 0.01,
-            networks: [NetworkParams::default(), NetworkParams::default(), NetworkParams::default()],
+            networks: [NetworkConfig::default(), NetworkConfig::default(), NetworkConfig::default()],
             robust_gain_limit: [100.0, 300.0, 60.0],
             difference_filter: 0.01,
             robust_filter: 0.005,
@@ -227,7 +227,7 @@ impl<const N: usize> NeuroadaptiveElasticConfig<N> {
     }
 
     /// [`validate`](Self::validate) and the networks' configs: everything
-    /// [`NeuroadaptiveElastic::new`] checks, allocating no network.
+    /// [`Neuroadaptive::new`] checks, allocating no network.
     pub fn check(&self) -> Result<(), ControllerError> {
         self.validate()?;
         for (i, p) in self.networks.iter().enumerate() {
@@ -260,7 +260,7 @@ impl<const N: usize> NeuroadaptiveElasticConfig<N> {
     }
 }
 
-impl<const N: usize> Default for NeuroadaptiveElasticConfig<N> {
+impl<const N: usize> Default for NeuroadaptiveConfig<N> {
     fn default() -> Self {
         Self::paper(Scheme::E)
     }
@@ -353,8 +353,8 @@ impl PartialEq for SharedPositions {
 
 /// The neuroadaptive backstepping controller (85)–(88) with its three networks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NeuroadaptiveElastic<const N: usize> {
-    config: NeuroadaptiveElasticConfig<N>,
+pub struct Neuroadaptive<const N: usize> {
+    config: NeuroadaptiveConfig<N>,
     networks: [Cram; 3],
     sites: Sites,
     previous: Previous<N>,
@@ -366,9 +366,9 @@ pub struct NeuroadaptiveElastic<const N: usize> {
 
 const NETWORK_NAMES: [&str; 3] = ["gamma1", "gamma2", "gamma3"];
 
-impl<const N: usize> NeuroadaptiveElastic<N> {
+impl<const N: usize> Neuroadaptive<N> {
     /// Build the controller and its (empty) networks.
-    pub fn new(config: NeuroadaptiveElasticConfig<N>) -> Result<Self, ControllerError> {
+    pub fn new(config: NeuroadaptiveConfig<N>) -> Result<Self, ControllerError> {
         // Every network's config and their memory together, before anything is allocated.
         config.check()?;
         let mut networks = Vec::with_capacity(3);
@@ -390,7 +390,7 @@ impl<const N: usize> NeuroadaptiveElastic<N> {
     }
 
     /// The configuration it was built from.
-    pub fn config(&self) -> &NeuroadaptiveElasticConfig<N> {
+    pub fn config(&self) -> &NeuroadaptiveConfig<N> {
         &self.config
     }
 
@@ -438,7 +438,7 @@ fn evaluate_shared<const N: usize>(
     Ok(out)
 }
 
-impl<const N: usize> Controller<N> for NeuroadaptiveElastic<N> {
+impl<const N: usize> FeedbackLaw<N> for Neuroadaptive<N> {
     type State = ElasticState<N>;
 
     fn begin_trial(&mut self) {
@@ -667,7 +667,7 @@ mod tests {
     /// and not the sum (a per-network check alone lets it through and fails here).
     #[test]
     fn the_networks_memory_is_checked_together_before_allocating() {
-        let config = NeuroadaptiveElasticConfig::<7>::paper(Scheme::F);
+        let config = NeuroadaptiveConfig::<7>::paper(Scheme::F);
         assert!(config.footprint() <= MEMORY_BYTES as u128, "{}", config.footprint());
         config.check().unwrap();
         let mut big = config.clone();
@@ -678,8 +678,8 @@ mod tests {
             p.cram_config(7, (i + 2) * 7).validate().unwrap();
         }
         assert!(matches!(big.check(), Err(ControllerError::Budget(BudgetError::Memory { field: "networks", .. }))));
-        assert!(matches!(NeuroadaptiveElastic::new(big), Err(ControllerError::Budget(_))));
+        assert!(matches!(Neuroadaptive::new(big), Err(ControllerError::Budget(_))));
         // Two joints keep the paper's headroom.
-        assert!(NeuroadaptiveElasticConfig::<2>::paper(Scheme::F).footprint() < MEMORY_BYTES as u128 / 4);
+        assert!(NeuroadaptiveConfig::<2>::paper(Scheme::F).footprint() < MEMORY_BYTES as u128 / 4);
     }
 }

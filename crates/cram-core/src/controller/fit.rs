@@ -97,12 +97,12 @@ impl TrajectoryExtent {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controller::{NeuroadaptiveElasticConfig, Scheme};
-    use crate::trajectory::{CatchingTask, PointToPoint, PointToPointParams};
+    use crate::controller::{NeuroadaptiveConfig, Scheme};
+    use crate::trajectory::{CatchingTask, PointToPoint, PointToPointConfig};
     use nalgebra::Vector2;
 
     fn one_second_move() -> PointToPoint<2> {
-        PointToPoint::new(PointToPointParams {
+        PointToPoint::new(PointToPointConfig {
             start: Vector2::new(-0.93, 1.85),
             goal: Vector2::new(-0.43, 1.85),
             move_time: 1.0,
@@ -122,9 +122,9 @@ mod tests {
         assert!(extent.peak_acceleration < 1.0 && extent.range < 3.0, "{extent:?}");
         assert_eq!(extent.speed_factor(), 1.0);
         for scheme in Scheme::ALL {
-            let config = NeuroadaptiveElasticConfig::<2>::paper(scheme);
+            let config = NeuroadaptiveConfig::<2>::paper(scheme);
             let fitted = config.fitted(&task, 1e-3);
-            assert_eq!(fitted, NeuroadaptiveElasticConfig { fit: Fit::AsWritten, ..config }, "{scheme:?}");
+            assert_eq!(fitted, NeuroadaptiveConfig { fit: Fit::AsWritten, ..config }, "{scheme:?}");
         }
     }
 
@@ -140,7 +140,7 @@ mod tests {
         assert!((extent.range - 0.5).abs() < 1e-12, "{extent:?}");
         let s = extent.speed_factor();
         assert_eq!(s, extent.peak_rate / REFERENCE_RATE);
-        let config = NeuroadaptiveElasticConfig::<2>::paper(Scheme::F);
+        let config = NeuroadaptiveConfig::<2>::paper(Scheme::F);
         let fitted = config.fitted(&task, 1e-3);
         assert_eq!(fitted.lambda, config.lambda * s);
         assert_eq!(fitted.g1, config.g1 * s);
@@ -157,7 +157,7 @@ mod tests {
         assert_eq!(fitted.fit, Fit::AsWritten);
         assert_eq!(fitted.fitted(&task, 1e-3), fitted, "fitting twice changes nothing");
         // The paper's schemes keep their published gains unless asked.
-        let e = NeuroadaptiveElasticConfig::<2>::paper(Scheme::E);
+        let e = NeuroadaptiveConfig::<2>::paper(Scheme::E);
         assert_eq!(e.fitted(&task, 1e-3), e);
     }
 }

@@ -2,7 +2,7 @@
 //! arm (Section 3), the rigid-robot variants of Section 2, and the baselines that give them
 //! meaning (PD on the motor angles, model-based backstepping).
 //!
-//! Every controller implements [`Controller`]: it is called once per control period with the
+//! Every controller implements [`FeedbackLaw`]: it is called once per control period with the
 //! measured state and the desired trajectory, and writes nothing but its own scratch space.
 
 mod elastic;
@@ -12,11 +12,11 @@ mod pd;
 mod rigid;
 mod scheme;
 
-pub use elastic::{NetworkParams, NeuroadaptiveElastic, NeuroadaptiveElasticConfig};
+pub use elastic::{NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
 pub use fit::{Fit, TrajectoryExtent, REFERENCE_RATE};
-pub use model_based::{ModelBasedElastic, ModelBasedElasticConfig};
+pub use model_based::{ModelBased, ModelBasedConfig};
 pub use pd::{JointPd, JointPdConfig, MotorPd, MotorPdConfig};
-pub use rigid::{NeuroadaptiveRigid, NeuroadaptiveRigidConfig, RobustTerm};
+pub use rigid::{RigidNeuroadaptive, RigidNeuroadaptiveConfig, RobustTerm};
 pub use scheme::{Modifications, Scheme};
 
 use nalgebra::SVector;
@@ -59,20 +59,20 @@ pub struct Signals {
 /// Any loop can call a controller: measure the state, ask for the torque, hold it for one
 /// period while your plant (a model, another simulator, a real arm) moves, repeat. Call
 /// [`begin_trial`](Self::begin_trial) before each trial, keep the period fixed, and pass the
-/// desired sample of the trajectory at `t`. [`TaskController`](crate::trial::TaskController)
+/// desired sample of the trajectory at `t`. [`Controller`](crate::trial::Controller)
 /// does this bookkeeping (and the trial's metrics) with the same control period the built-in
 /// trial runs, so the results of the two agree bitwise on the same plant;
 /// `examples/own_plant.rs` drives a plant of its own with it. With the trait alone:
 ///
 /// ```
-/// use cram_core::controller::{Controller, NeuroadaptiveElastic, NeuroadaptiveElasticConfig, Scheme};
+/// use cram_core::controller::{FeedbackLaw, Neuroadaptive, NeuroadaptiveConfig, Scheme};
 /// use cram_core::integrator::rk4_hold;
 /// use cram_core::plant::ElasticArm;
 /// use cram_core::trajectory::{CatchingTask, Trajectory};
 ///
 /// let plant = ElasticArm::paper(); // stands for yours: only its state is read
 /// let task = CatchingTask::paper();
-/// let mut controller = NeuroadaptiveElastic::new(NeuroadaptiveElasticConfig::paper(Scheme::E)).unwrap();
+/// let mut controller = Neuroadaptive::new(NeuroadaptiveConfig::paper(Scheme::E)).unwrap();
 /// let h = 1e-3;
 /// controller.begin_trial();
 /// let mut x = plant.equilibrium(&task.sample(0.0).theta);
@@ -83,7 +83,7 @@ pub struct Signals {
 /// }
 /// assert!(controller.stored_cells() > 0);
 /// ```
-pub trait Controller<const N: usize> {
+pub trait FeedbackLaw<const N: usize> {
     /// The plant state it measures.
     type State;
 

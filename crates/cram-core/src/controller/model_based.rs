@@ -11,16 +11,16 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use super::{check_period, Controller, ControllerError, Signals};
+use super::{check_period, ControllerError, FeedbackLaw, Signals};
 use crate::integrator::{Dynamics, StateSpace};
-use crate::plant::{ElasticArm, ElasticArmParams, ElasticState};
+use crate::plant::{ElasticArm, ElasticArmConfig, ElasticState};
 use crate::trajectory::{Desired, Trajectory};
 use crate::validate;
 
 /// Gains of model-based backstepping. `Default`: the paper's Λ = G1 = G2 = G3 = 2I.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ModelBasedElasticConfig<const N: usize> {
+pub struct ModelBasedConfig<const N: usize> {
     /// Λ (diagonal) of `z1 = Λe1 + e2`.
     #[serde(default = "model_based_elastic_config_defaults::lambda")]
     pub lambda: SVector<f64, N>,
@@ -40,19 +40,19 @@ pub struct ModelBasedElasticConfig<const N: usize> {
     /// differs from the plant (or a payload the model does not know) shows what model error
     /// costs the baseline.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub model: Option<ElasticArmParams<N>>,
+    pub model: Option<ElasticArmConfig<N>>,
 }
 
-crate::field_defaults!(model_based_elastic_config_defaults, ModelBasedElasticConfig { lambda: SVector<f64, N>, g1: SVector<f64, N>, g2: SVector<f64, N>, g3: SVector<f64, N> } { derivative_step: f64 });
+crate::field_defaults!(model_based_elastic_config_defaults, ModelBasedConfig { lambda: SVector<f64, N>, g1: SVector<f64, N>, g2: SVector<f64, N>, g3: SVector<f64, N> } { derivative_step: f64 });
 
-impl<const N: usize> Default for ModelBasedElasticConfig<N> {
+impl<const N: usize> Default for ModelBasedConfig<N> {
     fn default() -> Self {
         let two = SVector::repeat(2.0);
         Self { lambda: two, g1: two, g2: two, g3: two, derivative_step: 1e-4, model: None }
     }
 }
 
-impl<const N: usize> ModelBasedElasticConfig<N> {
+impl<const N: usize> ModelBasedConfig<N> {
     /// Reject out-of-range gains, naming the field.
     pub fn validate(&self) -> Result<(), ControllerError> {
         validate::all_positive("lambda", &self.lambda)?;
@@ -66,23 +66,23 @@ impl<const N: usize> ModelBasedElasticConfig<N> {
 
 /// Model-based backstepping on a model of the arm (which may differ from the plant).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ModelBasedElastic<const N: usize> {
-    config: ModelBasedElasticConfig<N>,
+pub struct ModelBased<const N: usize> {
+    config: ModelBasedConfig<N>,
     model: ElasticArm<N>,
     previous_torque: SVector<f64, N>,
     #[serde(skip)]
     signals: Signals,
 }
 
-impl<const N: usize> ModelBasedElastic<N> {
+impl<const N: usize> ModelBased<N> {
     /// Build the controller on `model`.
-    pub fn new(config: ModelBasedElasticConfig<N>, model: ElasticArm<N>) -> Result<Self, ControllerError> {
+    pub fn new(config: ModelBasedConfig<N>, model: ElasticArm<N>) -> Result<Self, ControllerError> {
         config.validate()?;
         Ok(Self { config, model, previous_torque: SVector::zeros(), signals: Signals::default() })
     }
 
     /// The configuration it was built from.
-    pub fn config(&self) -> &ModelBasedElasticConfig<N> {
+    pub fn config(&self) -> &ModelBasedConfig<N> {
         &self.config
     }
 
@@ -125,7 +125,7 @@ impl<const N: usize> ModelBasedElastic<N> {
     }
 }
 
-impl<const N: usize> Controller<N> for ModelBasedElastic<N> {
+impl<const N: usize> FeedbackLaw<N> for ModelBased<N> {
     type State = ElasticState<N>;
 
     fn begin_trial(&mut self) {

@@ -3,7 +3,7 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
-use super::{Controller, ControllerError};
+use super::{ControllerError, FeedbackLaw};
 use crate::plant::{per_joint, ElasticState, RigidState};
 use crate::trajectory::{Desired, Trajectory};
 use crate::validate;
@@ -59,7 +59,7 @@ impl<const N: usize> MotorPd<N> {
     }
 }
 
-impl<const N: usize> Controller<N> for MotorPd<N> {
+impl<const N: usize> FeedbackLaw<N> for MotorPd<N> {
     type State = ElasticState<N>;
 
     fn begin_trial(&mut self) {}
@@ -111,7 +111,7 @@ impl<const N: usize> JointPd<N> {
     }
 }
 
-impl<const N: usize> Controller<N> for JointPd<N> {
+impl<const N: usize> FeedbackLaw<N> for JointPd<N> {
     type State = RigidState<N>;
 
     fn begin_trial(&mut self) {}

@@ -5,7 +5,7 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-use super::{check_period, optimal_factor, robust_term, Controller, ControllerError, NetworkParams, Signals};
+use super::{check_period, optimal_factor, robust_term, ControllerError, FeedbackLaw, NetworkConfig, Signals};
 use crate::network::{Cram, LeakTarget, Site};
 use crate::plant::RigidState;
 use crate::trajectory::{Desired, Trajectory};
@@ -42,7 +42,7 @@ pub enum RobustTerm {
 /// robust term, leakage toward α) — the rigid counterpart of scheme E.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct NeuroadaptiveRigidConfig<const N: usize> {
+pub struct RigidNeuroadaptiveConfig<const N: usize> {
     /// Λ (diagonal) of `z = Λe1 + e2`.
     #[serde(default = "neuroadaptive_rigid_config_defaults::lambda")]
     pub lambda: SVector<f64, N>,
@@ -81,12 +81,12 @@ pub struct NeuroadaptiveRigidConfig<const N: usize> {
     pub dead_band: Option<f64>,
     /// Layout of the network Γ.
     #[serde(default = "neuroadaptive_rigid_config_defaults::network")]
-    pub network: NetworkParams,
+    pub network: NetworkConfig,
 }
 
-crate::field_defaults!(neuroadaptive_rigid_config_defaults, NeuroadaptiveRigidConfig { lambda: SVector<f64, N>, g: SVector<f64, N> } { beta: f64, nu: f64, eta: f64, gamma: f64, epsilon: f64, optimal_factor: bool, online_learning: bool, alpha_leakage: bool, robust: RobustTerm, dead_band: Option<f64>, network: NetworkParams });
+crate::field_defaults!(neuroadaptive_rigid_config_defaults, RigidNeuroadaptiveConfig { lambda: SVector<f64, N>, g: SVector<f64, N> } { beta: f64, nu: f64, eta: f64, gamma: f64, epsilon: f64, optimal_factor: bool, online_learning: bool, alpha_leakage: bool, robust: RobustTerm, dead_band: Option<f64>, network: NetworkConfig });
 
-impl<const N: usize> Default for NeuroadaptiveRigidConfig<N> {
+impl<const N: usize> Default for RigidNeuroadaptiveConfig<N> {
     fn default() -> Self {
         Self {
             lambda: SVector::repeat(2.0),
@@ -101,12 +101,12 @@ impl<const N: usize> Default for NeuroadaptiveRigidConfig<N> {
             alpha_leakage: true,
             robust: RobustTerm::ModellingError,
             dead_band: None,
-            network: NetworkParams::default(),
+            network: NetworkConfig::default(),
         }
     }
 }
 
-impl<const N: usize> NeuroadaptiveRigidConfig<N> {
+impl<const N: usize> RigidNeuroadaptiveConfig<N> {
     /// Reject out-of-range gains, naming the field.
     pub fn validate(&self) -> Result<(), ControllerError> {
         validate::all_positive("lambda", &self.lambda)?;
@@ -129,7 +129,7 @@ impl<const N: usize> NeuroadaptiveRigidConfig<N> {
     }
 
     /// [`validate`](Self::validate) and the network's config: everything
-    /// [`NeuroadaptiveRigid::new`] checks, allocating no network.
+    /// [`RigidNeuroadaptive::new`] checks, allocating no network.
     pub fn check(&self) -> Result<(), ControllerError> {
         self.validate()?;
         self.network
@@ -149,8 +149,8 @@ struct Previous<const N: usize> {
 
 /// The rigid-arm neuroadaptive controller of Section 2.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NeuroadaptiveRigid<const N: usize> {
-    config: NeuroadaptiveRigidConfig<N>,
+pub struct RigidNeuroadaptive<const N: usize> {
+    config: RigidNeuroadaptiveConfig<N>,
     network: Cram,
     site: Site,
     site_actual: Site,
@@ -159,9 +159,9 @@ pub struct NeuroadaptiveRigid<const N: usize> {
     signals: Signals,
 }
 
-impl<const N: usize> NeuroadaptiveRigid<N> {
+impl<const N: usize> RigidNeuroadaptive<N> {
     /// Build the controller and its (empty) network.
-    pub fn new(config: NeuroadaptiveRigidConfig<N>) -> Result<Self, ControllerError> {
+    pub fn new(config: RigidNeuroadaptiveConfig<N>) -> Result<Self, ControllerError> {
         config.validate()?;
         let network = Cram::new(config.network.cram_config(N, 2 * N))
             .map_err(|source| ControllerError::Network { network: "gamma", source })?;
@@ -174,7 +174,7 @@ impl<const N: usize> NeuroadaptiveRigid<N> {
     }
 
     /// The configuration it was built from.
-    pub fn config(&self) -> &NeuroadaptiveRigidConfig<N> {
+    pub fn config(&self) -> &RigidNeuroadaptiveConfig<N> {
         &self.config
     }
 
@@ -184,7 +184,7 @@ impl<const N: usize> NeuroadaptiveRigid<N> {
     }
 }
 
-impl<const N: usize> Controller<N> for NeuroadaptiveRigid<N> {
+impl<const N: usize> FeedbackLaw<N> for RigidNeuroadaptive<N> {
     type State = RigidState<N>;
 
     fn begin_trial(&mut self) {

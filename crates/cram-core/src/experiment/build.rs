@@ -4,14 +4,14 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::config::{ArmConfig, ControllerConfig, ExperimentConfig};
-use super::dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
+use super::dispatch::{AnyController, AnyLearner, ElasticLaw, RigidLaw};
 use super::{ExperimentError, MAX_REALIZATIONS, MAX_TRIAL_STEPS};
 use crate::budget::{self, BudgetError};
-use crate::controller::{JointPd, ModelBasedElastic, MotorPd, NeuroadaptiveElastic, NeuroadaptiveRigid};
+use crate::controller::{JointPd, ModelBased, MotorPd, Neuroadaptive, RigidNeuroadaptive};
 use crate::network::CramConfig;
 use crate::plant::{ElasticArm, RigidArm};
 use crate::trajectory::{AnyTrajectory, Trajectory};
-use crate::trial::{PayloadTime, TaskController, TrialLog, MAX_TABLE_STEPS};
+use crate::trial::{Controller, PayloadTime, TrialLog, MAX_TABLE_STEPS};
 
 /// Experiments built so far in this process (see [`builds`]).
 static BUILDS: AtomicUsize = AtomicUsize::new(0);
@@ -31,15 +31,15 @@ impl ExperimentConfig {
 
     /// Build the controller alone, bound to this experiment's trajectory and period, for a
     /// loop that drives its own plant; the arm serves as its model (tip kinematics, start).
-    pub fn build_controller(&self) -> Result<AnyTaskController, ExperimentError> {
+    pub fn build_controller(&self) -> Result<AnyController, ExperimentError> {
         let (trajectory, pair) = self.parts()?;
         BUILDS.fetch_add(1, Ordering::Relaxed);
         Ok(match pair {
             ArmAndController::Elastic(arm, c) => {
-                AnyTaskController::Elastic(TaskController::new(arm, c, trajectory, self.trial.clone()))
+                AnyController::Elastic(Controller::new(arm, c, trajectory, self.trial.clone()))
             }
             ArmAndController::Rigid(arm, c) => {
-                AnyTaskController::Rigid(TaskController::new(arm, c, trajectory, self.trial.clone()))
+                AnyController::Rigid(Controller::new(arm, c, trajectory, self.trial.clone()))
             }
         })
     }
@@ -102,18 +102,16 @@ impl ExperimentConfig {
                 let controller = match &self.controller {
                     ControllerConfig::Neuroadaptive(c) => {
                         // Scheme F's gains and cells follow the trajectory (`Fit`).
-                        ElasticController::Neuroadaptive(NeuroadaptiveElastic::new(
-                            c.fitted(&trajectory, self.trial.period),
-                        )?)
+                        ElasticLaw::Neuroadaptive(Neuroadaptive::new(c.fitted(&trajectory, self.trial.period))?)
                     }
                     ControllerConfig::ModelBased(c) => {
                         let model = match c.model {
                             Some(params) => ElasticArm::new(params).map_err(ExperimentError::Model)?,
                             None => arm,
                         };
-                        ElasticController::ModelBased(ModelBasedElastic::new(*c, model)?)
+                        ElasticLaw::ModelBased(ModelBased::new(*c, model)?)
                     }
-                    ControllerConfig::MotorPd(c) => ElasticController::MotorPd(MotorPd::new(*c)?),
+                    ControllerConfig::MotorPd(c) => ElasticLaw::MotorPd(MotorPd::new(*c)?),
                     other => return Err(mismatch(other, "rigid", "elastic")),
                 };
                 ArmAndController::Elastic(arm, controller)
@@ -122,9 +120,9 @@ impl ExperimentConfig {
                 let arm = RigidArm::new(*params)?;
                 let controller = match &self.controller {
                     ControllerConfig::RigidNeuroadaptive(c) => {
-                        RigidController::Neuroadaptive(NeuroadaptiveRigid::new(c.clone())?)
+                        RigidLaw::Neuroadaptive(RigidNeuroadaptive::new(c.clone())?)
                     }
-                    ControllerConfig::JointPd(c) => RigidController::JointPd(JointPd::new(*c)?),
+                    ControllerConfig::JointPd(c) => RigidLaw::JointPd(JointPd::new(*c)?),
                     other => return Err(mismatch(other, "elastic", "rigid")),
                 };
                 ArmAndController::Rigid(arm, controller)
@@ -137,8 +135,8 @@ impl ExperimentConfig {
 /// A built arm with a controller of its kind.
 #[allow(clippy::large_enum_variant)] // transient (building)
 enum ArmAndController {
-    Elastic(ElasticArm<2>, ElasticController),
-    Rigid(RigidArm<2>, RigidController),
+    Elastic(ElasticArm<2>, ElasticLaw),
+    Rigid(RigidArm<2>, RigidLaw),
 }
 
 impl ExperimentConfig {

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::config::ExperimentConfig;
-use super::dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController};
+use super::dispatch::{AnyController, AnyLearner, ElasticLaw, RigidLaw};
 use super::ExperimentError;
 use crate::container::{self, ContainerError};
 use crate::trial::TrialMetrics;
@@ -13,8 +13,8 @@ use crate::trial::TrialMetrics;
 #[derive(Serialize, Deserialize)]
 #[allow(clippy::large_enum_variant)] // transient (checkpoint encoding)
 enum LearnedState {
-    Elastic(ElasticController),
-    Rigid(RigidController),
+    Elastic(ElasticLaw),
+    Rigid(RigidLaw),
 }
 
 #[derive(Serialize, Deserialize)]
@@ -226,10 +226,10 @@ const CHECKPOINT_VERSION: u32 = 1;
 
 /// The checkpoint of `controller`, built from `config`, after the trials of `history`: the one
 /// writer of the format (a learner's and a controller's checkpoints differ only in history).
-fn encode(config: &ExperimentConfig, controller: &AnyTaskController, history: &[TrialMetrics]) -> Vec<u8> {
+fn encode(config: &ExperimentConfig, controller: &AnyController, history: &[TrialMetrics]) -> Vec<u8> {
     let state = match controller {
-        AnyTaskController::Elastic(c) => LearnedState::Elastic(c.controller.clone()),
-        AnyTaskController::Rigid(c) => LearnedState::Rigid(c.controller.clone()),
+        AnyController::Elastic(c) => LearnedState::Elastic(c.law.clone()),
+        AnyController::Rigid(c) => LearnedState::Rigid(c.law.clone()),
     };
     Checkpoint { config: config.clone(), state, history: history.to_vec() }.encode()
 }
@@ -242,16 +242,16 @@ fn encode(config: &ExperimentConfig, controller: &AnyTaskController, history: &[
 /// weights and centres and the controller's memory of the last period — after every other
 /// stored value (gains, network layouts, the model) has been checked equal to what the config
 /// builds. The evaluation sites are derived, so taken from the new build.
-fn decode(bytes: &[u8]) -> Result<(ExperimentConfig, AnyTaskController, Vec<TrialMetrics>), ExperimentError> {
+fn decode(bytes: &[u8]) -> Result<(ExperimentConfig, AnyController, Vec<TrialMetrics>), ExperimentError> {
     let cp = StoredCheckpoint::decode(bytes)?;
     let mut built = cp.config.build_controller()?;
     let state = cp.state(match &built {
-        AnyTaskController::Elastic(t) => LearnedState::Elastic(t.controller.clone()),
-        AnyTaskController::Rigid(t) => LearnedState::Rigid(t.controller.clone()),
+        AnyController::Elastic(t) => LearnedState::Elastic(t.law.clone()),
+        AnyController::Rigid(t) => LearnedState::Rigid(t.law.clone()),
     })?;
     match (&mut built, state) {
-        (AnyTaskController::Elastic(t), LearnedState::Elastic(c)) => t.controller = c,
-        (AnyTaskController::Rigid(t), LearnedState::Rigid(c)) => t.controller = c,
+        (AnyController::Elastic(t), LearnedState::Elastic(c)) => t.law = c,
+        (AnyController::Rigid(t), LearnedState::Rigid(c)) => t.law = c,
         _ => return Err(Checkpoint::disagree()),
     }
     built.reset();
@@ -265,7 +265,7 @@ impl AnyLearner {
     }
 
     /// Restore a learner (and its config) from [`checkpoint_bytes`](Self::checkpoint_bytes)
-    /// or a controller's checkpoint (no history); see [`AnyTaskController::from_checkpoint_bytes`].
+    /// or a controller's checkpoint (no history); see [`AnyController::from_checkpoint_bytes`].
     pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
         let (config, controller, history) = decode(bytes)?;
         Ok((config, Self::around(controller, history)))
@@ -282,7 +282,7 @@ impl AnyLearner {
     }
 }
 
-impl AnyTaskController {
+impl AnyController {
     /// Serialise `config` (which built it) and the learned state into the learner's
     /// checkpoint format, with no history.
     pub fn checkpoint_bytes(&self, config: &ExperimentConfig) -> Vec<u8> {

@@ -6,9 +6,9 @@ use serde::{Deserialize, Serialize};
 use super::toml_errors;
 use super::ExperimentError;
 use crate::controller::{
-    JointPdConfig, ModelBasedElasticConfig, MotorPdConfig, NeuroadaptiveElasticConfig, NeuroadaptiveRigidConfig, Scheme,
+    JointPdConfig, ModelBasedConfig, MotorPdConfig, NeuroadaptiveConfig, RigidNeuroadaptiveConfig, Scheme,
 };
-use crate::plant::{ElasticArmParams, RigidArmParams};
+use crate::plant::{ElasticArmConfig, RigidArmConfig};
 use crate::trajectory::TrajectoryConfig;
 use crate::trial::TrialConfig;
 
@@ -17,14 +17,14 @@ use crate::trial::TrialConfig;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ArmConfig {
     /// The elastic-joint arm (Section 3).
-    Elastic(ElasticArmParams<2>),
+    Elastic(ElasticArmConfig<2>),
     /// The rigid arm (Section 2).
-    Rigid(RigidArmParams<2>),
+    Rigid(RigidArmConfig<2>),
 }
 
 impl Default for ArmConfig {
     fn default() -> Self {
-        Self::Elastic(ElasticArmParams::default())
+        Self::Elastic(ElasticArmConfig::default())
     }
 }
 
@@ -33,20 +33,20 @@ impl Default for ArmConfig {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ControllerConfig {
     /// Neuroadaptive backstepping (85)–(88) on the elastic arm; schemes A–E are presets.
-    Neuroadaptive(NeuroadaptiveElasticConfig<2>),
+    Neuroadaptive(NeuroadaptiveConfig<2>),
     /// Model-based backstepping on the elastic arm, with the plant itself as the model.
-    ModelBased(ModelBasedElasticConfig<2>),
+    ModelBased(ModelBasedConfig<2>),
     /// PD on the motor angles of the elastic arm.
     MotorPd(MotorPdConfig<2>),
     /// Neuroadaptive control of the rigid arm (Section 2).
-    RigidNeuroadaptive(NeuroadaptiveRigidConfig<2>),
+    RigidNeuroadaptive(RigidNeuroadaptiveConfig<2>),
     /// PD on the joint angles of the rigid arm.
     JointPd(JointPdConfig<2>),
 }
 
 impl Default for ControllerConfig {
     fn default() -> Self {
-        Self::Neuroadaptive(NeuroadaptiveElasticConfig::default())
+        Self::Neuroadaptive(NeuroadaptiveConfig::default())
     }
 }
 

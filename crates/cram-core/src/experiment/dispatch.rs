@@ -1,6 +1,6 @@
 //! The built experiment of either arm, generic over the number of joints `N`: the feedback
 //! laws of each arm as one type (matched every step, no dynamic dispatch), the controller bound
-//! to its trajectory and period ([`AnyTaskController`], the one forwarding layer), and the
+//! to its trajectory and period ([`AnyController`], the one forwarding layer), and the
 //! learner built on it ([`AnyLearner`]: that controller, the plant it models, and the history).
 //! [`ExperimentConfig::build`](super::ExperimentConfig::build) instantiates them for `N = 2`.
 
@@ -11,12 +11,12 @@ use super::build::mismatch_kind;
 use super::config::ControllerConfig;
 use super::ExperimentError;
 use crate::controller::{
-    Controller, ControllerError, JointPd, ModelBasedElastic, MotorPd, NeuroadaptiveElastic, NeuroadaptiveRigid, Signals,
+    ControllerError, FeedbackLaw, JointPd, ModelBased, MotorPd, Neuroadaptive, RigidNeuroadaptive, Signals,
 };
 use crate::network::Cram;
 use crate::plant::{ElasticArm, ElasticState, PlantError, RigidArm, RigidState};
 use crate::trajectory::{AnyTrajectory, Desired, Trajectory};
-use crate::trial::{run_learning_trial, DesiredTable, TaskController, TrialLog, TrialMetrics};
+use crate::trial::{run_learning_trial, Controller, DesiredTable, TrialLog, TrialMetrics};
 
 macro_rules! dispatch_controller {
     ($(#[$doc:meta])* $name:ident, $state:ident, { $($(#[$vdoc:meta])* $variant:ident($inner:ident) = $kind:ident),+ }) => {
@@ -36,7 +36,7 @@ macro_rules! dispatch_controller {
             }
         }
 
-        impl<const N: usize> Controller<N> for $name<N> {
+        impl<const N: usize> FeedbackLaw<N> for $name<N> {
             type State = $state<N>;
             fn begin_trial(&mut self) {
                 match self { $(Self::$variant(c) => c.begin_trial(),)+ }
@@ -74,11 +74,11 @@ macro_rules! dispatch_controller {
 
 dispatch_controller!(
     /// Any controller of the elastic arm.
-    ElasticController, ElasticState, {
+    ElasticLaw, ElasticState, {
         /// Neuroadaptive backstepping.
-        Neuroadaptive(NeuroadaptiveElastic) = NEUROADAPTIVE,
+        Neuroadaptive(Neuroadaptive) = NEUROADAPTIVE,
         /// Model-based backstepping.
-        ModelBased(ModelBasedElastic) = MODEL_BASED,
+        ModelBased(ModelBased) = MODEL_BASED,
         /// PD on the motor angles.
         MotorPd(MotorPd) = MOTOR_PD
     }
@@ -86,9 +86,9 @@ dispatch_controller!(
 
 dispatch_controller!(
     /// Any controller of the rigid arm.
-    RigidController, RigidState, {
+    RigidLaw, RigidState, {
         /// Neuroadaptive control of Section 2.
-        Neuroadaptive(NeuroadaptiveRigid) = RIGID_NEUROADAPTIVE,
+        Neuroadaptive(RigidNeuroadaptive) = RIGID_NEUROADAPTIVE,
         /// PD on the joint angles.
         JointPd(JointPd) = JOINT_PD
     }
@@ -100,11 +100,11 @@ dispatch_controller!(
 /// on the arm's kind. Everything else (the learner, checkpoints, the bindings) goes through it.
 #[allow(clippy::large_enum_variant)] // one per controller; inline keeps the step direct
 #[derive(Debug, Clone)]
-pub enum AnyTaskController<const N: usize = 2, T = AnyTrajectory> {
+pub enum AnyController<const N: usize = 2, T = AnyTrajectory> {
     /// Of the elastic arm; state `(θ, θ̇, φ, φ̇)`.
-    Elastic(TaskController<N, ElasticArm<N>, ElasticController<N>, T>),
+    Elastic(Controller<N, ElasticArm<N>, ElasticLaw<N>, T>),
     /// Of the rigid arm; state `(θ, θ̇)`.
-    Rigid(TaskController<N, RigidArm<N>, RigidController<N>, T>),
+    Rigid(Controller<N, RigidArm<N>, RigidLaw<N>, T>),
 }
 
 /// Why a period could not be stepped from a flat state.
@@ -122,16 +122,16 @@ pub enum StepError {
 macro_rules! each {
     ($self:expr, $c:ident => $body:expr) => {
         match $self {
-            AnyTaskController::Elastic($c) => $body,
-            AnyTaskController::Rigid($c) => $body,
+            AnyController::Elastic($c) => $body,
+            AnyController::Rigid($c) => $body,
         }
     };
 }
 
-impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyTaskController<N, T> {
+impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyController<N, T> {
     /// The controller's kind, as in the config's `kind` key.
     pub fn kind(&self) -> &'static str {
-        each!(self, c => c.controller.kind())
+        each!(self, c => c.law.kind())
     }
 
     /// Begin a trial, keeping what is learned.
@@ -164,10 +164,10 @@ impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyTaskController<N, 
 
     /// The networks, in the controller's order (none for the baselines).
     pub fn networks(&self) -> &[Cram] {
-        each!(self, c => c.controller.networks())
+        each!(self, c => c.law.networks())
     }
 
-    /// [`TaskController::step`] from the state as a flat vector (the arm's field order, of
+    /// [`Controller::step`] from the state as a flat vector (the arm's field order, of
     /// [`state_len`](Self::state_len)).
     #[inline]
     pub fn step_flat(&mut self, t: f64, x: &[f64], desired: Option<&Desired<N>>) -> Result<SVector<f64, N>, StepError> {
@@ -177,7 +177,7 @@ impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyTaskController<N, 
         })
     }
 
-    /// [`TaskController::evaluate`] from the state as a flat vector.
+    /// [`Controller::evaluate`] from the state as a flat vector.
     pub fn evaluate_flat(&self, t: f64, x: &[f64], desired: Option<&Desired<N>>) -> Result<SVector<f64, N>, StepError> {
         Ok(match self {
             Self::Elastic(c) => c.evaluate(t, &ElasticState::from_flat(x)?, desired)?,
@@ -185,27 +185,27 @@ impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyTaskController<N, 
         })
     }
 
-    /// [`TaskController::initial_state`] as a flat vector.
+    /// [`Controller::initial_state`] as a flat vector.
     pub fn initial_state_flat(&self) -> Vec<f64> {
         each!(self, c => c.initial_state().to_vec())
     }
 
     /// Cells stored over all networks.
     pub fn stored_cells(&self) -> usize {
-        each!(self, c => c.controller.stored_cells())
+        each!(self, c => c.law.stored_cells())
     }
 
     /// Norm of all weights.
     pub fn weight_norm(&self) -> f64 {
-        each!(self, c => c.controller.weight_norm())
+        each!(self, c => c.law.weight_norm())
     }
 
     /// The learned state of `other` in place of this controller's (arm, trajectory and trial
     /// settings stay); fails if it drives the other kind of arm.
     pub fn adopt(&mut self, other: &Self) -> Result<(), ExperimentError> {
         match (self, other) {
-            (Self::Elastic(c), Self::Elastic(o)) => c.controller = o.controller.clone(),
-            (Self::Rigid(c), Self::Rigid(o)) => c.controller = o.controller.clone(),
+            (Self::Elastic(c), Self::Elastic(o)) => c.law = o.law.clone(),
+            (Self::Rigid(c), Self::Rigid(o)) => c.law = o.law.clone(),
             (Self::Elastic(_), o) => return Err(mismatch_kind(o.kind(), "rigid", "elastic")),
             (Self::Rigid(_), o) => return Err(mismatch_kind(o.kind(), "elastic", "rigid")),
         }
@@ -231,7 +231,7 @@ impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyTaskController<N, 
 #[derive(Debug, Clone)]
 pub struct AnyLearner<const N: usize = 2, T = AnyTrajectory> {
     /// The controller with everything it has learned, its trajectory, arm and trial settings.
-    pub controller: AnyTaskController<N, T>,
+    pub controller: AnyController<N, T>,
     /// Metrics of every trial so far, in order.
     pub history: Vec<TrialMetrics>,
     /// The trajectory tabulated for the trials (derived: rebuilt when needed, never saved).
@@ -240,7 +240,7 @@ pub struct AnyLearner<const N: usize = 2, T = AnyTrajectory> {
 
 impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyLearner<N, T> {
     /// A learner around `controller` that has run the trials of `history`.
-    pub fn around(controller: AnyTaskController<N, T>, history: Vec<TrialMetrics>) -> Self {
+    pub fn around(controller: AnyController<N, T>, history: Vec<TrialMetrics>) -> Self {
         Self { controller, history, table: DesiredTable::default() }
     }
 
@@ -293,7 +293,7 @@ impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyLearner<N, T> {
 
     /// The learned state of `controller` in place of this learner's (arm, trajectory and
     /// trial settings stay); fails if it drives the other kind of arm.
-    pub fn adopt(&mut self, controller: &AnyTaskController<N, T>) -> Result<(), ExperimentError> {
+    pub fn adopt(&mut self, controller: &AnyController<N, T>) -> Result<(), ExperimentError> {
         self.controller.adopt(controller)
     }
 }

@@ -20,7 +20,7 @@ mod toml_errors;
 
 pub use build::builds;
 pub use config::{ArmConfig, ControllerConfig, ExperimentConfig, ExperimentSet};
-pub use dispatch::{AnyLearner, AnyTaskController, ElasticController, RigidController, StepError};
+pub use dispatch::{AnyController, AnyLearner, ElasticLaw, RigidLaw, StepError};
 pub use toml_errors::section_error;
 
 use crate::budget::BudgetError;

@@ -1,7 +1,7 @@
 //! The named experiments: the paper's setup with each scheme, and the baselines.
 
 use super::config::{ArmConfig, ControllerConfig, ExperimentConfig};
-use crate::controller::{NeuroadaptiveElasticConfig, Scheme};
+use crate::controller::{NeuroadaptiveConfig, Scheme};
 use crate::trajectory::TrajectoryConfig;
 use crate::trial::TrialConfig;
 
@@ -14,7 +14,7 @@ impl ExperimentConfig {
             realizations: 1,
             arm: ArmConfig::default(),
             trajectory: TrajectoryConfig::default(),
-            controller: ControllerConfig::Neuroadaptive(NeuroadaptiveElasticConfig::paper(scheme)),
+            controller: ControllerConfig::Neuroadaptive(NeuroadaptiveConfig::paper(scheme)),
             trial: TrialConfig::default(),
         }
     }

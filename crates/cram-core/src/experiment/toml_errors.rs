@@ -10,10 +10,10 @@ use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
 use crate::controller::{
-    JointPdConfig, ModelBasedElasticConfig, MotorPdConfig, NeuroadaptiveElasticConfig, NeuroadaptiveRigidConfig,
+    JointPdConfig, ModelBasedConfig, MotorPdConfig, NeuroadaptiveConfig, RigidNeuroadaptiveConfig,
 };
-use crate::plant::{ElasticArmParams, RigidArmParams};
-use crate::trajectory::{CatchingTaskParams, PointToPointParams, SampledParams};
+use crate::plant::{ElasticArmConfig, RigidArmConfig};
+use crate::trajectory::{CatchingTaskConfig, PointToPointConfig, SampledTrajectoryConfig};
 
 /// `line L, column C` of byte `at` of `text`.
 fn position(text: &str, at: usize) -> String {
@@ -99,16 +99,16 @@ pub(super) fn refine<One: DeserializeOwned, Set: DeserializeOwned>(text: &str) -
             inner.remove("kind");
             let (span, path) = (value.span(), format!("{prefix}{section}"));
             let found = match (section, kind.as_str()) {
-                ("arm", "elastic") => decode::<ElasticArmParams<2>>(text, span, inner, &path),
-                ("arm", "rigid") => decode::<RigidArmParams<2>>(text, span, inner, &path),
-                ("trajectory", "catching") => decode::<CatchingTaskParams>(text, span, inner, &path),
-                ("trajectory", "point_to_point") => decode::<PointToPointParams<2>>(text, span, inner, &path),
-                ("trajectory", "sampled") => decode::<SampledParams<2>>(text, span, inner, &path),
-                ("controller", "neuroadaptive") => decode::<NeuroadaptiveElasticConfig<2>>(text, span, inner, &path),
-                ("controller", "model_based") => decode::<ModelBasedElasticConfig<2>>(text, span, inner, &path),
+                ("arm", "elastic") => decode::<ElasticArmConfig<2>>(text, span, inner, &path),
+                ("arm", "rigid") => decode::<RigidArmConfig<2>>(text, span, inner, &path),
+                ("trajectory", "catching") => decode::<CatchingTaskConfig>(text, span, inner, &path),
+                ("trajectory", "point_to_point") => decode::<PointToPointConfig<2>>(text, span, inner, &path),
+                ("trajectory", "sampled") => decode::<SampledTrajectoryConfig<2>>(text, span, inner, &path),
+                ("controller", "neuroadaptive") => decode::<NeuroadaptiveConfig<2>>(text, span, inner, &path),
+                ("controller", "model_based") => decode::<ModelBasedConfig<2>>(text, span, inner, &path),
                 ("controller", "motor_pd") => decode::<MotorPdConfig<2>>(text, span, inner, &path),
                 ("controller", "rigid_neuroadaptive") => {
-                    decode::<NeuroadaptiveRigidConfig<2>>(text, span, inner, &path)
+                    decode::<RigidNeuroadaptiveConfig<2>>(text, span, inner, &path)
                 }
                 ("controller", "joint_pd") => decode::<JointPdConfig<2>>(text, span, inner, &path),
                 _ => None,
@@ -154,14 +154,14 @@ pub fn section_error(section: &str, value: &serde_json::Value) -> Option<String>
     let kind = fields.remove("kind")?.as_str()?.to_string();
     let fields = serde_json::Value::Object(fields);
     match (section, kind.as_str()) {
-        ("arm", "elastic") => explain::<ElasticArmParams<2>>(fields),
-        ("arm", "rigid") => explain::<RigidArmParams<2>>(fields),
-        ("trajectory", "catching") => explain::<CatchingTaskParams>(fields),
-        ("trajectory", "point_to_point") => explain::<PointToPointParams<2>>(fields),
-        ("controller", "neuroadaptive") => explain::<NeuroadaptiveElasticConfig<2>>(fields),
-        ("controller", "model_based") => explain::<ModelBasedElasticConfig<2>>(fields),
+        ("arm", "elastic") => explain::<ElasticArmConfig<2>>(fields),
+        ("arm", "rigid") => explain::<RigidArmConfig<2>>(fields),
+        ("trajectory", "catching") => explain::<CatchingTaskConfig>(fields),
+        ("trajectory", "point_to_point") => explain::<PointToPointConfig<2>>(fields),
+        ("controller", "neuroadaptive") => explain::<NeuroadaptiveConfig<2>>(fields),
+        ("controller", "model_based") => explain::<ModelBasedConfig<2>>(fields),
         ("controller", "motor_pd") => explain::<MotorPdConfig<2>>(fields),
-        ("controller", "rigid_neuroadaptive") => explain::<NeuroadaptiveRigidConfig<2>>(fields),
+        ("controller", "rigid_neuroadaptive") => explain::<RigidNeuroadaptiveConfig<2>>(fields),
         ("controller", "joint_pd") => explain::<JointPdConfig<2>>(fields),
         _ => None,
     }

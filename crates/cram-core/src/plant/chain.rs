@@ -18,7 +18,7 @@ use crate::validate;
 /// Physical parameters of the links: the part shared by the rigid and the elastic arm.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LinkParams<const N: usize> {
+pub struct LinkConfig<const N: usize> {
     /// Mass of each uniform rod, kg.
     #[serde(default = "link_params_defaults::link_masses")]
     pub link_masses: SVector<f64, N>,
@@ -33,14 +33,14 @@ pub struct LinkParams<const N: usize> {
     pub gravity: f64,
 }
 
-crate::field_defaults!(link_params_defaults, LinkParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N> } { gravity: f64 });
+crate::field_defaults!(link_params_defaults, LinkConfig { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N> } { gravity: f64 });
 
 /// `[link 1, link 2]` extended to `N` joints by repeating the last entry.
 pub(crate) fn per_joint<const N: usize>(values: [f64; 2]) -> SVector<f64, N> {
     SVector::from_fn(|i, _| values[i.min(1)])
 }
 
-impl<const N: usize> Default for LinkParams<N> {
+impl<const N: usize> Default for LinkConfig<N> {
     /// Table I of the paper; for more than two links each extra link copies link 2.
     fn default() -> Self {
         Self {
@@ -52,7 +52,7 @@ impl<const N: usize> Default for LinkParams<N> {
     }
 }
 
-impl<const N: usize> LinkParams<N> {
+impl<const N: usize> LinkConfig<N> {
     /// Reject non-physical values, naming the field.
     pub fn validate(&self) -> Result<(), PlantError> {
         validate::all_positive("link_masses", &self.link_masses)?;
@@ -76,7 +76,7 @@ pub struct PlanarChain<const N: usize> {
 
 impl<const N: usize> PlanarChain<N> {
     /// Build the coefficients from validated parameters.
-    pub fn new(p: &LinkParams<N>) -> Result<Self, PlantError> {
+    pub fn new(p: &LinkConfig<N>) -> Result<Self, PlantError> {
         p.validate()?;
         let mut outboard = SVector::<f64, N>::zeros();
         let mut acc = 0.0;

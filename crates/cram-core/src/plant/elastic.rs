@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::chain::per_joint;
 use super::serial::build_chain;
 use super::{
-    axpy, rk4_combine, sin_cos_shifted, ElasticState, LinkParams, PlantError, SerialChain, SpatialChainConfig, TwoLink,
+    axpy, rk4_combine, sin_cos_shifted, ElasticState, LinkConfig, PlantError, SerialChain, SpatialChainConfig, TwoLink,
 };
 use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
@@ -17,7 +17,7 @@ use crate::validate;
 /// the joint damping of `docs/model.md` (damping ratio 0.0015 on both elastic modes at θ = 0).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ElasticArmParams<const N: usize> {
+pub struct ElasticArmConfig<const N: usize> {
     /// Mass of each uniform rod, kg.
     #[serde(default = "elastic_arm_params_defaults::link_masses")]
     pub link_masses: SVector<f64, N>,
@@ -46,11 +46,11 @@ pub struct ElasticArmParams<const N: usize> {
     pub spatial: Option<SpatialChainConfig<N>>,
 }
 
-crate::field_defaults!(elastic_arm_params_defaults, ElasticArmParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N>, stiffness: SVector<f64, N>, damping: SVector<f64, N> } { gravity: f64 });
+crate::field_defaults!(elastic_arm_params_defaults, ElasticArmConfig { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N>, stiffness: SVector<f64, N>, damping: SVector<f64, N> } { gravity: f64 });
 
-impl<const N: usize> Default for ElasticArmParams<N> {
+impl<const N: usize> Default for ElasticArmConfig<N> {
     fn default() -> Self {
-        let links = LinkParams::default();
+        let links = LinkConfig::default();
         Self {
             link_masses: links.link_masses,
             tip_masses: links.tip_masses,
@@ -64,10 +64,10 @@ impl<const N: usize> Default for ElasticArmParams<N> {
     }
 }
 
-impl<const N: usize> ElasticArmParams<N> {
+impl<const N: usize> ElasticArmConfig<N> {
     /// The rigid-body part of the parameters.
-    pub fn links(&self) -> LinkParams<N> {
-        LinkParams {
+    pub fn links(&self) -> LinkConfig<N> {
+        LinkConfig {
             link_masses: self.link_masses,
             tip_masses: self.tip_masses,
             lengths: self.lengths,
@@ -96,9 +96,9 @@ pub struct Mode {
 
 /// The elastic-joint arm, built from validated parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "ElasticArmParams<N>", into = "ElasticArmParams<N>")]
+#[serde(try_from = "ElasticArmConfig<N>", into = "ElasticArmConfig<N>")]
 pub struct ElasticArm<const N: usize> {
-    params: ElasticArmParams<N>,
+    params: ElasticArmConfig<N>,
     chain: SerialChain<N>,
     inv_motor_inertia: SVector<f64, N>,
     /// The closed form of [`Dynamics::rk4`] for two links in the horizontal plane.
@@ -108,13 +108,13 @@ pub struct ElasticArm<const N: usize> {
 impl ElasticArm<2> {
     /// The paper's two-link arm (Table I).
     pub fn paper() -> Self {
-        Self::new(ElasticArmParams::default()).expect("Table I is valid")
+        Self::new(ElasticArmConfig::default()).expect("Table I is valid")
     }
 }
 
 impl<const N: usize> ElasticArm<N> {
     /// Build an arm; fails with the offending parameter named.
-    pub fn new(params: ElasticArmParams<N>) -> Result<Self, PlantError> {
+    pub fn new(params: ElasticArmConfig<N>) -> Result<Self, PlantError> {
         params.validate()?;
         let chain = build_chain(&params.links(), params.spatial.as_ref(), &SVector::zeros())?;
         Ok(Self {
@@ -126,7 +126,7 @@ impl<const N: usize> ElasticArm<N> {
     }
 
     /// The parameters it was built from.
-    pub fn params(&self) -> &ElasticArmParams<N> {
+    pub fn params(&self) -> &ElasticArmConfig<N> {
         &self.params
     }
 
@@ -300,14 +300,14 @@ pub(crate) fn solve_spd<const N: usize>(m: SMatrix<f64, N, N>, b: SVector<f64, N
     }
 }
 
-impl<const N: usize> TryFrom<ElasticArmParams<N>> for ElasticArm<N> {
+impl<const N: usize> TryFrom<ElasticArmConfig<N>> for ElasticArm<N> {
     type Error = PlantError;
-    fn try_from(params: ElasticArmParams<N>) -> Result<Self, PlantError> {
+    fn try_from(params: ElasticArmConfig<N>) -> Result<Self, PlantError> {
         Self::new(params)
     }
 }
 
-impl<const N: usize> From<ElasticArm<N>> for ElasticArmParams<N> {
+impl<const N: usize> From<ElasticArm<N>> for ElasticArmConfig<N> {
     fn from(arm: ElasticArm<N>) -> Self {
         arm.params
     }

@@ -13,9 +13,9 @@ mod state;
 mod urdf;
 
 pub(crate) use chain::{axpy, per_joint, rk4_combine, sin_cos_shifted, TwoLink};
-pub use chain::{LinkParams, PlanarChain};
-pub use elastic::{ElasticArm, ElasticArmParams, Mode};
-pub use rigid::{RigidArm, RigidArmParams};
+pub use chain::{LinkConfig, PlanarChain};
+pub use elastic::{ElasticArm, ElasticArmConfig, Mode};
+pub use rigid::{RigidArm, RigidArmConfig};
 pub use serial::SerialChain;
 pub use spatial::{rpy_matrix, SpatialChain, SpatialChainConfig};
 pub use state::{ElasticState, RigidState};

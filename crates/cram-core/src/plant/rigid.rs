@@ -7,7 +7,7 @@ use super::chain::per_joint;
 use super::elastic::solve_spd;
 use super::serial::build_chain;
 use super::{
-    axpy, rk4_combine, sin_cos_shifted, LinkParams, PlantError, RigidState, SerialChain, SpatialChainConfig, TwoLink,
+    axpy, rk4_combine, sin_cos_shifted, LinkConfig, PlantError, RigidState, SerialChain, SpatialChainConfig, TwoLink,
 };
 use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
@@ -15,7 +15,7 @@ use crate::validate;
 /// Physical parameters of the rigid arm. `Default` is Table I with stiff joints.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RigidArmParams<const N: usize> {
+pub struct RigidArmConfig<const N: usize> {
     /// Mass of each uniform rod, kg.
     #[serde(default = "rigid_arm_params_defaults::link_masses")]
     pub link_masses: SVector<f64, N>,
@@ -38,11 +38,11 @@ pub struct RigidArmParams<const N: usize> {
     pub spatial: Option<SpatialChainConfig<N>>,
 }
 
-crate::field_defaults!(rigid_arm_params_defaults, RigidArmParams { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N> } { gravity: f64 });
+crate::field_defaults!(rigid_arm_params_defaults, RigidArmConfig { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N> } { gravity: f64 });
 
-impl<const N: usize> Default for RigidArmParams<N> {
+impl<const N: usize> Default for RigidArmConfig<N> {
     fn default() -> Self {
-        let links = LinkParams::default();
+        let links = LinkConfig::default();
         Self {
             link_masses: links.link_masses,
             tip_masses: links.tip_masses,
@@ -54,10 +54,10 @@ impl<const N: usize> Default for RigidArmParams<N> {
     }
 }
 
-impl<const N: usize> RigidArmParams<N> {
+impl<const N: usize> RigidArmConfig<N> {
     /// The link part of the parameters.
-    pub fn links(&self) -> LinkParams<N> {
-        LinkParams {
+    pub fn links(&self) -> LinkConfig<N> {
+        LinkConfig {
             link_masses: self.link_masses,
             tip_masses: self.tip_masses,
             lengths: self.lengths,
@@ -75,9 +75,9 @@ impl<const N: usize> RigidArmParams<N> {
 
 /// The rigid arm, built from validated parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "RigidArmParams<N>", into = "RigidArmParams<N>")]
+#[serde(try_from = "RigidArmConfig<N>", into = "RigidArmConfig<N>")]
 pub struct RigidArm<const N: usize> {
-    params: RigidArmParams<N>,
+    params: RigidArmConfig<N>,
     chain: SerialChain<N>,
     motor_inertia: SMatrix<f64, N, N>,
     /// The closed form of [`Dynamics::rk4`] for two links in the horizontal plane.
@@ -87,13 +87,13 @@ pub struct RigidArm<const N: usize> {
 impl RigidArm<2> {
     /// The paper's two-link arm (Table I) with stiff joints.
     pub fn paper() -> Self {
-        Self::new(RigidArmParams::default()).expect("Table I is valid")
+        Self::new(RigidArmConfig::default()).expect("Table I is valid")
     }
 }
 
 impl<const N: usize> RigidArm<N> {
     /// Build an arm; fails with the offending parameter named.
-    pub fn new(params: RigidArmParams<N>) -> Result<Self, PlantError> {
+    pub fn new(params: RigidArmConfig<N>) -> Result<Self, PlantError> {
         params.validate()?;
         let chain = build_chain(&params.links(), params.spatial.as_ref(), &params.motor_inertias)?;
         Ok(Self {
@@ -105,7 +105,7 @@ impl<const N: usize> RigidArm<N> {
     }
 
     /// The parameters it was built from.
-    pub fn params(&self) -> &RigidArmParams<N> {
+    pub fn params(&self) -> &RigidArmConfig<N> {
         &self.params
     }
 
@@ -169,14 +169,14 @@ impl<const N: usize> Dynamics for RigidArm<N> {
     }
 }
 
-impl<const N: usize> TryFrom<RigidArmParams<N>> for RigidArm<N> {
+impl<const N: usize> TryFrom<RigidArmConfig<N>> for RigidArm<N> {
     type Error = PlantError;
-    fn try_from(params: RigidArmParams<N>) -> Result<Self, PlantError> {
+    fn try_from(params: RigidArmConfig<N>) -> Result<Self, PlantError> {
         Self::new(params)
     }
 }
 
-impl<const N: usize> From<RigidArm<N>> for RigidArmParams<N> {
+impl<const N: usize> From<RigidArm<N>> for RigidArmConfig<N> {
     fn from(arm: RigidArm<N>) -> Self {
         arm.params
     }

@@ -4,7 +4,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use super::{LinkParams, PlanarChain, PlantError, SpatialChain, SpatialChainConfig, TwoLink};
+use super::{LinkConfig, PlanarChain, PlantError, SpatialChain, SpatialChainConfig, TwoLink};
 
 /// The rigid-body model of a serial chain with `N` revolute joints.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,7 +26,7 @@ macro_rules! forward {
 
 impl<const N: usize> SerialChain<N> {
     /// The planar chain of `p`.
-    pub fn new(p: &LinkParams<N>) -> Result<Self, PlantError> {
+    pub fn new(p: &LinkConfig<N>) -> Result<Self, PlantError> {
         PlanarChain::new(p).map(Self::Planar)
     }
 
@@ -170,7 +170,7 @@ impl<const N: usize> SerialChain<N> {
 /// The chain of an arm: the spatial one when given, else the planar rods of `links`. A spatial
 /// chain must have a positive-definite `M(0) + diag(extra)` (every joint moves some inertia).
 pub(crate) fn build_chain<const N: usize>(
-    links: &LinkParams<N>,
+    links: &LinkConfig<N>,
     spatial: Option<&SpatialChainConfig<N>>,
     extra: &SVector<f64, N>,
 ) -> Result<SerialChain<N>, PlantError> {

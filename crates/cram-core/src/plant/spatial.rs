@@ -16,7 +16,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::{LinkParams, PlantError};
+use super::{LinkConfig, PlantError};
 use crate::validate::{self, ValueError};
 
 /// The rigid-body description of a spatial serial chain with `N` revolute joints: one column
@@ -46,16 +46,16 @@ pub struct SpatialChainConfig<const N: usize> {
 }
 
 impl<const N: usize> Default for SpatialChainConfig<N> {
-    /// The planar chain of [`LinkParams::default`] (Table I of the paper) as a spatial chain.
+    /// The planar chain of [`LinkConfig::default`] (Table I of the paper) as a spatial chain.
     fn default() -> Self {
-        Self::planar(&LinkParams::default())
+        Self::planar(&LinkConfig::default())
     }
 }
 
 impl<const N: usize> SpatialChainConfig<N> {
     /// The planar chain of uniform rods with tip masses as a spatial chain: links along x,
     /// joint axes along z, gravity along −y. Each rod and its tip mass become one rigid link.
-    pub fn planar(p: &LinkParams<N>) -> Self {
+    pub fn planar(p: &LinkConfig<N>) -> Self {
         let mut c = Self {
             origin_xyz: SMatrix::zeros(),
             origin_rpy: SMatrix::zeros(),
@@ -464,7 +464,7 @@ mod tests {
 
     fn three_link() -> SpatialChainConfig<3> {
         // A small, deliberately asymmetric spatial arm.
-        let mut c = SpatialChainConfig::<3>::planar(&LinkParams::default());
+        let mut c = SpatialChainConfig::<3>::planar(&LinkConfig::default());
         c.origin_rpy.set_column(1, &Vector3::new(std::f64::consts::FRAC_PI_2, 0.2, -0.3));
         c.origin_xyz.set_column(2, &Vector3::new(0.4, 0.1, -0.2));
         c.axes.set_column(2, &Vector3::new(0.3, -1.0, 0.5));
@@ -522,7 +522,7 @@ mod tests {
     #[test]
     fn planar_chain_matches_the_closed_form() {
         for gravity in [0.0, 9.81] {
-            let links = LinkParams::<3> { gravity, ..Default::default() };
+            let links = LinkConfig::<3> { gravity, ..Default::default() };
             let planar = PlanarChain::new(&links).unwrap();
             let spatial = SpatialChain::new(&SpatialChainConfig::planar(&links)).unwrap();
             let (q, qd, _) = state::<3>(0.3);
@@ -560,7 +560,7 @@ mod tests {
         let c = three_link();
         let heavy = SpatialChain::new(&c.with_tip_mass(0.7)).unwrap();
         // The same point mass as a fourth link of zero size at the tip.
-        let mut c4 = SpatialChainConfig::<4>::planar(&LinkParams::default());
+        let mut c4 = SpatialChainConfig::<4>::planar(&LinkConfig::default());
         for i in 0..3 {
             for (dst, src) in [
                 (&mut c4.origin_xyz, &c.origin_xyz),

@@ -389,7 +389,7 @@ impl UrdfChain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::{LinkParams, PlanarChain, SpatialChain};
+    use crate::plant::{LinkConfig, PlanarChain, SpatialChain};
 
     /// The paper's two-link arm as a URDF: rods along x with their tip masses as separate
     /// links on fixed joints, joint axes along z.
@@ -432,7 +432,7 @@ mod tests {
         assert_eq!(chain.joints[0].effort, f64::INFINITY);
         assert_eq!(chain.joints[1].range, (-3.0, 3.0));
         let spatial = SpatialChain::new(&chain.config::<2>(Vector3::zeros()).unwrap()).unwrap();
-        let planar = PlanarChain::new(&LinkParams::<2>::default()).unwrap();
+        let planar = PlanarChain::new(&LinkConfig::<2>::default()).unwrap();
         for k in 0..50 {
             let t = k as f64 * 0.37;
             let q = SVector::<f64, 2>::new(2.0 * t.sin(), 1.5 * (0.7 * t).cos());

@@ -33,7 +33,7 @@ use crate::validate;
 /// file every field may be omitted (it takes the default); unknown fields are rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct CatchingTaskParams {
+pub struct CatchingTaskConfig {
     /// Tip position at rest at `t = 0`, `(x, y)` in m; the path runs along +y at this x.
     pub start: [f64; 2],
     /// Tip speed along +y after the ramp, m/s (the object's speed, 15 cm/s).
@@ -53,7 +53,7 @@ pub struct CatchingTaskParams {
     pub elbow_up: bool,
 }
 
-impl Default for CatchingTaskParams {
+impl Default for CatchingTaskConfig {
     fn default() -> Self {
         Self {
             start: [1.2, 0.0],
@@ -68,7 +68,7 @@ impl Default for CatchingTaskParams {
     }
 }
 
-impl CatchingTaskParams {
+impl CatchingTaskConfig {
     /// Reject parameters that give no valid task, naming the field: non-finite values,
     /// non-positive speed, times or lengths, a negative hold, a stop inside the speed ramp, or
     /// a Cartesian path that leaves the open annulus `|l1 − l2| < r < l1 + l2` where the arm's
@@ -120,7 +120,7 @@ impl CatchingTaskParams {
 /// The catching task, built from validated parameters. Implements [`Trajectory<2>`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CatchingTask {
-    params: CatchingTaskParams,
+    params: CatchingTaskConfig,
     /// `t_s`, when the stop is commanded.
     stop_start: f64,
     /// Per joint, the stop polynomial's coefficients in `σ = t − t_s`, s.
@@ -140,7 +140,7 @@ impl Default for CatchingTask {
 
 impl CatchingTask {
     /// Validate the parameters and precompute the stop polynomials.
-    pub fn new(params: CatchingTaskParams) -> Result<Self, TrajectoryError> {
+    pub fn new(params: CatchingTaskConfig) -> Result<Self, TrajectoryError> {
         params.validate()?;
         let stop_start = params.stop_start();
         let mut task =
@@ -156,11 +156,11 @@ impl CatchingTask {
 
     /// The paper's catching task (`docs/experiment.md`).
     pub fn paper() -> Self {
-        Self::new(CatchingTaskParams::default()).expect("the paper's catching task is valid")
+        Self::new(CatchingTaskConfig::default()).expect("the paper's catching task is valid")
     }
 
     /// The parameters.
-    pub fn params(&self) -> &CatchingTaskParams {
+    pub fn params(&self) -> &CatchingTaskConfig {
         &self.params
     }
 

@@ -4,7 +4,7 @@
 //! - [`CatchingTask`]: the paper's catching task (Section 5, Fig. 5), reconstructed in
 //!   `docs/experiment.md`; two joints.
 //! - [`PointToPoint`]: a joint-space rest-to-rest move and hold, any number of joints.
-//! - [`Sampled`]: a user-supplied trajectory sampled at a fixed period, any number of joints.
+//! - [`SampledTrajectory`]: a user-supplied trajectory sampled at a fixed period, any number of joints.
 //! - [`TrajectoryConfig`]: the serialisable choice among them for two-joint config files, and
 //!   [`AnyTrajectory`], its built form, which dispatches by `match` (no `dyn` in the loop).
 //!
@@ -15,9 +15,9 @@ mod point_to_point;
 mod poly;
 mod sampled;
 
-pub use catching::{CatchingTask, CatchingTaskParams};
-pub use point_to_point::{Blend, PointToPoint, PointToPointParams};
-pub use sampled::{Sampled, SampledParams};
+pub use catching::{CatchingTask, CatchingTaskConfig};
+pub use point_to_point::{Blend, PointToPoint, PointToPointConfig};
+pub use sampled::{SampledTrajectory, SampledTrajectoryConfig};
 
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
@@ -54,7 +54,7 @@ pub trait Trajectory<const N: usize> {
 
     /// (θ_d, θ̇_d, θ̈_d) at time t (any real t; outside [0, duration] it holds the end values
     /// with zero rates). Must not allocate. Must be smooth in t (used by central differences
-    /// in t). [`Sampled`] is the exception: it holds its first and last samples as given.
+    /// in t). [`SampledTrajectory`] is the exception: it holds its first and last samples as given.
     fn sample(&self, t: f64) -> Desired<N>;
 
     /// Start of the final hold phase where the desired motion is at rest (for the
@@ -196,26 +196,26 @@ pub enum TrajectoryError {
 /// stop_y = 0.75
 /// ```
 ///
-/// `kind = "point_to_point"` takes a [`PointToPointParams`]; `kind = "sampled"` a
-/// [`SampledParams`] with its arrays written out (`theta = [[θ1, θ2], …]`, likewise
-/// `theta_dot`, `theta_ddot`), so a run's log can record exactly what was tracked. Sampled
-/// trajectories normally come from the Python boundary ([`Sampled::from_flat`]) rather than a
+/// `kind = "point_to_point"` takes a [`PointToPointConfig`]; `kind = "sampled"` a
+/// [`SampledTrajectoryConfig`] with its arrays written out (`theta = [[θ1, θ2], …]`, likewise
+/// `theta_dot`, `theta_ddot`), so a run's log can record exactly what was tracked. SampledTrajectory
+/// trajectories normally come from the Python boundary ([`SampledTrajectory::from_flat`]) rather than a
 /// hand-written file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum TrajectoryConfig {
     /// The paper's catching task (`docs/experiment.md`).
-    Catching(CatchingTaskParams),
+    Catching(CatchingTaskConfig),
     /// A joint-space rest-to-rest move and hold.
-    PointToPoint(PointToPointParams<2>),
+    PointToPoint(PointToPointConfig<2>),
     /// A user-supplied sampled trajectory, arrays inline.
-    Sampled(SampledParams<2>),
+    Sampled(SampledTrajectoryConfig<2>),
 }
 
 impl Default for TrajectoryConfig {
     /// The paper's catching task.
     fn default() -> Self {
-        Self::Catching(CatchingTaskParams::default())
+        Self::Catching(CatchingTaskConfig::default())
     }
 }
 
@@ -225,7 +225,7 @@ impl TrajectoryConfig {
         Ok(match self {
             Self::Catching(p) => AnyTrajectory::Catching(CatchingTask::new(*p)?),
             Self::PointToPoint(p) => AnyTrajectory::PointToPoint(PointToPoint::new(*p)?),
-            Self::Sampled(p) => AnyTrajectory::Sampled(Sampled::from_params(p.clone())?),
+            Self::Sampled(p) => AnyTrajectory::Sampled(SampledTrajectory::from_params(p.clone())?),
         })
     }
 }
@@ -239,7 +239,7 @@ pub enum AnyTrajectory {
     /// A joint-space rest-to-rest move and hold.
     PointToPoint(PointToPoint<2>),
     /// A user-supplied sampled trajectory.
-    Sampled(Sampled<2>),
+    Sampled(SampledTrajectory<2>),
 }
 
 impl AnyTrajectory {
@@ -303,8 +303,8 @@ impl From<PointToPoint<2>> for AnyTrajectory {
     }
 }
 
-impl From<Sampled<2>> for AnyTrajectory {
-    fn from(t: Sampled<2>) -> Self {
+impl From<SampledTrajectory<2>> for AnyTrajectory {
+    fn from(t: SampledTrajectory<2>) -> Self {
         Self::Sampled(t)
     }
 }

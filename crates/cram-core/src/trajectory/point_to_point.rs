@@ -43,7 +43,7 @@ fn default_hold_time() -> f64 {
 /// holds 2 s: peak rate ≈ 0.36 rad/s and acceleration ≈ 0.42 rad/s² per joint.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PointToPointParams<const N: usize> {
+pub struct PointToPointConfig<const N: usize> {
     /// Joint angles at the start, rad.
     pub start: SVector<f64, N>,
     /// Joint angles at the end of the move, rad.
@@ -58,7 +58,7 @@ pub struct PointToPointParams<const N: usize> {
     pub blend: Blend,
 }
 
-impl Default for PointToPointParams<2> {
+impl Default for PointToPointConfig<2> {
     fn default() -> Self {
         Self {
             start: Vector2::zeros(),
@@ -70,7 +70,7 @@ impl Default for PointToPointParams<2> {
     }
 }
 
-impl<const N: usize> PointToPointParams<N> {
+impl<const N: usize> PointToPointConfig<N> {
     /// Reject non-finite angles, a non-positive move time or a negative hold, naming the field.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
         // Joint angles beyond ±10³ rad and moves shorter than 1 ms overflow the blend's derivatives.
@@ -87,18 +87,18 @@ impl<const N: usize> PointToPointParams<N> {
 /// A joint-space rest-to-rest move and hold, built from validated parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointToPoint<const N: usize> {
-    params: PointToPointParams<N>,
+    params: PointToPointConfig<N>,
 }
 
 impl<const N: usize> PointToPoint<N> {
     /// Validate the parameters.
-    pub fn new(params: PointToPointParams<N>) -> Result<Self, TrajectoryError> {
+    pub fn new(params: PointToPointConfig<N>) -> Result<Self, TrajectoryError> {
         params.validate()?;
         Ok(Self { params })
     }
 
     /// The parameters.
-    pub fn params(&self) -> &PointToPointParams<N> {
+    pub fn params(&self) -> &PointToPointConfig<N> {
         &self.params
     }
 

@@ -14,12 +14,14 @@ use serde::{Deserialize, Serialize};
 use super::{Desired, Trajectory, TrajectoryError};
 use crate::validate;
 
-/// The data of a [`Sampled`] trajectory, serialisable with its arrays (`theta = [[θ1, θ2], …]`).
+/// The data of a [`SampledTrajectory`] trajectory, serialisable with its arrays (`theta = [[θ1, θ2], …]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SampledParams<const N: usize> {
-    /// Sample period, s; sample `k` is at `t = k·dt`.
-    pub dt: f64,
+pub struct SampledTrajectoryConfig<const N: usize> {
+    /// Spacing of the samples, s; sample `k` is at `t = k·sample_period` (TOML also reads the
+    /// older name `dt`).
+    #[serde(alias = "dt")]
+    pub sample_period: f64,
     /// Desired joint angles at each sample, rad.
     pub theta: Vec<SVector<f64, N>>,
     /// Desired joint rates at each sample, rad/s.
@@ -27,16 +29,16 @@ pub struct SampledParams<const N: usize> {
     /// Desired joint accelerations at each sample, rad/s².
     pub theta_ddot: Vec<SVector<f64, N>>,
     /// Start of the final rest phase, s, if the trajectory has one (for the residual-vibration
-    /// metric); within `[0, (len − 1)·dt]`.
+    /// metric); within `[0, (len − 1)·sample_period]`.
     #[serde(default)]
     pub hold_start: Option<f64>,
 }
 
-impl<const N: usize> SampledParams<N> {
-    /// Reject a non-positive or non-finite `dt`, arrays of unequal length or with fewer than
+impl<const N: usize> SampledTrajectoryConfig<N> {
+    /// Reject a non-positive or non-finite `sample_period`, arrays of unequal length or with fewer than
     /// two samples, non-finite values and an out-of-range `hold_start`, naming the field.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
-        validate::positive("dt", self.dt)?;
+        validate::positive("sample_period", self.sample_period)?;
         let len = self.theta.len();
         if len < 2 {
             return Err(TrajectoryError::TooFewSamples { field: "theta", min: 2, actual: len });
@@ -53,7 +55,7 @@ impl<const N: usize> SampledParams<N> {
             }
         }
         if let Some(h) = self.hold_start {
-            let max = (len - 1) as f64 * self.dt;
+            let max = (len - 1) as f64 * self.sample_period;
             if !(0.0..=max).contains(&h) {
                 return Err(TrajectoryError::OutOfRange { field: "hold_start", value: h, min: 0.0, max });
             }
@@ -65,8 +67,8 @@ impl<const N: usize> SampledParams<N> {
 /// A sampled trajectory, built from validated data; see the module doc for how it is
 /// interpolated.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Sampled<const N: usize> {
-    params: SampledParams<N>,
+pub struct SampledTrajectory<const N: usize> {
+    params: SampledTrajectoryConfig<N>,
 }
 
 /// Split a flat row-major `T × N` array into rows.
@@ -77,25 +79,30 @@ fn rows<const N: usize>(field: &'static str, flat: &[f64]) -> Result<Vec<SVector
     Ok(flat.chunks_exact(N).map(SVector::from_column_slice).collect())
 }
 
-impl<const N: usize> Sampled<N> {
-    /// Build from per-sample vectors at period `dt`, with no hold phase.
+impl<const N: usize> SampledTrajectory<N> {
+    /// Build from per-sample vectors spaced `sample_period` apart, with no hold phase.
     pub fn new(
-        dt: f64,
+        sample_period: f64,
         theta: Vec<SVector<f64, N>>,
         theta_dot: Vec<SVector<f64, N>>,
         theta_ddot: Vec<SVector<f64, N>>,
     ) -> Result<Self, TrajectoryError> {
-        Self::from_params(SampledParams { dt, theta, theta_dot, theta_ddot, hold_start: None })
+        Self::from_params(SampledTrajectoryConfig { sample_period, theta, theta_dot, theta_ddot, hold_start: None })
     }
 
     /// Build from flat row-major `T × N` arrays (sample `k`, joint `i` at index `k·N + i`), as
     /// NumPy's C-ordered `(T, N)` arrays arrive from Python.
-    pub fn from_flat(dt: f64, theta: &[f64], theta_dot: &[f64], theta_ddot: &[f64]) -> Result<Self, TrajectoryError> {
-        Self::new(dt, rows("theta", theta)?, rows("theta_dot", theta_dot)?, rows("theta_ddot", theta_ddot)?)
+    pub fn from_flat(
+        sample_period: f64,
+        theta: &[f64],
+        theta_dot: &[f64],
+        theta_ddot: &[f64],
+    ) -> Result<Self, TrajectoryError> {
+        Self::new(sample_period, rows("theta", theta)?, rows("theta_dot", theta_dot)?, rows("theta_ddot", theta_ddot)?)
     }
 
     /// Validate the data and build.
-    pub fn from_params(params: SampledParams<N>) -> Result<Self, TrajectoryError> {
+    pub fn from_params(params: SampledTrajectoryConfig<N>) -> Result<Self, TrajectoryError> {
         params.validate()?;
         Ok(Self { params })
     }
@@ -108,7 +115,7 @@ impl<const N: usize> Sampled<N> {
     }
 
     /// The data.
-    pub fn params(&self) -> &SampledParams<N> {
+    pub fn params(&self) -> &SampledTrajectoryConfig<N> {
         &self.params
     }
 
@@ -122,9 +129,9 @@ impl<const N: usize> Sampled<N> {
         false
     }
 
-    /// Sample period, s.
-    pub fn dt(&self) -> f64 {
-        self.params.dt
+    /// Spacing of the samples, s.
+    pub fn sample_period(&self) -> f64 {
+        self.params.sample_period
     }
 
     fn at(&self, k: usize) -> Desired<N> {
@@ -133,15 +140,15 @@ impl<const N: usize> Sampled<N> {
     }
 }
 
-impl<const N: usize> Trajectory<N> for Sampled<N> {
-    /// `(len − 1)·dt`, the time of the last sample.
+impl<const N: usize> Trajectory<N> for SampledTrajectory<N> {
+    /// `(len − 1)·sample_period`, the time of the last sample.
     fn duration(&self) -> f64 {
-        (self.len() - 1) as f64 * self.params.dt
+        (self.len() - 1) as f64 * self.params.sample_period
     }
 
     fn sample(&self, t: f64) -> Desired<N> {
         let last = self.len() - 1;
-        let x = t / self.params.dt;
+        let x = t / self.params.sample_period;
         if x.is_nan() || x <= 0.0 {
             return self.at(0);
         }

@@ -2,13 +2,13 @@
 
 use nalgebra::{SVector, Vector3};
 
+use super::controller::Controller;
 use super::estimator::{Estimator, ModelObserver};
 use super::hardware::{DelayLine, Sensors};
 use super::log::Row;
 use super::period::{DesiredSample, TrialMonitor};
-use super::task_controller::TaskController;
 use super::{Arm, PayloadTime, TrialConfig, TrialLog, TrialMetrics, TrialStatus};
-use crate::controller::Controller;
+use crate::controller::FeedbackLaw;
 use crate::plant::SerialChain;
 use crate::trajectory::{Desired, Trajectory};
 
@@ -35,16 +35,16 @@ pub fn steps_in(duration: f64, h: f64) -> usize {
 /// the payload of `config.payload` from its time on). The metrics and the log hold the true
 /// state and the applied torque. The sensor noise is the stream of trial 0; [`Learner`] gives
 /// each of its trials its own.
-pub fn run_trial<const N: usize, A, C, T>(
+pub fn run_trial<const N: usize, A, L, T>(
     arm: &A,
-    controller: &mut C,
+    controller: &mut L,
     trajectory: &T,
     config: &TrialConfig,
     log: Option<&mut TrialLog>,
 ) -> TrialMetrics
 where
     A: Arm<N>,
-    C: Controller<N, State = A::State>,
+    L: FeedbackLaw<N, State = A::State>,
     T: Trajectory<N>,
 {
     run_trial_with(arm, controller, trajectory, config, log, None, 0, &mut || false)
@@ -56,9 +56,9 @@ pub const POLL_STEPS: usize = 1024;
 /// [`run_trial`], calling `interrupt` every [`POLL_STEPS`] RK4 steps (at least once a
 /// period): when it returns true the trial stops there with [`TrialStatus::Interrupted`], its
 /// metrics covering the periods run.
-pub fn run_trial_interruptible<const N: usize, A, C, T>(
+pub fn run_trial_interruptible<const N: usize, A, L, T>(
     arm: &A,
-    controller: &mut C,
+    controller: &mut L,
     trajectory: &T,
     config: &TrialConfig,
     log: Option<&mut TrialLog>,
@@ -66,7 +66,7 @@ pub fn run_trial_interruptible<const N: usize, A, C, T>(
 ) -> TrialMetrics
 where
     A: Arm<N>,
-    C: Controller<N, State = A::State>,
+    L: FeedbackLaw<N, State = A::State>,
     T: Trajectory<N>,
 {
     run_trial_with(arm, controller, trajectory, config, log, None, 0, interrupt)
@@ -78,9 +78,9 @@ where
 // The loop's inputs, passed straight through from the public wrappers (a struct would only
 // rename them).
 #[allow(clippy::too_many_arguments)]
-fn run_trial_with<const N: usize, A, C, T>(
+fn run_trial_with<const N: usize, A, L, T>(
     arm: &A,
-    controller: &mut C,
+    controller: &mut L,
     trajectory: &T,
     config: &TrialConfig,
     mut log: Option<&mut TrialLog>,
@@ -90,7 +90,7 @@ fn run_trial_with<const N: usize, A, C, T>(
 ) -> TrialMetrics
 where
     A: Arm<N>,
-    C: Controller<N, State = A::State>,
+    L: FeedbackLaw<N, State = A::State>,
     T: Trajectory<N>,
 {
     let h = config.period;
@@ -266,8 +266,8 @@ impl<T: Clone + PartialEq> DesiredTable<T> {
 /// kept: the controller goes back to what it was before the trial (see
 /// [`Learner::run_trial_interruptible`]). The one trial of every learner, generic or built
 /// from a config.
-pub(crate) fn run_learning_trial<const N: usize, A, C, T>(
-    controller: &mut TaskController<N, A, C, T>,
+pub(crate) fn run_learning_trial<const N: usize, A, L, T>(
+    controller: &mut Controller<N, A, L, T>,
     table: &mut DesiredTable<T>,
     trial: usize,
     log: Option<&mut TrialLog>,
@@ -275,24 +275,24 @@ pub(crate) fn run_learning_trial<const N: usize, A, C, T>(
 ) -> TrialMetrics
 where
     A: Arm<N>,
-    C: Controller<N, State = A::State> + Clone,
+    L: FeedbackLaw<N, State = A::State> + Clone,
     T: Trajectory<N> + Clone + PartialEq,
 {
     let c = controller;
     let tabulated = table.prepare(&c.trajectory, c.arm.chain(), c.config.period);
     let table = tabulated.then_some(&*table);
     let Some(interrupt) = interrupt else {
-        return run_trial_with(&c.arm, &mut c.controller, &c.trajectory, &c.config, log, table, trial, &mut || false);
+        return run_trial_with(&c.arm, &mut c.law, &c.trajectory, &c.config, log, table, trial, &mut || false);
     };
-    let before = c.controller.clone();
-    let metrics = run_trial_with(&c.arm, &mut c.controller, &c.trajectory, &c.config, log, table, trial, interrupt);
+    let before = c.law.clone();
+    let metrics = run_trial_with(&c.arm, &mut c.law, &c.trajectory, &c.config, log, table, trial, interrupt);
     if let TrialStatus::Interrupted { .. } = metrics.status {
-        c.controller = before;
+        c.law = before;
     }
     metrics
 }
 
-/// Runs trials back to back: a [`TaskController`] (its arm model serves as the plant, reset
+/// Runs trials back to back: a [`Controller`] (its arm model serves as the plant, reset
 /// each time), with the simulated hardware of its trial settings and the metrics of every
 /// trial kept. The controller's learning carries over.
 ///
@@ -300,29 +300,29 @@ where
 /// (bitwise what evaluating them again would give); changing `trajectory`, `config.period`
 /// or the arm between trials rebuilds the table.
 #[derive(Debug, Clone)]
-pub struct Learner<const N: usize, A, C, T> {
+pub struct Learner<const N: usize, A, L, T> {
     /// The plant, the controller with everything it has learned, the trajectory and the
     /// trial settings.
-    pub controller: TaskController<N, A, C, T>,
+    pub controller: Controller<N, A, L, T>,
     /// Metrics of every trial run so far, in order.
     pub history: Vec<TrialMetrics>,
     /// The trajectory tabulated for the trials (derived data: not saved).
     table: DesiredTable<T>,
 }
 
-impl<const N: usize, A, C, T> Learner<N, A, C, T>
+impl<const N: usize, A, L, T> Learner<N, A, L, T>
 where
     A: Arm<N>,
-    C: Controller<N, State = A::State> + Clone,
+    L: FeedbackLaw<N, State = A::State> + Clone,
     T: Trajectory<N> + Clone + PartialEq,
 {
     /// A learner that has run no trial yet.
-    pub fn new(arm: A, controller: C, trajectory: T, config: TrialConfig) -> Self {
-        Self::around(TaskController::new(arm, controller, trajectory, config), Vec::new())
+    pub fn new(arm: A, controller: L, trajectory: T, config: TrialConfig) -> Self {
+        Self::around(Controller::new(arm, controller, trajectory, config), Vec::new())
     }
 
     /// A learner around `controller` that has run the trials of `history`.
-    pub fn around(controller: TaskController<N, A, C, T>, history: Vec<TrialMetrics>) -> Self {
+    pub fn around(controller: Controller<N, A, L, T>, history: Vec<TrialMetrics>) -> Self {
         Self { controller, history, table: DesiredTable::default() }
     }
 

@@ -2,18 +2,19 @@
 //! accumulated as the trial runs, an optional preallocated log, and the learner that runs
 //! trials one after another with what the controller learned carried over. The control
 //! period itself ([`TrialMonitor::step`]) is shared with loops that drive their own plant
-//! ([`TaskController`]).
+//! ([`Controller`]).
 
 mod arm;
+mod controller;
 mod estimator;
 mod hardware;
 mod learner;
 mod log;
 mod metrics;
 mod period;
-mod task_controller;
 
 pub use arm::Arm;
+pub use controller::Controller;
 pub use estimator::{EstimatorConfig, HighGainConfig, KalmanConfig, LevantConfig, ModelObserverConfig};
 pub use hardware::{
     ActuatorConfig, PayloadConfig, PayloadTime, Quantization, RealizationConfig, SensorConfig, Signal, SignalNoise,
@@ -23,8 +24,7 @@ pub(crate) use learner::{run_learning_trial, DesiredTable, MAX_TABLE_STEPS};
 pub use learner::{run_trial, run_trial_interruptible, steps_in, trial_steps, Learner, POLL_STEPS};
 pub use log::TrialLog;
 pub use metrics::{MetricField, MetricValue, TrialMetrics, TrialStatus};
-pub use period::{DesiredSample, Period, TrialMonitor};
-pub use task_controller::TaskController;
+pub use period::{DesiredSample, StepRecord, TrialMonitor};
 
 use serde::{Deserialize, Serialize};
 

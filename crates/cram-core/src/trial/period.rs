@@ -9,7 +9,7 @@ use nalgebra::{SVector, Vector3};
 use super::hardware::Actuator;
 use super::metrics::Accumulator;
 use super::{Arm, Bounds, TrialConfig, TrialMetrics, TrialStatus};
-use crate::controller::{Controller, ControllerError, Signals};
+use crate::controller::{ControllerError, FeedbackLaw, Signals};
 use crate::plant::SerialChain;
 use crate::trajectory::{Desired, Trajectory};
 
@@ -42,7 +42,7 @@ impl<const N: usize> DesiredSample<N> {
 
 /// What one control period measured, for the log.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Period<const N: usize> {
+pub struct StepRecord<const N: usize> {
     /// The torque to hold over the period, N·m: the controller's command within the
     /// actuator's torque and rate limits.
     pub torque: SVector<f64, N>,
@@ -176,18 +176,18 @@ impl<const N: usize> TrialMonitor<N> {
     /// still returned for a loop that goes on. Allocates nothing except the message of a trial
     /// that stops.
     #[inline]
-    pub fn step<A, C, T>(
+    pub fn step<A, L, T>(
         &mut self,
         arm: &A,
-        controller: &mut C,
+        controller: &mut L,
         trajectory: &T,
         t: f64,
         x: &A::State,
         desired: &DesiredSample<N>,
-    ) -> Result<Period<N>, ControllerError>
+    ) -> Result<StepRecord<N>, ControllerError>
     where
         A: Arm<N>,
-        C: Controller<N, State = A::State>,
+        L: FeedbackLaw<N, State = A::State>,
         T: Trajectory<N>,
     {
         self.step_measured(arm, controller, trajectory, t, x, x, desired)
@@ -197,19 +197,19 @@ impl<const N: usize> TrialMonitor<N> {
     /// checks and metrics judge the true state `x`.
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    pub fn step_measured<A, C, T>(
+    pub fn step_measured<A, L, T>(
         &mut self,
         arm: &A,
-        controller: &mut C,
+        controller: &mut L,
         trajectory: &T,
         t: f64,
         x: &A::State,
         measured: &A::State,
         desired: &DesiredSample<N>,
-    ) -> Result<Period<N>, ControllerError>
+    ) -> Result<StepRecord<N>, ControllerError>
     where
         A: Arm<N>,
-        C: Controller<N, State = A::State>,
+        L: FeedbackLaw<N, State = A::State>,
         T: Trajectory<N>,
     {
         let d = &desired.joints;
@@ -230,7 +230,7 @@ impl<const N: usize> TrialMonitor<N> {
         let tip = chain.tip(&theta);
         let tip_velocity = chain.jacobian(&theta) * theta_dot;
         let signals = controller.signals();
-        let out = Period { torque: u, command, limited, theta, theta_dot, motors, tip, tip_velocity, signals };
+        let out = StepRecord { torque: u, command, limited, theta, theta_dot, motors, tip, tip_velocity, signals };
         if !self.is_running() {
             return Ok(out);
         }
@@ -261,7 +261,7 @@ impl<const N: usize> TrialMonitor<N> {
     }
 
     /// The metrics of the trial so far, with the networks of `controller` as they are now.
-    pub fn metrics<C: Controller<N>>(&self, controller: &C) -> TrialMetrics {
+    pub fn metrics<L: FeedbackLaw<N>>(&self, controller: &L) -> TrialMetrics {
         self.acc.finish(self.status.clone(), controller.stored_cells(), controller.weight_norm())
     }
 }

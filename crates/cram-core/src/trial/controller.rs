@@ -1,13 +1,13 @@
 //! A controller bound to its task and control period, stepped by a loop that integrates its
 //! own plant (a user's model, another simulator, a real arm). The conventions of ros2_control
-//! and Drake: an explicit [`reset`](TaskController::reset) begins a trial, the period is
+//! and Drake: an explicit [`reset`](Controller::reset) begins a trial, the period is
 //! fixed, and the desired sample is taken from the task at `t` (or passed in).
 
 use nalgebra::SVector;
 
-use super::period::{DesiredSample, Period, TrialMonitor};
+use super::period::{DesiredSample, StepRecord, TrialMonitor};
 use super::{trial_steps, Arm, TrialConfig, TrialMetrics};
-use crate::controller::{Controller, ControllerError};
+use crate::controller::{ControllerError, FeedbackLaw};
 use crate::trajectory::{Desired, Trajectory};
 
 /// A controller, its task, its period and a model of the arm (for the tip kinematics of the
@@ -17,12 +17,12 @@ use crate::trajectory::{Desired, Trajectory};
 /// ([`TrialMonitor::step`]), so a loop of `step` and [`Arm::advance`] reproduces
 /// [`run_trial`](super::run_trial) bitwise.
 #[derive(Debug, Clone)]
-pub struct TaskController<const N: usize, A, C, T> {
+pub struct Controller<const N: usize, A, L, T> {
     /// The arm model: kinematics for the metrics, and the state at rest for
     /// [`initial_state`](Self::initial_state).
     pub arm: A,
-    /// The controller, with everything it has learned.
-    pub controller: C,
+    /// The feedback law, with everything it has learned.
+    pub law: L,
     /// The desired trajectory of every trial.
     pub trajectory: T,
     /// The control period and the divergence bounds.
@@ -30,23 +30,23 @@ pub struct TaskController<const N: usize, A, C, T> {
     monitor: TrialMonitor<N>,
 }
 
-impl<const N: usize, A, C, T> TaskController<N, A, C, T>
+impl<const N: usize, A, L, T> Controller<N, A, L, T>
 where
     A: Arm<N>,
-    C: Controller<N, State = A::State> + Clone,
+    L: FeedbackLaw<N, State = A::State> + Clone,
     T: Trajectory<N>,
 {
-    /// Bind `controller` to `trajectory` at `config.period`; the first trial begins now.
-    pub fn new(arm: A, mut controller: C, trajectory: T, config: TrialConfig) -> Self {
-        controller.begin_trial();
+    /// Bind the feedback `law` to `trajectory` at `config.period`; the first trial begins now.
+    pub fn new(arm: A, mut law: L, trajectory: T, config: TrialConfig) -> Self {
+        law.begin_trial();
         let monitor = TrialMonitor::new(&config, &trajectory);
-        Self { arm, controller, trajectory, config, monitor }
+        Self { arm, law, trajectory, config, monitor }
     }
 
     /// Begin a trial: the controller forgets the previous period and the metrics start anew;
     /// what it learned stays.
     pub fn reset(&mut self) {
-        self.controller.begin_trial();
+        self.law.begin_trial();
         self.monitor = TrialMonitor::new(&self.config, &self.trajectory);
     }
 
@@ -75,23 +75,23 @@ where
         x: &A::State,
         desired: Option<&Desired<N>>,
     ) -> Result<SVector<f64, N>, ControllerError> {
-        self.period_at(t, x, desired).map(|p| p.torque)
+        self.step_record(t, x, desired).map(|p| p.torque)
     }
 
     /// [`step`](Self::step), returning everything the period measured.
     #[inline]
-    pub fn period_at(
+    pub fn step_record(
         &mut self,
         t: f64,
         x: &A::State,
         desired: Option<&Desired<N>>,
-    ) -> Result<Period<N>, ControllerError> {
+    ) -> Result<StepRecord<N>, ControllerError> {
         let chain = self.arm.chain();
         let desired = match desired {
             Some(d) => DesiredSample::new(chain, *d),
             None => DesiredSample::at(&self.trajectory, chain, t),
         };
-        self.monitor.step(&self.arm, &mut self.controller, &self.trajectory, t, x, &desired)
+        self.monitor.step(&self.arm, &mut self.law, &self.trajectory, t, x, &desired)
     }
 
     /// The torque [`step`](Self::step) would return, changing nothing: the same control period
@@ -109,13 +109,13 @@ where
             Some(d) => DesiredSample::new(chain, *d),
             None => DesiredSample::at(&self.trajectory, chain, t),
         };
-        let mut controller = self.controller.clone();
+        let mut controller = self.law.clone();
         let mut monitor = self.monitor.clone();
         monitor.step(&self.arm, &mut controller, &self.trajectory, t, x, &desired).map(|p| p.torque)
     }
 
     /// The metrics of the trial so far (status, errors, torques, cells and weights now).
     pub fn metrics(&self) -> TrialMetrics {
-        self.monitor.metrics(&self.controller)
+        self.monitor.metrics(&self.law)
     }
 }
