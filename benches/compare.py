@@ -16,6 +16,14 @@ a Numba port of the same scheme-E step, and MuJoCo for the plant.
    `controller/elastic.rs` and `network/` (5 CRAM evaluations, 5 updates, one RK4 step), and
    against its Numba port (`numba_closed_loop`), which must agree with the NumPy one to 1e-9
    before it is timed.
+3. The plant of a real robot: the Franka Panda of `example-robot-data` (7 joints, spatial chain
+   from its URDF) with an elastic transmission per joint, RK4 at h = 1 ms:
+   - cram: `cram.robots.UrdfArm.simulate` (CRBA, RNEA and a Cholesky solve in Rust);
+   - MuJoCo: the same URDF compiled by MuJoCo with a rotor hinge and a spring tendon per joint
+     (`cram.mujoco.MujocoArm.from_urdf`), `mj_step` from Python and `rollout`;
+   - Pinocchio: its ABA for the link accelerations inside an RK4 written in Python (the way a
+     Python user would integrate Pinocchio's dynamics).
+   Both must agree with cram on a 2 s open-loop run to 1e-9 relative before they are timed.
 Every ratio is measured in this run. A peer that is not installed is skipped.
 """
 
@@ -120,7 +128,11 @@ class NpCram:
         self.centres = np.zeros((4096, state_dim))
 
     def new_site(self) -> dict:
-        return {"previous": np.full(self.layers, -1), "cells": np.zeros(self.layers, dtype=int), "basis": None}
+        return {
+            "previous": np.full(self.layers, -1),
+            "cells": np.zeros(self.layers, dtype=int),
+            "basis": None,
+        }
 
     def _cell(self, layer: int, coords: np.ndarray, state: np.ndarray) -> int:
         key = (layer, *coords.tolist())
@@ -200,7 +212,9 @@ class NpSchemeE:
         z2 = phi - x3s
         n2.evaluate(self.sites[1], index, x[:6])
         y2 = n2.output(self.sites[1])
-        x4s = -y2 * optimal_factor(z2 @ y2, self.gamma) - robust(r_prev[1], z2) + theta_dot - z1 - self.g2 * z2
+        x4s = (
+            -y2 * optimal_factor(z2 @ y2, self.gamma) - robust(r_prev[1], z2) + theta_dot - z1 - self.g2 * z2
+        )
         z3 = phi_dot - x4s
         n3.evaluate(self.sites[2], index, x)
         y3 = n3.output(self.sites[2])
@@ -222,7 +236,12 @@ class NpSchemeE:
             self.nets[i].update(self.sites[i], gradient, leak, h)
             if prev and i != 1:
                 self.nets[i].update(self.actual_sites[i], r[i] * online, leak, h)
-        self.prev = {"theta_dot": theta_dot.copy(), "x3s": x3s, "u": u, "r_norm": [np.linalg.norm(v) for v in r]}
+        self.prev = {
+            "theta_dot": theta_dot.copy(),
+            "x3s": x3s,
+            "u": u,
+            "r_norm": [np.linalg.norm(v) for v in r],
+        }
         return u
 
 
@@ -264,7 +283,9 @@ def numba_closed_loop():
     layers, capacity = 25, 1 << 15
 
     @njit(cache=False)
-    def evaluate(keys, count, centres, offsets, sizes, inv2s2, prev, prev_k, cells, basis, spline, d2, index, state):
+    def evaluate(
+        keys, count, centres, offsets, sizes, inv2s2, prev, prev_k, cells, basis, spline, d2, index, state
+    ):
         n = state.shape[0]
         for j in range(layers):
             f = 1.0
@@ -409,20 +430,68 @@ def numba_closed_loop():
             index[4], index[5] = 0.3 * math.cos(t), 0.2 * math.cos(t)
             theta, theta_dot, phi, phi_dot = x[0:2], x[2:4], x[4:6], x[6:8]
             z1 = lam * (theta - theta_d) + (theta_dot - index[2:4])
-            evaluate(keys[0], counts[0:1], centres[0], offsets, sizes, inv2s2, prev[0], prev_k[0], cells[0], basis[0],
-                     spline, d2, index, x[:4])
+            evaluate(
+                keys[0],
+                counts[0:1],
+                centres[0],
+                offsets,
+                sizes,
+                inv2s2,
+                prev[0],
+                prev_k[0],
+                cells[0],
+                basis[0],
+                spline,
+                d2,
+                index,
+                x[:4],
+            )
             output(weights[0], cells[0], basis[0], y[0])
             zn = math.sqrt(dot2(z1, z1))
             x3s = -y[0] * factor(dot2(z1, y[0]), gamma) - z1 * (r_norm[0] / (zn + eps)) + theta - g1 * z1
             z2 = phi - x3s
-            evaluate(keys[1], counts[1:2], centres[1], offsets, sizes, inv2s2, prev[1], prev_k[1], cells[1], basis[1],
-                     spline, d2, index, x[:6])
+            evaluate(
+                keys[1],
+                counts[1:2],
+                centres[1],
+                offsets,
+                sizes,
+                inv2s2,
+                prev[1],
+                prev_k[1],
+                cells[1],
+                basis[1],
+                spline,
+                d2,
+                index,
+                x[:6],
+            )
             output(weights[1], cells[1], basis[1], y[1])
             zn = math.sqrt(dot2(z2, z2))
-            x4s = -y[1] * factor(dot2(z2, y[1]), gamma) - z2 * (r_norm[1] / (zn + eps)) + theta_dot - z1 - g2 * z2
+            x4s = (
+                -y[1] * factor(dot2(z2, y[1]), gamma)
+                - z2 * (r_norm[1] / (zn + eps))
+                + theta_dot
+                - z1
+                - g2 * z2
+            )
             z3 = phi_dot - x4s
-            evaluate(keys[2], counts[2:3], centres[2], offsets, sizes, inv2s2, prev[2], prev_k[2], cells[2], basis[2],
-                     spline, d2, index, x)
+            evaluate(
+                keys[2],
+                counts[2:3],
+                centres[2],
+                offsets,
+                sizes,
+                inv2s2,
+                prev[2],
+                prev_k[2],
+                cells[2],
+                basis[2],
+                spline,
+                d2,
+                index,
+                x,
+            )
             output(weights[2], cells[2], basis[2], y[2])
             zn = math.sqrt(dot2(z3, z3))
             u = -y[2] * factor(dot2(z3, y[2]), gamma) - z3 * (r_norm[2] / (zn + eps)) - z2 - g3 * z3
@@ -430,13 +499,41 @@ def numba_closed_loop():
             if have_prev:
                 actual[0:2], actual[2:4] = theta, theta_dot
                 actual[4:6] = (theta_dot - theta_dot_prev) / H
-                evaluate(keys[0], counts[0:1], centres[0], offsets, sizes, inv2s2, prev[3], prev_k[3], cells[3], basis[3],
-                         spline, d2, actual, x[:4])
+                evaluate(
+                    keys[0],
+                    counts[0:1],
+                    centres[0],
+                    offsets,
+                    sizes,
+                    inv2s2,
+                    prev[3],
+                    prev_k[3],
+                    cells[3],
+                    basis[3],
+                    spline,
+                    d2,
+                    actual,
+                    x[:4],
+                )
                 output(weights[0], cells[3], basis[3], ya)
                 r[0] = (theta - phi) - ya
                 r[1] = (theta_dot - (x3s - x3s_prev) / H) - y[1]
-                evaluate(keys[2], counts[2:3], centres[2], offsets, sizes, inv2s2, prev[4], prev_k[4], cells[4], basis[4],
-                         spline, d2, actual, x)
+                evaluate(
+                    keys[2],
+                    counts[2:3],
+                    centres[2],
+                    offsets,
+                    sizes,
+                    inv2s2,
+                    prev[4],
+                    prev_k[4],
+                    cells[4],
+                    basis[4],
+                    spline,
+                    d2,
+                    actual,
+                    x,
+                )
                 output(weights[2], cells[4], basis[4], ya)
                 r[2] = -u_prev - ya
             zs = (z1, z2, z3)
@@ -512,6 +609,7 @@ def main() -> int:
     print(f"  cram ElasticArm.simulate     {t_cram * 1e9:10.1f} ns/step")
     print(f"  NumPy                        {t_np * 1e9:10.1f} ns/step   ({t_np / t_cram:8.1f} x cram)")
     if mj is not None:
+
         def run_mj():
             mj.reset(x0)
             mj_run(mj, torques)
@@ -533,7 +631,9 @@ def main() -> int:
 
             run_rollout()
             t_ro = median_time(run_rollout, reps) / steps
-            print(f"  MuJoCo rollout (C++ loop)    {t_ro * 1e9:10.1f} ns/step   ({t_ro / t_cram:8.1f} x cram)")
+            print(
+                f"  MuJoCo rollout (C++ loop)    {t_ro * 1e9:10.1f} ns/step   ({t_ro / t_cram:8.1f} x cram)"
+            )
         except (ImportError, AttributeError, TypeError) as e:
             print(f"  MuJoCo rollout unavailable ({e})")
 
@@ -550,6 +650,13 @@ def main() -> int:
     print(f"  cram paper trial / steps     {t_trial * 1e9:10.1f} ns/step   ({trial_steps} steps a trial)")
     print(f"  NumPy closed loop            {t_npc * 1e9:10.1f} ns/step   ({t_npc / t_trial:8.1f} x cram)")
     print(f"  (NumPy loop tracking error after {np_steps} steps: {np_times[0][1]:.2e} rad)")
+    status = numba_section(learner, trial_steps, np_steps, np_times, reps)
+    panda_section(reps)
+    return status
+
+
+def numba_section(learner, trial_steps: int, np_steps: int, np_times, reps: int) -> int:
+    """The Numba port of the scheme-E step, timed against cram's trial in alternating rounds."""
     nb_run = numba_closed_loop()
     if nb_run is None:
         print("  Numba not available: skipped")
@@ -575,8 +682,122 @@ def main() -> int:
     t_nb = statistics.median(nb_times)
     spread = f"rounds {min(ratios):.1f}-{max(ratios):.1f}"
     ratio = statistics.median(ratios)
-    print(f"  Numba {nb_run.version:8} closed loop {t_nb * 1e9:10.1f} ns/step   ({ratio:8.1f} x cram, {spread})")
+    print(
+        f"  Numba {nb_run.version:8} closed loop {t_nb * 1e9:10.1f} ns/step   ({ratio:8.1f} x cram, {spread})"
+    )
     return 0
+
+
+# Assumed harmonic-drive values for the Panda's elastic joints (the same as docs/arms.md).
+PANDA_STIFFNESS, PANDA_MOTOR_INERTIA, PANDA_DAMPING = 1.0e4, 0.5, 2.0
+
+
+def panda_section(reps: int) -> None:
+    """The Panda's plant step: cram against MuJoCo's mj_step and an RK4 of Pinocchio's ABA."""
+    print()
+    try:
+        from cram.robots import UrdfArm, example_robot
+
+        path = example_robot("panda")
+    except (ImportError, FileNotFoundError) as e:
+        print(f"Panda: example-robot-data not available ({e}): skipped")
+        return
+    arm = UrdfArm.from_urdf(
+        path, stiffness=PANDA_STIFFNESS, motor_inertia=PANDA_MOTOR_INERTIA, damping=PANDA_DAMPING
+    )
+    n, steps = arm.joints, 2000
+    rng = np.random.default_rng(3)
+    torques = 5.0 * np.sin(np.outer(np.arange(steps) * H, rng.uniform(1, 4, n)) + rng.uniform(0, 6, n))
+    x0 = np.concatenate([rng.uniform(-1, 1, n), np.zeros(n), np.zeros(n), np.zeros(n)])
+    x0[2 * n : 3 * n] = x0[:n]
+    ref = np.asarray(arm.simulate(x0, torques, H))
+
+    def rel(states: np.ndarray) -> float:
+        return float((np.linalg.norm(states - ref, axis=1) / np.linalg.norm(ref, axis=1)).max())
+
+    t_cram = median_time(lambda: arm.simulate(x0, torques, H), reps * 3) / steps
+    rows = [("cram UrdfArm.simulate", t_cram)]
+    try:
+        import mujoco
+
+        mj = MujocoArm.from_urdf(
+            path, arm.joint_names, PANDA_STIFFNESS, PANDA_MOTOR_INERTIA, PANDA_DAMPING, period=H
+        )
+        err = rel(mj.simulate(x0, torques))
+        print(f"Panda, 2 s open loop: |MuJoCo {mujoco.__version__} - cram| / |cram| max = {err:.2e}")
+        if err <= 1e-9:
+            rotors, f, step, m, d = mj.dof[n:], mj.data.qfrc_applied, mujoco.mj_step, mj.model, mj.data
+
+            def run_mj():
+                mj.reset(x0)
+                for u in torques:
+                    f[rotors] = u
+                    step(m, d)
+
+            rows.append(("MuJoCo mj_step (Python loop)", median_time(run_mj, reps) / steps))
+            from mujoco import rollout
+
+            state0 = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+            mj.reset(x0)
+            mujoco.mj_getState(m, d, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            qfrc = np.zeros((steps, m.nv))
+            qfrc[:, rotors] = torques
+            spec = mujoco.mjtState.mjSTATE_QFRC_APPLIED
+
+            def run_rollout():
+                rollout.rollout(m, d, state0, qfrc, control_spec=spec)
+
+            run_rollout()
+            rows.append(("MuJoCo rollout (C++ loop)", median_time(run_rollout, reps) / steps))
+        else:
+            print("MuJoCo's Panda disagrees with cram: not timed", file=sys.stderr)
+    except (ImportError, AttributeError, TypeError) as e:
+        print(f"Panda: MuJoCo not available ({e}): skipped")
+    try:
+        import pinocchio as pin
+
+        model = pin.buildModelFromUrdf(str(path))
+        locked = [
+            model.getJointId(model.names[i])
+            for i in range(1, model.njoints)
+            if model.names[i] not in arm.joint_names
+        ]
+        model = pin.buildReducedModel(model, locked, pin.neutral(model))
+        data = model.createData()
+        k, inv_j, dmp = PANDA_STIFFNESS, 1.0 / PANDA_MOTOR_INERTIA, PANDA_DAMPING
+
+        def pin_deriv(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+            q, qd, phi, phid = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :]
+            spring = k * (q - phi) + dmp * (qd - phid)
+            qdd = pin.aba(model, data, q, qd, -spring)
+            return np.concatenate([qd, qdd, phid, (u + spring) * inv_j])
+
+        def pin_simulate() -> np.ndarray:
+            out = np.empty((steps + 1, 4 * n))
+            out[0] = x = x0
+            for i, u in enumerate(torques):
+                k1 = pin_deriv(x, u)
+                k2 = pin_deriv(x + 0.5 * H * k1, u)
+                k3 = pin_deriv(x + 0.5 * H * k2, u)
+                k4 = pin_deriv(x + H * k3, u)
+                x = x + H / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                out[i + 1] = x
+            return out
+
+        err = rel(pin_simulate())
+        print(
+            f"Panda, 2 s open loop: |Pinocchio {pin.__version__} ABA + RK4 - cram| / |cram| max = {err:.2e}"
+        )
+        if err <= 1e-9:
+            rows.append(("Pinocchio ABA + RK4 (Python)", median_time(pin_simulate, reps) / steps))
+        else:
+            print("Pinocchio's Panda disagrees with cram: not timed", file=sys.stderr)
+    except ImportError as e:
+        print(f"Panda: Pinocchio not available ({e}): skipped")
+    print(f"Panda plant RK4 step (7 elastic joints, h = 1 ms), medians of {reps}+ runs of {steps} steps")
+    for label, t in rows:
+        ratio = "" if label.startswith("cram") else f"   ({t / t_cram:8.1f} x cram)"
+        print(f"  {label:28} {t * 1e9:10.1f} ns/step{ratio}")
 
 
 if __name__ == "__main__":

@@ -4,8 +4,6 @@ transmission per joint."""
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
 
@@ -79,51 +77,40 @@ def test_unsupported_joint_is_refused_by_name(tmp_path):
         UrdfArm.from_urdf_string(text, stiffness=1e4, motor_inertia=0.5).mass_matrix(np.zeros(3))
 
 
-def test_elastic_open_loop_matches_mujoco():
-    mujoco = pytest.importorskip("mujoco")
-    path = example_robot("ur5")
-    k, j = 2.0e3, 0.3
-    arm = UrdfArm.from_urdf(path, stiffness=k, motor_inertia=j)
-    n = arm.joints
-    # Meshes are not needed for the dynamics (and their package:// paths do not resolve).
-    text = re.sub(r"<(visual|collision)>.*?</\1>", "", path.read_text(), flags=re.S)
-    model = mujoco.MjModel.from_xml_string(text)
-    assert model.nv == n
-    model.opt.gravity[:] = (0.0, 0.0, -9.81)
-    model.dof_damping[:] = 0.0
-    model.dof_armature[:] = 0.0
-    model.dof_frictionloss[:] = 0.0
-    model.jnt_limited[:] = 0
-    data = mujoco.MjData(model)
-    h, steps = 1e-3, 2000
+@pytest.mark.parametrize(
+    ("name", "stiffness", "motor_inertia", "damping"), [("ur5", 2.0e3, 0.3, 0.0), ("panda", 1.0e4, 0.5, 2.0)]
+)
+def test_elastic_open_loop_matches_mujoco(name, stiffness, motor_inertia, damping):
+    """The same URDF compiled by MuJoCo, with a rotor hinge and a spring tendon per joint
+    (cram.mujoco), stepped by MuJoCo's RK4 for 2 s at 1 ms, follows cram's spatial chain."""
+    pytest.importorskip("mujoco")
+    from cram.mujoco import MujocoArm
+
+    path = example_robot(name)
+    arm = UrdfArm.from_urdf(path, stiffness=stiffness, motor_inertia=motor_inertia, damping=damping)
+    n, h, steps = arm.joints, 1e-3, 2000
+    mj = MujocoArm.from_urdf(path, arm.joint_names, stiffness, motor_inertia, damping, period=h)
+    assert mj.model.nv == 2 * n
     rng = np.random.default_rng(3)
     torques = 5.0 * np.sin(np.outer(np.arange(steps) * h, rng.uniform(1, 4, n)) + rng.uniform(0, 6, n))
     x0 = np.concatenate([rng.uniform(-1, 1, n), np.zeros(n), np.zeros(n), np.zeros(n)])
     x0[2 * n : 3 * n] = x0[:n]
     ours = arm.simulate(x0, torques, h)
-
-    # The same URDF compiled by MuJoCo gives the link accelerations under the spring torques;
-    # the motors and springs of the elastic transmission are added here, and the whole state
-    # integrated by the same classical RK4 at the same step.
-    def deriv(x, u):
-        q, qd, phi, phid = np.split(x, 4)
-        data.qpos[:] = q
-        data.qvel[:] = qd
-        spring = k * (q - phi)
-        data.qfrc_applied[:] = -spring
-        data.ctrl[:] = 0.0
-        mujoco.mj_forward(model, data)
-        return np.concatenate([qd, data.qacc.copy(), phid, (u + spring) / j])
-
-    x = x0.copy()
-    ref = [x.copy()]
-    for u in torques:
-        k1 = deriv(x, u)
-        k2 = deriv(x + 0.5 * h * k1, u)
-        k3 = deriv(x + 0.5 * h * k2, u)
-        k4 = deriv(x + h * k3, u)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        ref.append(x.copy())
-    ref = np.array(ref)
+    ref = mj.simulate(x0, torques)
+    assert np.abs(ref[-1] - ref[0]).max() > 0.1  # the arm moved: the check is not of a rest state
     err = np.linalg.norm(ours - ref, axis=1) / np.linalg.norm(ref, axis=1)
     assert err.max() <= 1e-9, err.max()
+
+
+def test_mujoco_from_urdf_refuses_what_it_cannot_build():
+    pytest.importorskip("mujoco")
+    from cram.mujoco import MujocoArm
+
+    path = example_robot("panda")
+    with pytest.raises(ValueError, match="panda_finger_joint1.*not a revolute"):
+        MujocoArm.from_urdf(path, ["panda_joint1", "panda_finger_joint1"], 1e4, 0.5)
+    with pytest.raises(ValueError, match="stiffness needs one value or 2"):
+        MujocoArm.from_urdf(path, ["panda_joint1", "panda_joint2"], [1.0, 2.0, 3.0], 0.5)
+    arm = MujocoArm.from_urdf(path, ["panda_joint1", "panda_joint2"], 1e4, 0.5)
+    with pytest.raises(ValueError, match="8 entries"):
+        arm.reset(np.zeros(3))
