@@ -1,6 +1,7 @@
 //! Memory capacity, reserved cells, allocation on the hot path, config validation.
 
 use super::*;
+use cram_core::budget::MEMORY_BYTES;
 
 // Memory capacity and allocation.
 
@@ -114,4 +115,27 @@ fn config_serde_uses_defaults_and_rejects_unknown_fields() {
     assert_eq!(serde_json::to_string(&OffsetScheme::Uniform).unwrap(), "\"uniform\"");
     assert_eq!(serde_json::to_string(&BasisKind::Cram).unwrap(), "\"cram\"");
     assert_eq!(serde_json::to_string(&LeakTarget::ActiveMean).unwrap(), "\"active_mean\"");
+}
+
+fn config_field(e: NetworkError) -> &'static str {
+    match e {
+        NetworkError::Config { field, .. } => field,
+        other => panic!("not a config error: {other}"),
+    }
+}
+
+#[test]
+fn hardening_network_sizes_are_checked_together_before_allocating() {
+    // Was: an allocation of 32 GB that aborted the process.
+    let e = Cram::new(CramConfig::new(2, 2, 1_000_000, vec![1.0, 1.0])).unwrap_err();
+    assert!(e.to_string().contains("budget") && e.to_string().contains("outputs 1000000"), "{e}");
+    assert_eq!(config_field(e), "max_cells");
+    // Each size plausible alone, too much together.
+    let wide = CramConfig { max_cells: 1 << 22, ..CramConfig::new(6, 400, 400, vec![1.0; 6]) };
+    assert!(wide.footprint() > MEMORY_BYTES as u128);
+    assert_eq!(config_field(Cram::new(wide).unwrap_err()), "max_cells");
+    // The paper's networks fit many times over.
+    let paper = CramConfig::new(6, 8, 2, vec![1.0; 6]);
+    assert!(paper.footprint() * 3 < MEMORY_BYTES as u128 / 4);
+    Cram::new(paper).unwrap();
 }

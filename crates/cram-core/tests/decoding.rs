@@ -160,7 +160,7 @@ fn peak_rss() -> Option<u64> {
 }
 
 #[test]
-fn crafted_files_decode_or_fail_cleanly_within_bounded_memory() {
+fn fuzz_crafted_files_decode_or_fail_cleanly_within_bounded_memory() {
     let mut runner = seeded_runner(300);
     let (loaded, refused) = (Cell::new(0), Cell::new(0));
     runner
