@@ -1,10 +1,13 @@
 //! Learning curves of one controller on an elastic-joint arm read from a URDF file, in joint
 //! space: a point-to-point move of every joint from the middle of its range.
 //!
-//! `cargo run --release --example robot -- PATH.urdf CONTROLLER TRIALS [STIFFNESS] [MOTOR_INERTIA] [MOVE] [TIP]`
-//! with CONTROLLER one of `pd`, `model_based`, `A`…`F`; STIFFNESS in N·m/rad and MOTOR_INERTIA
+//! `cargo run --release --example robot -- PATH.urdf CONTROLLER TRIALS [STIFFNESS] [MOTOR_INERTIA] [MOVE] [TIP] [CELL_ACCEL]`
+//! with CONTROLLER one of `pd` (the paper's gains), `pd_bandwidth` (the paper's PD bandwidth
+//! on this arm's inertias), `model_based`, `A`…`F`; STIFFNESS in N·m/rad and MOTOR_INERTIA
 //! in kg·m² (after the gear) for every joint (defaults 1e4 and 0.5); MOVE the joint excursion,
-//! rad (default 0.3, over 2 s, then a 1 s hold); TIP the tip link. The URDF's effort limits
+//! rad (default 0.3, over 2 s, then a 1 s hold); TIP the tip link (`-` for the default);
+//! CELL_ACCEL the networks' acceleration cell size, rad/s² (default: F's fitted one). Scheme
+//! F's gains are fitted to the arm and the move (`NeuroadaptiveConfig::fitted`). The URDF's effort limits
 //! are the actuator's torque limits. Prints per trial: status, RMS joint error (rad), RMS tip
 //! error (m), RMS torque increment, peak |u|/effort limit, saturated fraction.
 
@@ -12,7 +15,7 @@ use cram_core::controller::{
     FeedbackLaw, ModelBased, ModelBasedConfig, MotorPd, MotorPdConfig, Neuroadaptive, NeuroadaptiveConfig, Scheme,
 };
 use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, UrdfChain};
-use cram_core::trajectory::{PointToPoint, PointToPointConfig};
+use cram_core::trajectory::{PointToPoint, PointToPointConfig, Trajectory};
 use cram_core::trial::{ActuatorConfig, Learner, TrialConfig};
 use nalgebra::{SVector, Vector3};
 
@@ -23,13 +26,12 @@ struct Args {
     stiffness: f64,
     motor_inertia: f64,
     excursion: f64,
+    cell_accel: Option<f64>,
 }
 
-fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
-    a: &Args,
-    arm: ElasticArm<N>,
-    controller: L,
-) {
+/// A move of every joint by `excursion` from the middle of its range (within it) in 2 s, then
+/// a 1 s hold.
+fn trajectory_of<const N: usize>(a: &Args) -> PointToPoint<N> {
     let start = SVector::<f64, N>::from_fn(|i, _| {
         let (lo, hi) = a.chain.joints[i].range;
         if lo.is_finite() && hi.is_finite() {
@@ -42,14 +44,16 @@ fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
         let (lo, hi) = a.chain.joints[i].range;
         (start[i] + a.excursion).min(hi - 1e-3).max(lo + 1e-3)
     });
-    let trajectory = PointToPoint::new(PointToPointConfig {
-        start,
-        goal,
-        move_time: 2.0,
-        hold_time: 1.0,
-        blend: Default::default(),
-    })
-    .expect("valid move");
+    PointToPoint::new(PointToPointConfig { start, goal, move_time: 2.0, hold_time: 1.0, blend: Default::default() })
+        .expect("valid move")
+}
+
+fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
+    a: &Args,
+    arm: ElasticArm<N>,
+    controller: L,
+) {
+    let trajectory = trajectory_of::<N>(a);
     let effort: Vec<f64> = a.chain.joints.iter().map(|j| j.effort).collect();
     let limited = effort.iter().all(|e| e.is_finite());
     let config = TrialConfig {
@@ -69,9 +73,10 @@ fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
             .map(|(r, j)| log.torque[r * N + j].abs() / effort[j])
             .fold(0.0, f64::max);
         println!(
-            "{} {k} {} rms_joint_error {rms_joint:.4e} rms_tip_error {:.4e} rms_torque_increment {:.4e} peak_torque_over_limit {peak_ratio:.3} saturated_fraction {:.4} {}",
+            "{} {k} {} cells {} rms_joint_error {rms_joint:.4e} rms_tip_error {:.4e} rms_torque_increment {:.4e} peak_torque_over_limit {peak_ratio:.3} saturated_fraction {:.4} {}",
             a.controller,
             m.status.label(),
+            m.stored_cells,
             m.rms_tip_error,
             m.rms_torque_increment,
             m.saturated_fraction,
@@ -101,10 +106,24 @@ fn study<const N: usize>(a: &Args) {
     let arm = ElasticArm::new(params).expect("valid arm");
     match a.controller.as_str() {
         "pd" => run(a, arm, MotorPd::new(MotorPdConfig::<N>::default()).unwrap()),
+        "pd_bandwidth" => {
+            // The paper's PD bandwidth (1.7 Hz, damping ratio 0.7) on this arm's motor and link
+            // inertia at the start: Kp = (J + M_ii)·ω², Kd = 2·0.7·ω·(J + M_ii).
+            let w = 2.0 * std::f64::consts::PI * 1.7;
+            let m = arm.chain().mass_matrix(&trajectory_of::<N>(a).sample(0.0).theta);
+            let inertia = SVector::<f64, N>::from_fn(|i, _| a.motor_inertia + m[(i, i)]);
+            let config = MotorPdConfig { kp: inertia * (w * w), kd: inertia * (2.0 * 0.7 * w) };
+            run(a, arm, MotorPd::new(config).unwrap())
+        }
         "model_based" => run(a, arm, ModelBased::new(ModelBasedConfig::<N>::default(), arm).unwrap()),
         s => {
-            let scheme = Scheme::from_label(s).expect("pd, model_based or A-F");
-            run(a, arm, Neuroadaptive::new(NeuroadaptiveConfig::<N>::paper(scheme)).unwrap())
+            let scheme = Scheme::from_label(s).expect("pd, pd_bandwidth, model_based or A-F");
+            // Scheme F's gains fitted to this arm and move (the paper's schemes: as published).
+            let mut config = NeuroadaptiveConfig::<N>::paper(scheme).fitted(&arm, &trajectory_of::<N>(a), 1e-3);
+            if let Some(size) = a.cell_accel {
+                config.networks.iter_mut().for_each(|n| n.cell_accel = size);
+            }
+            run(a, arm, Neuroadaptive::new(config).unwrap())
         }
     }
 }
@@ -112,7 +131,7 @@ fn study<const N: usize>(a: &Args) {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let path = args.get(1).expect("a URDF path");
-    let tip = args.get(7).map(String::as_str);
+    let tip = args.get(7).map(String::as_str).filter(|t| *t != "-");
     let chain = UrdfChain::from_file(std::path::Path::new(path), None, tip).unwrap_or_else(|e| panic!("{e}"));
     let a = Args {
         controller: args.get(2).cloned().unwrap_or_else(|| "F".into()),
@@ -120,6 +139,7 @@ fn main() {
         stiffness: args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e4),
         motor_inertia: args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0.5),
         excursion: args.get(6).and_then(|s| s.parse().ok()).unwrap_or(0.3),
+        cell_accel: args.get(8).and_then(|s| s.parse().ok()),
         chain,
     };
     match a.chain.joints.len() {

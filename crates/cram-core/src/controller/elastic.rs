@@ -11,7 +11,7 @@ use super::{
     TrajectoryExtent,
 };
 use crate::network::{BasisKind, Cram, CramConfig, LeakTarget, OffsetScheme, Positions, Site};
-use crate::plant::ElasticState;
+use crate::plant::{ElasticArm, ElasticState};
 use crate::trajectory::{Desired, Trajectory};
 use crate::validate;
 
@@ -175,30 +175,36 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
         }
     }
 
-    /// The config the controller is built with for `trajectory` at control period `period`:
-    /// itself with [`Fit::AsWritten`]; with [`Fit::Trajectory`], the gains and cell sizes
-    /// fitted to the trajectory's [`TrajectoryExtent`] (and `fit` set to `as_written`, so
-    /// fitting the result again changes nothing). With `s` its
-    /// [`speed_factor`](TrajectoryExtent::speed_factor): Λ, G1, G2, G3 × s; `k1` of
-    /// `robust_gain_limit` ÷ s; every network's `cell_theta`, `cell_rate`, `cell_accel` at
-    /// least the trajectory's range, peak rate and peak acceleration. On the paper's catching
-    /// task every value stays as written.
-    pub fn fitted<T: Trajectory<N>>(&self, trajectory: &T, period: f64) -> Self {
+    /// The config the controller is built with for `arm` following `trajectory` at control
+    /// period `period`: itself with [`Fit::AsWritten`]; with [`Fit::Trajectory`], the gains
+    /// and cell sizes fitted to the trajectory's [`TrajectoryExtent`] and to the arm's joint
+    /// springs (and `fit` set to `as_written`, so fitting the result again changes nothing).
+    /// With `s` the extent's [`speed_factor`](TrajectoryExtent::speed_factor) and `f_i` the
+    /// arm's [`spring_factors`]: Λ, G2, G3 × s; G1_i × s·f_i; `k1` of `robust_gain_limit`
+    /// × min_i f_i ÷ s; every network's `cell_theta`, `cell_rate` at least the trajectory's
+    /// range and peak rate, `cell_accel` widened by `1/√(min_i f_i)` and at least the peak
+    /// acceleration. On the paper's arm and catching task every value stays as written.
+    pub fn fitted<T: Trajectory<N>>(&self, arm: &ElasticArm<N>, trajectory: &T, period: f64) -> Self {
         let mut c = self.clone();
         if self.fit == Fit::AsWritten {
             return c;
         }
         let extent = TrajectoryExtent::of(trajectory, period);
         let s = extent.speed_factor();
+        let f = spring_factors(arm, &trajectory.sample(0.0).theta);
         c.lambda *= s;
-        c.g1 *= s;
+        c.g1 = c.g1.component_mul(&f) * s;
         c.g2 *= s;
         c.g3 *= s;
-        c.robust_gain_limit[0] /= s;
+        c.robust_gain_limit[0] = c.robust_gain_limit[0] * f.min() / s;
+        // The measured accelerations of a stiff joint carry its vibration, of a size that grows
+        // with the spring rate √(K/M): the acceleration cells widen by the stiffest joint's
+        // spring rate over the reference, 1/√(min f) (1 on the paper's arm).
+        let widen = 1.0 / f.min().sqrt();
         for net in &mut c.networks {
             net.cell_theta = net.cell_theta.max(extent.range);
             net.cell_rate = net.cell_rate.max(extent.peak_rate);
-            net.cell_accel = net.cell_accel.max(extent.peak_acceleration);
+            net.cell_accel = (net.cell_accel * widen).max(extent.peak_acceleration);
         }
         c.fit = Fit::AsWritten;
         c
@@ -264,6 +270,24 @@ impl<const N: usize> Default for NeuroadaptiveConfig<N> {
     fn default() -> Self {
         Self::paper(Scheme::E)
     }
+}
+
+/// Per joint `f_i = min(1, (M_ii / K_i)·ω_ref²)` at the configuration `theta`, with
+/// `ω_ref` = [`REFERENCE_SPRING_RATE`](super::REFERENCE_SPRING_RATE): 1 on a joint whose
+/// spring is as soft against its link as the paper's (`√(K/M)` ≤ 2 rad/s), less on a stiffer
+/// one, so that G1 scaled by it keeps the link loop's rate `G1·K/M` (non-finite factors are 1).
+pub fn spring_factors<const N: usize>(arm: &ElasticArm<N>, theta: &SVector<f64, N>) -> SVector<f64, N> {
+    let m = arm.chain().mass_matrix(theta);
+    let k = &arm.params().stiffness;
+    let w2 = super::REFERENCE_SPRING_RATE * super::REFERENCE_SPRING_RATE;
+    SVector::from_fn(|i, _| {
+        let f = m[(i, i)] / k[i] * w2;
+        if f.is_finite() && f > 0.0 {
+            f.min(1.0)
+        } else {
+            1.0
+        }
+    })
 }
 
 /// Evaluation sites: where each of the five network evaluations was last, so RBF centres move

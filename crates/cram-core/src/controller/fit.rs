@@ -15,6 +15,12 @@
 //!   faster);
 //! - the cap `k1` of the first robust term is divided by `s` (so the link loop stays slower
 //!   than the motor loops under it);
+//! - on an arm whose joint springs are stiffer against their links than the paper's
+//!   (`√(K_i/M_ii)` above [`REFERENCE_SPRING_RATE`]), G1_i is multiplied by
+//!   `f_i = (M_ii/K_i)·ω_ref²` and `k1` by the smallest `f_i`, so the link loop keeps the
+//!   paper's rate `G1·K/M` instead of outrunning the control period;
+//! - on such an arm the acceleration cells widen by `1/√(min_i f_i)`, the stiffest joint's
+//!   spring rate over the reference: the accelerations it measures carry its vibration;
 //! - each network's cell sizes are at least the trajectory's extent along that input: the
 //!   angle range, the largest rate, the largest acceleration of any joint (so the index
 //!   spans about as many cells as the catching task's does).
@@ -30,6 +36,10 @@ use crate::trajectory::Trajectory;
 /// 0.15; the paper's rate cells are 0.2 wide).
 pub const REFERENCE_RATE: f64 = 0.2;
 
+/// The link-side spring rate `√(K_i/M_ii)` the written G1 and `k1` are made for, rad/s (the
+/// paper's arm: 1.8–1.9 rad/s on either joint, in every configuration).
+pub const REFERENCE_SPRING_RATE: f64 = 2.0;
+
 /// Most samples taken of a trajectory to measure it (longer trajectories are sampled at a
 /// multiple of the control period).
 const MAX_SAMPLES: usize = 1 << 20;
@@ -42,10 +52,11 @@ pub enum Fit {
     /// As written.
     #[default]
     AsWritten,
-    /// Written for the paper's catching task, fitted to the trajectory by the rule of
-    /// `docs/controllers.md`: feedback gains × s and the first robust cap ÷ s, with
-    /// `s = max(1, peak |θ̇_d| / 0.2 rad/s)`; cell sizes at least the trajectory's angle range,
-    /// peak rate and peak acceleration. The same values on the catching task.
+    /// Written for the paper's arm and catching task, fitted to the arm and the trajectory by
+    /// the rule of `docs/controllers.md`: feedback gains × s and the first robust cap ÷ s,
+    /// with `s = max(1, peak |θ̇_d| / 0.2 rad/s)`; G1 and the first cap also × `(M/K)·(2 rad/s)²`
+    /// on joints stiffer than the paper's; cell sizes at least the trajectory's angle range,
+    /// peak rate and peak acceleration. The same values on the paper's arm and catching task.
     Trajectory,
 }
 
@@ -98,6 +109,7 @@ impl TrajectoryExtent {
 mod tests {
     use super::*;
     use crate::controller::{NeuroadaptiveConfig, Scheme};
+    use crate::plant::{ElasticArm, ElasticArmConfig};
     use crate::trajectory::{CatchingTask, PointToPoint, PointToPointConfig};
     use nalgebra::Vector2;
 
@@ -116,6 +128,8 @@ mod tests {
     #[test]
     fn the_catching_task_keeps_every_written_value() {
         let task = CatchingTask::paper();
+        let arm = ElasticArm::paper();
+        assert_eq!(crate::controller::spring_factors(&arm, &task.sample(0.0).theta), Vector2::repeat(1.0));
         let extent = TrajectoryExtent::of(&task, 1e-3);
         assert!(extent.peak_rate < REFERENCE_RATE, "{extent:?}");
         assert!(extent.peak_rate > 0.1, "{extent:?}");
@@ -123,7 +137,7 @@ mod tests {
         assert_eq!(extent.speed_factor(), 1.0);
         for scheme in Scheme::ALL {
             let config = NeuroadaptiveConfig::<2>::paper(scheme);
-            let fitted = config.fitted(&task, 1e-3);
+            let fitted = config.fitted(&arm, &task, 1e-3);
             assert_eq!(fitted, NeuroadaptiveConfig { fit: Fit::AsWritten, ..config }, "{scheme:?}");
         }
     }
@@ -134,6 +148,7 @@ mod tests {
     #[test]
     fn a_fast_move_scales_gains_and_cells() {
         let task = one_second_move();
+        let arm = ElasticArm::paper();
         let extent = TrajectoryExtent::of(&task, 1e-3);
         assert!((extent.peak_acceleration - 0.5 * 7.5132).abs() < 1e-3, "{extent:?}");
         assert!((extent.peak_rate - 0.5 * 2.1875).abs() < 1e-3, "{extent:?}");
@@ -141,7 +156,7 @@ mod tests {
         let s = extent.speed_factor();
         assert_eq!(s, extent.peak_rate / REFERENCE_RATE);
         let config = NeuroadaptiveConfig::<2>::paper(Scheme::F);
-        let fitted = config.fitted(&task, 1e-3);
+        let fitted = config.fitted(&arm, &task, 1e-3);
         assert_eq!(fitted.lambda, config.lambda * s);
         assert_eq!(fitted.g1, config.g1 * s);
         assert_eq!(fitted.g2, config.g2 * s);
@@ -155,9 +170,42 @@ mod tests {
             );
         }
         assert_eq!(fitted.fit, Fit::AsWritten);
-        assert_eq!(fitted.fitted(&task, 1e-3), fitted, "fitting twice changes nothing");
+        assert_eq!(fitted.fitted(&arm, &task, 1e-3), fitted, "fitting twice changes nothing");
         // The paper's schemes keep their published gains unless asked.
         let e = NeuroadaptiveConfig::<2>::paper(Scheme::E);
-        assert_eq!(e.fitted(&task, 1e-3), e);
+        assert_eq!(e.fitted(&arm, &task, 1e-3), e);
+    }
+
+    /// A stiffer arm: springs 1000× the paper's make G1 and k1 shrink by M/K·(2 rad/s)², so
+    /// the link loop's rate G1·K/M stays what it was, and widen the acceleration cells by the
+    /// spring rate's ratio; a softer arm keeps them.
+    #[test]
+    fn stiff_springs_scale_the_link_gain_down() {
+        let task = CatchingTask::paper();
+        let theta = task.sample(0.0).theta;
+        let paper = ElasticArm::paper();
+        let stiff =
+            ElasticArm::new(ElasticArmConfig { stiffness: paper.params().stiffness * 1e3, ..*paper.params() }).unwrap();
+        let soft =
+            ElasticArm::new(ElasticArmConfig { stiffness: paper.params().stiffness * 0.5, ..*paper.params() }).unwrap();
+        let config = NeuroadaptiveConfig::<2>::paper(Scheme::F);
+        let fitted = config.fitted(&stiff, &task, 1e-3);
+        let m = stiff.chain().mass_matrix(&theta);
+        for i in 0..2 {
+            let expected = m[(i, i)] / stiff.params().stiffness[i] * REFERENCE_SPRING_RATE * REFERENCE_SPRING_RATE;
+            assert!(expected < 1e-2);
+            assert_eq!(fitted.g1[i], config.g1[i] * expected);
+            // The link loop's rate is the paper's arm's.
+            let rate = fitted.g1[i] * stiff.params().stiffness[i] / m[(i, i)];
+            assert!((rate - config.g1[i] * REFERENCE_SPRING_RATE.powi(2)).abs() < 1e-9 * rate, "{rate}");
+        }
+        let smallest = crate::controller::spring_factors(&stiff, &theta).min();
+        assert_eq!(fitted.robust_gain_limit[0], config.robust_gain_limit[0] * smallest);
+        assert_eq!((fitted.g2, fitted.g3), (config.g2, config.g3));
+        for net in &fitted.networks {
+            assert_eq!(net.cell_accel, config.networks[0].cell_accel / smallest.sqrt());
+            assert!(net.cell_accel > 10.0);
+        }
+        assert_eq!(config.fitted(&soft, &task, 1e-3), NeuroadaptiveConfig { fit: Fit::AsWritten, ..config });
     }
 }

@@ -12,8 +12,8 @@ mod pd;
 mod rigid;
 mod scheme;
 
-pub use elastic::{NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
-pub use fit::{Fit, TrajectoryExtent, REFERENCE_RATE};
+pub use elastic::{spring_factors, NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
+pub use fit::{Fit, TrajectoryExtent, REFERENCE_RATE, REFERENCE_SPRING_RATE};
 pub use model_based::{ModelBased, ModelBasedConfig};
 pub use pd::{JointPd, JointPdConfig, MotorPd, MotorPdConfig};
 pub use rigid::{RigidNeuroadaptive, RigidNeuroadaptiveConfig, RobustTerm};

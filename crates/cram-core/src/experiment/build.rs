@@ -102,7 +102,7 @@ impl ExperimentConfig {
                 let controller = match &self.controller {
                     ControllerConfig::Neuroadaptive(c) => {
                         // Scheme F's gains and cells follow the trajectory (`Fit`).
-                        ElasticLaw::Neuroadaptive(Neuroadaptive::new(c.fitted(&trajectory, self.trial.period))?)
+                        ElasticLaw::Neuroadaptive(Neuroadaptive::new(c.fitted(&arm, &trajectory, self.trial.period))?)
                     }
                     ControllerConfig::ModelBased(c) => {
                         let model = match c.model {
