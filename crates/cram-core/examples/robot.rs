@@ -1,12 +1,13 @@
 //! Learning curves of one controller on an elastic-joint arm read from a URDF file, in joint
 //! space: a point-to-point move of every joint from the middle of its range.
 //!
-//! `cargo run --release --example robot -- PATH.urdf CONTROLLER TRIALS [STIFFNESS] [MOTOR_INERTIA] [MOVE] [TIP] [CELL_ACCEL]`
+//! `cargo run --release --example robot -- PATH.urdf CONTROLLER TRIALS [STIFFNESS] [MOTOR_INERTIA] [MOVE] [TIP] [CELL_ACCEL] [REALIZATION]`
 //! with CONTROLLER one of `pd` (the paper's gains), `pd_bandwidth` (the paper's PD bandwidth
 //! on this arm's inertias), `model_based`, `A`…`F`; STIFFNESS in N·m/rad and MOTOR_INERTIA
 //! in kg·m² (after the gear) for every joint (defaults 1e4 and 0.5); MOVE the joint excursion,
 //! rad (default 0.3, over 2 s, then a 1 s hold); TIP the tip link (`-` for the default);
-//! CELL_ACCEL the networks' acceleration cell size, rad/s² (default: F's fitted one). Scheme
+//! CELL_ACCEL the networks' acceleration cell size, rad/s² (0 or absent: F's fitted one);
+//! REALIZATION the realization index (default 0: the exact initial state). Scheme
 //! F's gains are fitted to the arm and the move (`NeuroadaptiveConfig::fitted`). The URDF's effort limits
 //! are the actuator's torque limits. Prints per trial: status, RMS joint error (rad), RMS tip
 //! error (m), RMS torque increment, peak |u|/effort limit, saturated fraction.
@@ -27,6 +28,7 @@ struct Args {
     motor_inertia: f64,
     excursion: f64,
     cell_accel: Option<f64>,
+    realization: u64,
 }
 
 /// A move of every joint by `excursion` from the middle of its range (within it) in 2 s, then
@@ -56,10 +58,11 @@ fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
     let trajectory = trajectory_of::<N>(a);
     let effort: Vec<f64> = a.chain.joints.iter().map(|j| j.effort).collect();
     let limited = effort.iter().all(|e| e.is_finite());
-    let config = TrialConfig {
+    let mut config = TrialConfig {
         actuator: ActuatorConfig { torque_limit: if limited { effort.clone() } else { vec![] }, rate_limit: vec![] },
         ..Default::default()
     };
+    config.realization.index = a.realization;
     let mut learner = Learner::new(arm, controller, trajectory, config);
     let started = std::time::Instant::now();
     for k in 1..=a.trials {
@@ -139,7 +142,8 @@ fn main() {
         stiffness: args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e4),
         motor_inertia: args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0.5),
         excursion: args.get(6).and_then(|s| s.parse().ok()).unwrap_or(0.3),
-        cell_accel: args.get(8).and_then(|s| s.parse().ok()),
+        cell_accel: args.get(8).and_then(|s| s.parse().ok()).filter(|&c: &f64| c > 0.0),
+        realization: args.get(9).and_then(|s| s.parse().ok()).unwrap_or(0),
         chain,
     };
     match a.chain.joints.len() {
