@@ -4,7 +4,8 @@
 //! `cargo run --release --example robot -- PATH.urdf CONTROLLER TRIALS [STIFFNESS] [MOTOR_INERTIA] [MOVE] [TIP] [CELL_ACCEL] [REALIZATION]`
 //! with CONTROLLER one of `pd` (the paper's gains), `pd_bandwidth` (the paper's PD bandwidth
 //! on this arm's inertias), `model_based`, `A`…`F`; STIFFNESS in N·m/rad and MOTOR_INERTIA
-//! in kg·m² (after the gear) for every joint (defaults 1e4 and 0.5); MOVE the joint excursion,
+//! in kg·m² (after the gear): one value for every joint or a comma-separated one per joint
+//! (defaults 1e4 and 0.5); MOVE the joint excursion,
 //! rad (default 0.3, over 2 s, then a 1 s hold); TIP the tip link (`-` for the default);
 //! CELL_ACCEL the networks' acceleration cell size, rad/s² (0 or absent: F's fitted one);
 //! REALIZATION the realization index (default 0: the exact initial state). Scheme
@@ -24,8 +25,8 @@ struct Args {
     chain: UrdfChain,
     controller: String,
     trials: usize,
-    stiffness: f64,
-    motor_inertia: f64,
+    stiffness: Vec<f64>,
+    motor_inertia: Vec<f64>,
     excursion: f64,
     cell_accel: Option<f64>,
     realization: u64,
@@ -88,7 +89,7 @@ fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
     }
     let steps = learner.history.iter().map(|m| m.steps).sum::<usize>().max(1);
     eprintln!(
-        "{} trials in {:.2} s ({:.2} µs per control period, K = {}, J = {})",
+        "{} trials in {:.2} s ({:.2} µs per control period, K = {:?}, J = {:?})",
         a.trials,
         started.elapsed().as_secs_f64(),
         started.elapsed().as_secs_f64() * 1e6 / steps as f64,
@@ -97,11 +98,25 @@ fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
     );
 }
 
+/// One value for every joint, or one per joint.
+fn per_joint<const N: usize>(values: &[f64]) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| if values.len() == 1 { values[0] } else { values[i] })
+}
+
+fn params_j<const N: usize>(a: &Args) -> SVector<f64, N> {
+    per_joint::<N>(&a.motor_inertia)
+}
+
+/// A comma-separated list of numbers (one, or one per joint).
+fn list(arg: Option<&String>, default: f64) -> Vec<f64> {
+    arg.map(|s| s.split(',').map(|v| v.parse().expect("a number")).collect()).unwrap_or_else(|| vec![default])
+}
+
 fn study<const N: usize>(a: &Args) {
     let spatial = a.chain.config::<N>(Vector3::new(0.0, 0.0, -9.81)).expect("joint count matches");
     let params = ElasticArmConfig::<N> {
-        stiffness: SVector::repeat(a.stiffness),
-        motor_inertias: SVector::repeat(a.motor_inertia),
+        stiffness: per_joint::<N>(&a.stiffness),
+        motor_inertias: per_joint::<N>(&a.motor_inertia),
         damping: SVector::zeros(),
         spatial: Some(spatial),
         ..Default::default()
@@ -114,7 +129,7 @@ fn study<const N: usize>(a: &Args) {
             // inertia at the start: Kp = (J + M_ii)·ω², Kd = 2·0.7·ω·(J + M_ii).
             let w = 2.0 * std::f64::consts::PI * 1.7;
             let m = arm.chain().mass_matrix(&trajectory_of::<N>(a).sample(0.0).theta);
-            let inertia = SVector::<f64, N>::from_fn(|i, _| a.motor_inertia + m[(i, i)]);
+            let inertia = SVector::<f64, N>::from_fn(|i, _| params_j::<N>(a)[i] + m[(i, i)]);
             let config = MotorPdConfig { kp: inertia * (w * w), kd: inertia * (2.0 * 0.7 * w) };
             run(a, arm, MotorPd::new(config).unwrap())
         }
@@ -139,14 +154,18 @@ fn main() {
     let a = Args {
         controller: args.get(2).cloned().unwrap_or_else(|| "F".into()),
         trials: args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3),
-        stiffness: args.get(4).and_then(|s| s.parse().ok()).unwrap_or(1e4),
-        motor_inertia: args.get(5).and_then(|s| s.parse().ok()).unwrap_or(0.5),
+        stiffness: list(args.get(4), 1e4),
+        motor_inertia: list(args.get(5), 0.5),
         excursion: args.get(6).and_then(|s| s.parse().ok()).unwrap_or(0.3),
         cell_accel: args.get(8).and_then(|s| s.parse().ok()).filter(|&c: &f64| c > 0.0),
         realization: args.get(9).and_then(|s| s.parse().ok()).unwrap_or(0),
         chain,
     };
-    match a.chain.joints.len() {
+    let n = a.chain.joints.len();
+    for (name, v) in [("STIFFNESS", &a.stiffness), ("MOTOR_INERTIA", &a.motor_inertia)] {
+        assert!(v.len() == 1 || v.len() == n, "{name}: one value or {n} (one per joint), got {}", v.len());
+    }
+    match n {
         1 => study::<1>(&a),
         2 => study::<2>(&a),
         3 => study::<3>(&a),
