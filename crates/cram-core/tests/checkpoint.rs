@@ -130,3 +130,33 @@ fn version_1_checkpoints_still_load_and_resume_bitwise() {
     assert!(controller.stored_cells() > 0);
     assert_eq!(config.controller, ExperimentConfig::scheme(Scheme::E).controller);
 }
+
+#[test]
+fn checkpoints_are_written_as_version_2_closed_by_crc32c() {
+    let config = ExperimentConfig::scheme(Scheme::E);
+    let bytes = config.build().unwrap().checkpoint_bytes(&config);
+    assert_eq!(&bytes[8..12], &2u32.to_le_bytes());
+    let (version, payload) = cram_core::container::unframe("learner checkpoint", b"CRAMLRN\0", 2, &bytes).unwrap();
+    assert_eq!(version, 2);
+    assert_eq!(bytes.len(), cram_core::container::HEADER_LEN + payload.len() + 4);
+    assert_eq!(&bytes[bytes.len() - 4..], &cram_core::container::Checksum::Crc32c.compute(payload).to_le_bytes()[..4]);
+    // The same payload closed as version 1 (FNV-1a 64) still loads, to the same config.
+    let old = cram_core::container::frame(b"CRAMLRN\0", 1, payload);
+    assert_eq!(AnyLearner::from_checkpoint_bytes(&old).unwrap().0, config);
+}
+
+#[test]
+fn a_flipped_bit_in_an_old_fixture_is_detected() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/old_E.ckpt");
+    let mut bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[8..12], &1u32.to_le_bytes());
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x01;
+    match AnyLearner::from_checkpoint_bytes(&bytes) {
+        Err(ExperimentError::Checkpoint(ContainerError::Checksum { checksum, .. })) => {
+            assert_eq!(checksum, "FNV-1a 64 checksum")
+        }
+        Err(other) => panic!("expected a checksum error, got {other}"),
+        Ok(_) => panic!("a damaged checkpoint loaded"),
+    }
+}

@@ -222,7 +222,9 @@ fn decode_error(reason: String) -> ExperimentError {
 }
 
 const CHECKPOINT_MAGIC: &[u8; 8] = b"CRAMLRN\0";
-const CHECKPOINT_VERSION: u32 = 1;
+/// Version 2 closes the file with CRC-32C, version 1 (still read) with FNV-1a 64; the
+/// payload is the same.
+const CHECKPOINT_VERSION: u32 = 2;
 
 /// The checkpoint of `controller`, built from `config`, after the trials of `history`: the one
 /// writer of the format (a learner's and a controller's checkpoints differ only in history).

@@ -13,17 +13,18 @@
 //! network embedded in a JSON checkpoint reloads with the same cells but not bitwise the same
 //! weights unless that feature is enabled. Postcard and the file format below are exact.
 //!
-//! # File format, version 1
+//! # File format, version 2
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic `b"CRAMNET\0"` |
-//! | 4 | format version, `u32` little-endian (`1`) |
+//! | 4 | format version, `u32` little-endian (`2`) |
 //! | 8 | payload length `P`, `u64` little-endian |
 //! | P | payload: the postcard encoding of the stored fields above |
-//! | 8 | checksum: FNV-1a 64 of the payload, `u64` little-endian |
+//! | 4 | checksum: CRC-32C of the payload, `u32` little-endian |
 //!
-//! FNV-1a 64: `h = 0xcbf29ce484222325`; for each byte `h = (h ^ byte) · 0x100000001b3`
-//! (wrapping). Decoding checks, in order, the magic, the version, the length (truncation or
+//! Version 1 differs only in its checksum: 8 bytes, FNV-1a 64 of the payload
+//! (`h = 0xcbf29ce484222325`; for each byte `h = (h ^ byte) · 0x100000001b3`, wrapping);
+//! such files still load (see [`container`](crate::container)). Decoding checks, in order, the magic, the version, the length (truncation or
 //! trailing bytes), the checksum, then the payload's contents, and names the first problem in
 //! a [`NetworkError::Format`].
 
@@ -37,8 +38,8 @@ use crate::container;
 
 /// The file magic.
 pub const MAGIC: [u8; 8] = *b"CRAMNET\0";
-/// The file format version written by this build (and the only one it reads).
-pub const FORMAT_VERSION: u32 = 1;
+/// The file format version written by this build (it reads versions 1 to this one).
+pub const FORMAT_VERSION: u32 = 2;
 pub use crate::container::{fnv1a64, HEADER_LEN, TRAILER_LEN};
 
 /// The stored fields, borrowed for serializing.
@@ -114,7 +115,7 @@ impl Cram {
         Ok(net)
     }
 
-    /// The network as a version-1 file image (see the [module docs](self)).
+    /// The network as a file image of the current version (see the [module docs](self)).
     pub fn to_bytes(&self) -> Vec<u8> {
         let payload = postcard::to_stdvec(&self.raw()).expect("postcard encoding into a Vec cannot fail");
         container::frame(&MAGIC, FORMAT_VERSION, &payload)
