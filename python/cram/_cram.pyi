@@ -12,6 +12,8 @@ __version__: str
 SCHEMES: tuple[str, ...]
 PAPER_SCHEMES: tuple[str, ...]
 CONTROLLER_KINDS: tuple[tuple[str, str], ...]
+CONTROLLER_LABELS: tuple[tuple[str, str], ...]
+RENAMED_PRESETS: tuple[tuple[str, str], ...]
 PRESETS: tuple[str, ...]
 
 class CramError(Exception): ...
@@ -20,7 +22,7 @@ class CheckpointError(CramError, ValueError): ...
 class CapacityError(CramError, RuntimeError): ...
 class BusyError(CramError, RuntimeError): ...
 
-METRIC_FIELDS: tuple[tuple[str, str, bool], ...]
+METRIC_FIELDS: tuple[tuple[str, str, bool, str], ...]
 LOG_FIELDS: tuple[str, ...]
 
 _Vec = Sequence[float] | npt.ArrayLike

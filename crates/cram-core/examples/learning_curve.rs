@@ -1,12 +1,11 @@
 //! Print the learning curve of the paper's experiment for one controller.
 //!
-//! `cargo run --release --example learning_curve -- E 100` (schemes A–F, `model_based`, `pd`,
+//! `cargo run --release --example learning_curve -- E 100` (schemes A–F, `model_based`, `motor_pd` or `pd`,
 //! or the path of an experiment file ending in `.toml`).
 //! A third argument `bits` prints every trial's metrics whole, at full precision, to check that
 //! a change keeps every bit of the results.
 
-use cram_core::controller::{ModelBasedConfig, MotorPdConfig, Scheme};
-use cram_core::experiment::{ControllerConfig, ExperimentConfig};
+use cram_core::experiment::ExperimentConfig;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -14,15 +13,13 @@ fn main() {
     let trials: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10);
     let bits = args.get(3).is_some_and(|s| s == "bits");
     let config = match which {
-        "model_based" => {
-            ExperimentConfig::with_controller("model-based", ControllerConfig::ModelBased(ModelBasedConfig::default()))
-        }
-        "pd" => ExperimentConfig::with_controller("PD", ControllerConfig::MotorPd(MotorPdConfig::default())),
         path if path.ends_with(".toml") => {
             let text = std::fs::read_to_string(path).expect("a readable experiment file");
             ExperimentConfig::from_toml(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
         }
-        s => ExperimentConfig::scheme(Scheme::from_label(s).expect("A-F, model_based, pd or a .toml file")),
+        // A scheme's label, a baseline's preset ("model_based", "motor_pd", …), or a former
+        // preset name ("pd").
+        s => ExperimentConfig::preset(s).expect("A-F, model_based, motor_pd, pd, another preset or a .toml file"),
     };
     let mut learner = config.build().expect("valid config");
     let start = std::time::Instant::now();

@@ -128,7 +128,12 @@ fn version_1_checkpoints_still_load_and_resume_bitwise() {
     let (config, controller) = cram_core::experiment::AnyController::load(&path).unwrap();
     assert_eq!(controller.kind(), "neuroadaptive");
     assert!(controller.stored_cells() > 0);
-    assert_eq!(config.controller, ExperimentConfig::scheme(Scheme::E).controller);
+    // Written before configs carried the scheme: the label is absent, the rest is scheme E.
+    let mut e = ExperimentConfig::scheme(Scheme::E).controller;
+    if let ControllerConfig::Neuroadaptive(c) = &mut e {
+        c.scheme = None;
+    }
+    assert_eq!(config.controller, e);
 }
 
 #[test]

@@ -196,7 +196,17 @@ pub fn default_config<'py>(py: Python<'py>, preset: &str) -> PyResult<Bound<'py,
     to_python(py, &preset_config(preset)?)
 }
 
-fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
+/// The preset named `preset`; a former name ([`ExperimentConfig::DEPRECATED_PRESETS`]) warns.
+pub(crate) fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
+    if let Some(new) = ExperimentConfig::renamed_preset(preset) {
+        Python::attach(|py| {
+            let message = std::ffi::CString::new(format!(
+                "preset `{preset}` is now `{new}`; the old name goes in the next release"
+            ))
+            .expect("no NUL in a preset name");
+            PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyDeprecationWarning>(), &message, 1)
+        })?;
+    }
     ExperimentConfig::preset(preset).ok_or_else(|| {
         PyValueError::new_err(format!(
             "unknown preset `{preset}`: expected one of {}",

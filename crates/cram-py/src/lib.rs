@@ -25,8 +25,13 @@ fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SCHEMES", pyo3::types::PyTuple::new(m.py(), schemes)?)?;
     let paper: Vec<&str> = cram_core::controller::Scheme::PAPER.iter().map(|s| s.label()).collect();
     m.add("PAPER_SCHEMES", pyo3::types::PyTuple::new(m.py(), paper)?)?;
-    m.add("CONTROLLER_KINDS", pyo3::types::PyTuple::new(m.py(), cram_core::experiment::ControllerConfig::KINDS)?)?;
-    let metrics: Vec<_> = cram_core::trial::TrialMetrics::FIELDS.iter().map(|f| (f.name, f.unit, f.count)).collect();
+    let kinds = cram_core::experiment::ControllerConfig::KINDS;
+    m.add("CONTROLLER_KINDS", pyo3::types::PyTuple::new(m.py(), kinds.iter().map(|k| (k.kind, k.arm)))?)?;
+    m.add("CONTROLLER_LABELS", pyo3::types::PyTuple::new(m.py(), kinds.iter().map(|k| (k.kind, k.label)))?)?;
+    let renamed = cram_core::experiment::ExperimentConfig::DEPRECATED_PRESETS;
+    m.add("RENAMED_PRESETS", pyo3::types::PyTuple::new(m.py(), renamed)?)?;
+    let metrics: Vec<_> =
+        cram_core::trial::TrialMetrics::FIELDS.iter().map(|f| (f.name, f.unit, f.count, f.display)).collect();
     m.add("METRIC_FIELDS", pyo3::types::PyTuple::new(m.py(), metrics)?)?;
     m.add("LOG_FIELDS", pyo3::types::PyTuple::new(m.py(), cram_core::trial::TrialLog::COLUMNS)?)?;
     m.add("PRESETS", pyo3::types::PyTuple::new(m.py(), cram_core::experiment::ExperimentConfig::preset_names())?)?;

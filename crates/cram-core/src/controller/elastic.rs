@@ -81,6 +81,11 @@ impl NetworkConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NeuroadaptiveConfig<const N: usize> {
+    /// The scheme of Table II (or our F) this controller is the preset of, the label plots and
+    /// tables give it; none for a controller built otherwise. A label only: `modifications`
+    /// decide what the controller does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scheme: Option<Scheme>,
     /// Which performance modifications are on (Table II).
     #[serde(default = "neuroadaptive_elastic_config_defaults::modifications")]
     pub modifications: Modifications,
@@ -149,6 +154,7 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
     pub fn paper(scheme: Scheme) -> Self {
         let paper_gain = SVector::repeat(2.0);
         let base = Self {
+            scheme: Some(scheme),
             modifications: scheme.modifications(),
             lambda: paper_gain,
             g1: paper_gain,

@@ -82,10 +82,12 @@ enum Role {
 
 /// Fields of a controller's state added after checkpoints of this version were first written
 /// (the anti-windup flags of `Modifications`, the applied torque and torque limit the
-/// controller remembers from its last period, and the neuroadaptive config's `fit`, which a
-/// built controller always holds as `as_written`): a checkpoint without them restores them as
-/// its config builds them (flags off, nothing remembered), so older files still load.
-const ADDED_FIELDS: [&str; 5] = ["applied_torque_error", "limited_robust_torque", "applied", "torque_limit", "fit"];
+/// controller remembers from its last period, the neuroadaptive config's `fit`, which a
+/// built controller always holds as `as_written`, and its scheme label): a checkpoint without
+/// them restores them as its config builds them (flags off, nothing remembered, no label), so
+/// older files still load.
+const ADDED_FIELDS: [&str; 6] =
+    ["applied_torque_error", "limited_robust_torque", "applied", "torque_limit", "fit", "scheme"];
 
 /// The role of field `key` of a controller's serialized state, given the role of its parent.
 fn role_of(key: &str, parent: Role, in_network: bool) -> Role {

@@ -44,6 +44,17 @@ pub enum ControllerConfig {
     JointPd(JointPdConfig<2>),
 }
 
+/// One controller kind, described: a row of [`ControllerConfig::KINDS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ControllerKind {
+    /// The TOML `kind` (and the preset's name).
+    pub kind: &'static str,
+    /// The arm it drives: `"elastic"` or `"rigid"`.
+    pub arm: &'static str,
+    /// Its label in plots and tables.
+    pub label: &'static str,
+}
+
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self::Neuroadaptive(NeuroadaptiveConfig::default())
@@ -61,19 +72,31 @@ impl ControllerConfig {
     pub const RIGID_NEUROADAPTIVE: &'static str = "rigid_neuroadaptive";
     /// `kind` of [`JointPd`](Self::JointPd).
     pub const JOINT_PD: &'static str = "joint_pd";
-    /// Every kind, with the arm it drives (`"elastic"` or `"rigid"`), in declaration order.
-    pub const KINDS: [(&'static str, &'static str); 5] = [
-        (Self::NEUROADAPTIVE, "elastic"),
-        (Self::MODEL_BASED, "elastic"),
-        (Self::MOTOR_PD, "elastic"),
-        (Self::RIGID_NEUROADAPTIVE, "rigid"),
-        (Self::JOINT_PD, "rigid"),
+    /// Every kind, in declaration order: its TOML `kind`, the arm it drives and its label in
+    /// plots and tables.
+    pub const KINDS: [ControllerKind; 5] = [
+        ControllerKind { kind: Self::NEUROADAPTIVE, arm: "elastic", label: "neuroadaptive" },
+        ControllerKind { kind: Self::MODEL_BASED, arm: "elastic", label: "model-based" },
+        ControllerKind { kind: Self::MOTOR_PD, arm: "elastic", label: "PD" },
+        ControllerKind { kind: Self::RIGID_NEUROADAPTIVE, arm: "rigid", label: "rigid neuroadaptive" },
+        ControllerKind { kind: Self::JOINT_PD, arm: "rigid", label: "rigid PD" },
     ];
+
+    /// This controller's row of [`KINDS`](Self::KINDS).
+    pub fn kind_info(&self) -> &'static ControllerKind {
+        let kind = self.kind();
+        Self::KINDS.iter().find(|k| k.kind == kind).expect("every kind is in KINDS")
+    }
 
     /// The arm this controller drives: `"elastic"` or `"rigid"` (from [`KINDS`](Self::KINDS)).
     pub fn arm_kind(&self) -> &'static str {
-        let kind = self.kind();
-        Self::KINDS.iter().find(|(k, _)| *k == kind).map_or("elastic", |(_, arm)| arm)
+        self.kind_info().arm
+    }
+
+    /// The label of this controller's kind in plots and tables ("PD", "model-based", …), from
+    /// [`KINDS`](Self::KINDS).
+    pub fn label(&self) -> &'static str {
+        self.kind_info().label
     }
 
     /// The paper's arm of the kind this controller drives.

@@ -19,7 +19,7 @@ mod presets;
 mod toml_errors;
 
 pub use build::builds;
-pub use config::{ArmConfig, ControllerConfig, ExperimentConfig, ExperimentSet};
+pub use config::{ArmConfig, ControllerConfig, ControllerKind, ExperimentConfig, ExperimentSet};
 pub use dispatch::{AnyController, AnyLearner, ElasticLaw, RigidLaw, StepError};
 pub use toml_errors::section_error;
 

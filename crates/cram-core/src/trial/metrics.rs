@@ -185,6 +185,8 @@ impl Accumulator {
 pub struct MetricField {
     /// The field's name.
     pub name: &'static str,
+    /// Its name in plots and tables ("RMS tip error").
+    pub display: &'static str,
     /// Its SI unit ("" for a pure number).
     pub unit: &'static str,
     /// Whether it counts something (an integer) rather than measures it.
@@ -205,25 +207,25 @@ impl TrialMetrics {
     /// binding and Python read (a field added to [`TrialMetrics`] goes here too, with its
     /// value in [`values`](Self::values); a test checks that none is missing).
     pub const FIELDS: [MetricField; 12] = {
-        const fn real(name: &'static str, unit: &'static str) -> MetricField {
-            MetricField { name, unit, count: false }
+        const fn real(name: &'static str, display: &'static str, unit: &'static str) -> MetricField {
+            MetricField { name, display, unit, count: false }
         }
-        const fn count(name: &'static str, unit: &'static str) -> MetricField {
-            MetricField { name, unit, count: true }
+        const fn count(name: &'static str, display: &'static str, unit: &'static str) -> MetricField {
+            MetricField { name, display, unit, count: true }
         }
         [
-            real("rms_tip_error", "m"),
-            real("peak_tip_error", "m"),
-            real("rms_tip_velocity_error", "m/s"),
-            real("residual_vibration", "m/s"),
-            real("hold_rms_tip_error", "m"),
-            real("rms_torque", "N·m"),
-            real("rms_torque_increment", "N·m"),
-            real("peak_torque", "N·m"),
-            real("saturated_fraction", ""),
-            count("stored_cells", "cells"),
-            real("weight_norm", ""),
-            count("steps", "periods"),
+            real("rms_tip_error", "RMS tip error", "m"),
+            real("peak_tip_error", "peak tip error", "m"),
+            real("rms_tip_velocity_error", "RMS tip velocity error", "m/s"),
+            real("residual_vibration", "residual vibration", "m/s"),
+            real("hold_rms_tip_error", "RMS tip error while holding", "m"),
+            real("rms_torque", "RMS torque", "N·m"),
+            real("rms_torque_increment", "RMS torque increment", "N·m"),
+            real("peak_torque", "peak torque", "N·m"),
+            real("saturated_fraction", "fraction of periods at a torque limit", ""),
+            count("stored_cells", "stored cells", "cells"),
+            real("weight_norm", "weight norm", ""),
+            count("steps", "control periods", "periods"),
         ]
     };
 
