@@ -128,7 +128,7 @@ pub fn arm_config(arm: &Bound<'_, PyAny>) -> PyResult<ArmConfig> {
 pub fn controller_from_python(config: &Bound<'_, PyAny>) -> PyResult<ControllerConfig> {
     from_python("controller", config).map_err(|err| {
         match to_json(config).ok().and_then(|v| section_error("controller", &v)) {
-            Some(message) => ConfigError::new_err(format!("controller: {message}")),
+            Some(e) => ConfigError::from_field(&e),
             None => err,
         }
     })

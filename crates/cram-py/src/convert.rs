@@ -259,12 +259,13 @@ fn to_json_at(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value>
 pub fn from_python<T: serde::de::DeserializeOwned>(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<T> {
     let value = to_json(obj)?;
     serde_path_to_error::deserialize(value).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        if path == "." {
-            crate::errors::ConfigError::new_err(format!("{what}: {inner}"))
-        } else {
-            crate::errors::ConfigError::new_err(format!("{what}: `{path}`: {inner}"))
-        }
+        // `what` is a section of the experiment config, or the whole of it.
+        let mut loc = match what {
+            "experiment config" => Vec::new(),
+            section => cram_core::experiment::schema::parse_dotted(section),
+        };
+        loc.extend(cram_core::experiment::schema::keys_of(e.path()));
+        let field = cram_core::experiment::FieldError::at(loc, e.into_inner().to_string());
+        crate::errors::ConfigError::from_field(&field)
     })
 }

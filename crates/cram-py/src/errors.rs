@@ -6,7 +6,7 @@
 
 use cram_core::container::ContainerError;
 use cram_core::controller::ControllerError;
-use cram_core::experiment::ExperimentError;
+use cram_core::experiment::{ExperimentError, FieldError, Key};
 use cram_core::network::NetworkError;
 use cram_core::plant::PlantError;
 use cram_core::trajectory::TrajectoryError;
@@ -53,6 +53,11 @@ macro_rules! exceptions {
                 let namespace = PyDict::new(py);
                 namespace.set_item("__module__", "cram._cram")?;
                 namespace.set_item("__doc__", $text)?;
+                if stringify!($name) == "ConfigError" {
+                    // Where the fault is, when it is one field's (set on each error raised).
+                    namespace.set_item("loc", PyTuple::empty(py))?;
+                    namespace.set_item("line", py.None())?;
+                }
                 let ty = make.call1((stringify!($name), PyTuple::new(py, bases)?, namespace))?.cast_into::<PyType>()?;
                 $name::cell().get_or_init(py, || ty.clone().unbind());
                 m.add(stringify!($name), ty)?;
@@ -133,11 +138,39 @@ impl IntoPyErr for ControllerError {
     }
 }
 
+impl ConfigError {
+    /// The error with `message`, at the field `loc` (keys from the top of the config; Python
+    /// sees `.loc`, a tuple of names and indices) and, when read from a file, its `line`.
+    pub fn located(message: impl Into<String>, loc: &[Key], line: Option<usize>) -> PyErr {
+        let err = Self::new_err(message);
+        Python::attach(|py| {
+            let keys: Vec<Bound<'_, PyAny>> = loc
+                .iter()
+                .map(|k| match k {
+                    Key::Field(f) => pyo3::types::PyString::new(py, f).into_any(),
+                    Key::Index(i) => pyo3::types::PyInt::new(py, *i).into_any(),
+                })
+                .collect();
+            let value = err.value(py);
+            value.setattr("loc", PyTuple::new(py, keys)?)?;
+            value.setattr("line", line)?;
+            Ok::<_, PyErr>(())
+        })
+        .err()
+        .unwrap_or(err)
+    }
+
+    /// A located field error of the core, as it reads.
+    pub fn from_field(e: &FieldError) -> PyErr {
+        Self::located(e.to_string(), &e.loc, e.line())
+    }
+}
+
 impl IntoPyErr for ExperimentError {
     fn into_py_err(self) -> PyErr {
         match self {
             ExperimentError::Checkpoint(e) => e.into_py_err(),
-            other => ConfigError::new_err(other.to_string()),
+            other => ConfigError::located(other.to_string(), &other.loc(), other.line()),
         }
     }
 }

@@ -14,7 +14,7 @@ use pyo3::types::{PyDict, PyList};
 use crate::controller::{arm_config, controller_from_python, PyController};
 use crate::convert::{array2, from_python, to_json, to_python};
 use crate::errors::ConfigError;
-use crate::errors::{BusyError, OrPyErr};
+use crate::errors::{BusyError, IntoPyErr, OrPyErr};
 use crate::interrupt::{detach_interruptible, Stopped};
 use crate::trajectory::PyTrajectory;
 
@@ -33,9 +33,9 @@ pub fn experiment_from_python(obj: &Bound<'_, PyAny>) -> PyResult<ExperimentConf
 
 /// The error naming the field at fault inside a tagged section of `value`, if one is.
 fn experiment_error(value: &serde_json::Value) -> Option<PyErr> {
-    ["arm", "trajectory", "controller"].into_iter().find_map(|section| {
-        let message = value.get(section).and_then(|v| section_error(section, v))?;
-        Some(ConfigError::new_err(format!("experiment config: `{section}`: {message}")))
+    cram_core::experiment::schema::SECTIONS.into_iter().find_map(|section| {
+        let e = value.get(section).and_then(|v| section_error(section, v))?;
+        Some(ConfigError::from_field(&e))
     })
 }
 
@@ -132,8 +132,8 @@ impl PyExperimentConfig {
         }
         let inner = serde_path_to_error::deserialize::<_, ExperimentConfig>(value.clone()).map_err(|e| {
             experiment_error(&value).unwrap_or_else(|| {
-                let path = e.path().to_string();
-                ConfigError::new_err(format!("experiment config: `{path}`: {}", e.into_inner()))
+                let loc = cram_core::experiment::schema::keys_of(e.path());
+                ConfigError::from_field(&cram_core::experiment::FieldError::at(loc, e.into_inner().to_string()))
             })
         })?;
         Self::checked(inner)
@@ -179,8 +179,24 @@ impl PyExperimentConfig {
 /// One or more experiments from TOML text (one experiment, or `[[experiment]]` tables), each
 /// checked; errors name the line and the field.
 #[pyfunction]
-pub fn experiments_from_toml(text: &str) -> PyResult<Vec<PyExperimentConfig>> {
-    ExperimentSet::from_toml(text).or_py()?.into_iter().map(PyExperimentConfig::checked).collect()
+#[pyo3(signature = (text, file = None))]
+pub fn experiments_from_toml(text: &str, file: Option<PathBuf>) -> PyResult<Vec<PyExperimentConfig>> {
+    let configs = ExperimentSet::from_toml(text).map_err(|e| match (e, file) {
+        // The file's name goes into the message with the line, once.
+        (cram_core::experiment::ExperimentError::Field(f), Some(file)) => {
+            ConfigError::from_field(&f.in_file(file.display().to_string()))
+        }
+        (e, _) => e.into_py_err(),
+    })?;
+    configs.into_iter().map(PyExperimentConfig::checked).collect()
+}
+
+/// Every section, kind and field of the experiment config with its doc line and unit, as the
+/// core describes them (see `cram.config_file`): `{"root": …, "structs": {type: {field: [type,
+/// doc, unit]}}, "tagged": {type: {kind: [doc, payload]}}, "choices": {type: [values]}}`.
+#[pyfunction]
+pub fn config_schema(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    to_python(py, &ExperimentConfig::schema())
 }
 
 /// How many experiments this process has built (networks allocated): for tests that check a

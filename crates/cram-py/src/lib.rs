@@ -43,6 +43,7 @@ fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<experiment::PyLearner>()?;
     m.add_class::<controller::PyController>()?;
     m.add_function(wrap_pyfunction!(experiment::default_config, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::config_schema, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::config_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::config_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::configs_from_toml, m)?)?;

@@ -18,7 +18,7 @@ use crate::validate;
 /// CMAC layout of one network; the index and state dimensions follow from its place in the
 /// controller. Defaults: the cell sizes known to work with the paper's gains (`docs/controllers.md`),
 /// inside Table III's ranges.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct NetworkConfig {
     /// Cell size along each θ_d input, rad (Table III: 0.4–3.0).
@@ -78,7 +78,7 @@ impl NetworkConfig {
 
 /// Gains and options of the elastic-joint neuroadaptive controller. Every symbol of (84)–(88).
 /// `Default` is scheme E with the paper's gains (`docs/controllers.md`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NeuroadaptiveConfig<const N: usize> {
     /// The scheme of Table II (or our F) this controller is the preset of, the label plots and
@@ -90,16 +90,24 @@ pub struct NeuroadaptiveConfig<const N: usize> {
     #[serde(default = "neuroadaptive_elastic_config_defaults::modifications")]
     pub modifications: Modifications,
     /// Λ (diagonal) of `z1 = Λe1 + e2`.
-    #[serde(default = "neuroadaptive_elastic_config_defaults::lambda")]
+    #[serde(default = "neuroadaptive_elastic_config_defaults::lambda::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "1/s"))]
     pub lambda: SVector<f64, N>,
     /// G1 (diagonal), feedback on z1 in the virtual control x3* (85).
-    #[serde(default = "neuroadaptive_elastic_config_defaults::g1")]
+    #[serde(default = "neuroadaptive_elastic_config_defaults::g1::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "s"))]
     pub g1: SVector<f64, N>,
     /// G2 (diagonal), feedback on z2 in the virtual control x4* (86).
-    #[serde(default = "neuroadaptive_elastic_config_defaults::g2")]
+    #[serde(default = "neuroadaptive_elastic_config_defaults::g2::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "1/s"))]
     pub g2: SVector<f64, N>,
     /// G3 (diagonal), feedback on z3 in the torque u (87).
-    #[serde(default = "neuroadaptive_elastic_config_defaults::g3")]
+    #[serde(default = "neuroadaptive_elastic_config_defaults::g3::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "N·m·s/rad"))]
     pub g3: SVector<f64, N>,
     /// β, the adaptation gain of (88).
     #[serde(default = "neuroadaptive_elastic_config_defaults::beta")]

@@ -18,20 +18,28 @@ use crate::trajectory::{Desired, Trajectory};
 use crate::validate;
 
 /// Gains of model-based backstepping. `Default`: the paper's Λ = G1 = G2 = G3 = 2I.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModelBasedConfig<const N: usize> {
     /// Λ (diagonal) of `z1 = Λe1 + e2`.
-    #[serde(default = "model_based_elastic_config_defaults::lambda")]
+    #[serde(default = "model_based_elastic_config_defaults::lambda::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "1/s"))]
     pub lambda: SVector<f64, N>,
     /// G1 (diagonal), feedback on z1 in x3*.
-    #[serde(default = "model_based_elastic_config_defaults::g1")]
+    #[serde(default = "model_based_elastic_config_defaults::g1::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "s"))]
     pub g1: SVector<f64, N>,
     /// G2 (diagonal), feedback on z2 in x4*.
-    #[serde(default = "model_based_elastic_config_defaults::g2")]
+    #[serde(default = "model_based_elastic_config_defaults::g2::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "1/s"))]
     pub g2: SVector<f64, N>,
     /// G3 (diagonal), feedback on z3 in u.
-    #[serde(default = "model_based_elastic_config_defaults::g3")]
+    #[serde(default = "model_based_elastic_config_defaults::g3::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "N·m·s/rad"))]
     pub g3: SVector<f64, N>,
     /// Time step δ of the central differences along the flow, s.
     #[serde(default = "model_based_elastic_config_defaults::derivative_step")]

@@ -12,14 +12,16 @@ use crate::validate;
 /// paper's arm: a motor-side bandwidth of about 1.7 Hz on joint 1 and 1.6 Hz on joint 2 with
 /// damping ratio 0.7 on the motor inertia alone — stiff enough to track, soft enough not to
 /// fight the 0.8–1 Hz joint modes hard (see `docs/controllers.md`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MotorPdConfig<const N: usize> {
     /// Proportional gain per joint, N·m/rad.
-    #[serde(default = "motor_pd_config_defaults::kp")]
+    #[serde(default = "motor_pd_config_defaults::kp::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub kp: SVector<f64, N>,
     /// Derivative gain per joint, N·m·s/rad.
-    #[serde(default = "motor_pd_config_defaults::kd")]
+    #[serde(default = "motor_pd_config_defaults::kd::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub kd: SVector<f64, N>,
 }
 
@@ -77,14 +79,16 @@ impl<const N: usize> FeedbackLaw<N> for MotorPd<N> {
 }
 
 /// Gains of PD on the joint angles of the rigid arm, `u = Kp(θ_d − θ) + Kd(θ̇_d − θ̇)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JointPdConfig<const N: usize> {
     /// Proportional gain per joint, N·m/rad.
-    #[serde(default = "joint_pd_config_defaults::kp")]
+    #[serde(default = "joint_pd_config_defaults::kp::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub kp: SVector<f64, N>,
     /// Derivative gain per joint, N·m·s/rad.
-    #[serde(default = "joint_pd_config_defaults::kd")]
+    #[serde(default = "joint_pd_config_defaults::kd::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub kd: SVector<f64, N>,
 }
 

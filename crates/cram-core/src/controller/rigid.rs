@@ -12,7 +12,7 @@ use crate::trajectory::{Desired, Trajectory};
 use crate::validate;
 
 /// The robust term added to the control `u = −sΓŵ − (robust) − Gz`.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RobustTerm {
     /// None: (8), (24), (39).
@@ -40,14 +40,18 @@ pub enum RobustTerm {
 /// Gains and options of the rigid-arm neuroadaptive controller. `Default`: the paper's gains
 /// with every performance modification on (optimal factor, on-line learning, modelling-error
 /// robust term, leakage toward α) — the rigid counterpart of scheme E.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RigidNeuroadaptiveConfig<const N: usize> {
     /// Λ (diagonal) of `z = Λe1 + e2`.
-    #[serde(default = "neuroadaptive_rigid_config_defaults::lambda")]
+    #[serde(default = "neuroadaptive_rigid_config_defaults::lambda::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "1/s"))]
     pub lambda: SVector<f64, N>,
     /// G (diagonal), the feedback on z.
-    #[serde(default = "neuroadaptive_rigid_config_defaults::g")]
+    #[serde(default = "neuroadaptive_rigid_config_defaults::g::<N>")]
+    #[schemars(with = "Vec<f64>")]
+    #[schemars(extend("unit" = "N·m·s/rad"))]
     pub g: SVector<f64, N>,
     /// β, the adaptation gain.
     #[serde(default = "neuroadaptive_rigid_config_defaults::beta")]

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// The performance modifications of Sections 2.3 and 3.2, each independent.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Modifications {
     /// Optimal control factor `s_i` of (84) on the network terms.
@@ -44,7 +44,7 @@ pub struct Modifications {
 }
 
 /// The labelled schemes of Table II.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum Scheme {
     /// Unmodified: (66)–(68) with the e-modification update (69).
     A,

@@ -13,7 +13,7 @@ use crate::trajectory::TrajectoryConfig;
 use crate::trial::TrialConfig;
 
 /// The plant.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ArmConfig {
     /// The elastic-joint arm (Section 3).
@@ -29,7 +29,7 @@ impl Default for ArmConfig {
 }
 
 /// The controller: the neuroadaptive schemes for either arm, and the baselines.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ControllerConfig {
     /// Neuroadaptive backstepping (85)–(88) on the elastic arm; schemes A–E are presets.
@@ -121,7 +121,7 @@ impl ControllerConfig {
 
 /// A whole experiment. Every section is optional in TOML and defaults to the paper's setup
 /// (elastic arm of Table I, catching task, scheme E, h = 1 ms, 100 trials).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExperimentConfig {
     /// Label used in plots and tables.
@@ -149,14 +149,20 @@ impl Default for ExperimentConfig {
 }
 
 impl ExperimentConfig {
-    /// Parse TOML; errors give the line and the field.
+    /// Parse TOML; errors give the line and the field ([`ExperimentError::Field`]).
     pub fn from_toml(text: &str) -> Result<Self, ExperimentError> {
-        let config: Self = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+        let config: Self = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
         // `nan` and `inf` parse as floats; no field takes them.
         match refine(text) {
-            Some(message) => Err(ExperimentError::Toml(message)),
+            Some(e) => Err(ExperimentError::Field(e)),
             None => Ok(config),
         }
+    }
+
+    /// Every section, kind and field of the config, with doc lines and units, as plain data
+    /// ([`schema::describe`](super::schema::describe)).
+    pub fn schema() -> serde_json::Value {
+        super::schema::describe::<Self>()
     }
 
     /// Write TOML that [`from_toml`](Self::from_toml) reads back to an equal config.
@@ -166,7 +172,7 @@ impl ExperimentConfig {
 }
 
 /// Several experiments in one file: `[[experiment]]` tables, each an [`ExperimentConfig`].
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentSet {
     /// The experiments, run in order.
@@ -177,11 +183,11 @@ impl ExperimentSet {
     /// Parse either one experiment or a set of `[[experiment]]` tables; errors give the line
     /// and the field.
     pub fn from_toml(text: &str) -> Result<Vec<ExperimentConfig>, ExperimentError> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+        let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
         if table.contains_key("experiment") {
-            let set: ExperimentSet = toml::from_str(text).map_err(|e| toml_error(text, e))?;
-            if let Some(message) = refine(text) {
-                return Err(ExperimentError::Toml(message));
+            let set: ExperimentSet = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
+            if let Some(e) = refine(text) {
+                return Err(ExperimentError::Field(e));
             }
             Ok(set.experiment)
         } else {
@@ -195,13 +201,13 @@ impl ExperimentSet {
     }
 }
 
-/// A TOML decoding error, with the line and dotted field when the parser's own message
+/// A TOML decoding error, with the line and the field's keys when the parser's own error
 /// points only at a section.
-fn toml_error(text: &str, e: toml::de::Error) -> ExperimentError {
-    ExperimentError::Toml(refine(text).unwrap_or_else(|| e.to_string()))
+fn toml_error(text: &str, e: &toml::de::Error) -> ExperimentError {
+    ExperimentError::Field(toml_errors::toml_error::<ExperimentConfig, ExperimentSet>(text, e))
 }
 
 /// [`toml_errors::refine`] for the experiment files' two shapes.
-fn refine(text: &str) -> Option<String> {
+fn refine(text: &str) -> Option<toml_errors::FieldError> {
     toml_errors::refine::<ExperimentConfig, ExperimentSet>(text)
 }

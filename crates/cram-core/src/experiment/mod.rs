@@ -16,12 +16,14 @@ mod checkpoint;
 mod config;
 mod dispatch;
 mod presets;
+pub mod schema;
 mod toml_errors;
 
 pub use build::builds;
 pub use config::{ArmConfig, ControllerConfig, ControllerKind, ExperimentConfig, ExperimentSet};
 pub use dispatch::{AnyController, AnyLearner, ElasticLaw, RigidLaw, StepError};
-pub use toml_errors::section_error;
+pub use schema::Key;
+pub use toml_errors::{section_error, FieldError};
 
 use crate::budget::BudgetError;
 use crate::container::ContainerError;
@@ -33,9 +35,10 @@ use crate::validate::ValueError;
 /// Why an experiment could not be read, built or restored.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExperimentError {
-    /// The TOML text does not describe an experiment; the message gives line and field.
+    /// A field does not decode (from TOML or plain data): its keys, its line in the file,
+    /// what is wrong.
     #[error("{0}")]
-    Toml(String),
+    Field(FieldError),
     /// The arm parameters are invalid.
     #[error("arm: {0}")]
     Arm(#[from] PlantError),
@@ -77,6 +80,51 @@ pub enum ExperimentError {
     /// A checkpoint could not be read or written.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] ContainerError),
+}
+
+impl ExperimentError {
+    /// The keys of the config field at fault, from the top of the experiment config
+    /// (`["controller", "beta"]`); empty when the error is not one field's.
+    pub fn loc(&self) -> Vec<Key> {
+        use crate::validate::ValueError as V;
+        let field = |v: &V| match v {
+            V::NotFinite { field, .. }
+            | V::NotPositive { field, .. }
+            | V::OutOfRange { field, .. }
+            | V::Negative { field, .. }
+            | V::Length { field, .. } => *field,
+        };
+        let under = |section: &str, field: &str| {
+            let mut loc = vec![Key::from(section)];
+            loc.extend(schema::parse_dotted(field));
+            loc
+        };
+        match self {
+            Self::Field(e) => e.loc.clone(),
+            Self::Arm(PlantError::Parameter(v)) => under("arm", field(v)),
+            Self::Arm(PlantError::Length { field, .. }) => under("arm", field),
+            Self::Model(PlantError::Parameter(v)) => under("controller.model", field(v)),
+            Self::Trajectory(TrajectoryError::Value(v)) => under("trajectory", field(v)),
+            Self::Trajectory(TrajectoryError::Unreachable { field, .. }) => under("trajectory", field),
+            Self::Controller(ControllerError::Parameter(v)) => under("controller", field(v)),
+            Self::Controller(ControllerError::Network { network, .. }) => under("controller", network),
+            Self::Trial(v) => under("trial", field(v)),
+            Self::TooLong { .. } | Self::PeriodTooLong { .. } => under("trial", "period"),
+            Self::PayloadWithoutStop => under("trial", "payload.at"),
+            Self::Name(_) => vec![Key::from("name")],
+            Self::Mismatch { .. } => under("controller", "kind"),
+            Self::Realizations(_) => vec![Key::from("realizations")],
+            _ => Vec::new(),
+        }
+    }
+
+    /// The line in the config file of the field at fault, when read from one.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            Self::Field(e) => e.line(),
+            _ => None,
+        }
+    }
 }
 
 /// Most control periods in one trial (10⁷: 2.8 h at 1 ms; a full log is then ~3 GB).

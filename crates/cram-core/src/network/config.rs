@@ -33,7 +33,7 @@ pub const MAX_RESERVE_CELLS: usize = 1 << 22;
 ///   other inputs).
 ///
 /// The input `v_i` lies in layer `j` at the scaled coordinate `s_i = v_i / cell_size_i + offset_{j,i}`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum OffsetScheme {
     /// Albus's diagonal: every input of layer `j` shifted by `j / L` of a cell.
@@ -63,7 +63,7 @@ impl OffsetScheme {
 }
 
 /// Which basis each active cell contributes before normalisation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum BasisKind {
     /// CRAM: spline × RBF, `F_j = f_j · exp(−‖x − c_j‖² / (2σ_s²))` (eq. 96).

@@ -20,13 +20,13 @@ use crate::validate;
 #[serde(deny_unknown_fields)]
 pub struct LinkConfig<const N: usize> {
     /// Mass of each uniform rod, kg.
-    #[serde(default = "link_params_defaults::link_masses")]
+    #[serde(default = "link_params_defaults::link_masses::<N>")]
     pub link_masses: SVector<f64, N>,
     /// Point mass at the end of each link, kg.
-    #[serde(default = "link_params_defaults::tip_masses")]
+    #[serde(default = "link_params_defaults::tip_masses::<N>")]
     pub tip_masses: SVector<f64, N>,
     /// Length of each link, m.
-    #[serde(default = "link_params_defaults::lengths")]
+    #[serde(default = "link_params_defaults::lengths::<N>")]
     pub lengths: SVector<f64, N>,
     /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
     #[serde(default = "link_params_defaults::gravity")]

@@ -15,29 +15,35 @@ use crate::validate;
 
 /// Physical parameters of the elastic-joint arm. `Default` is Table I of the paper (extra links copy link 2) with
 /// the joint damping of `docs/model.md` (damping ratio 0.0015 on both elastic modes at θ = 0).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ElasticArmConfig<const N: usize> {
     /// Mass of each uniform rod, kg.
-    #[serde(default = "elastic_arm_params_defaults::link_masses")]
+    #[serde(default = "elastic_arm_params_defaults::link_masses::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub link_masses: SVector<f64, N>,
     /// Point mass at the end of each link, kg.
-    #[serde(default = "elastic_arm_params_defaults::tip_masses")]
+    #[serde(default = "elastic_arm_params_defaults::tip_masses::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub tip_masses: SVector<f64, N>,
     /// Length of each link, m.
-    #[serde(default = "elastic_arm_params_defaults::lengths")]
+    #[serde(default = "elastic_arm_params_defaults::lengths::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub lengths: SVector<f64, N>,
     /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
     #[serde(default = "elastic_arm_params_defaults::gravity")]
     pub gravity: f64,
     /// Motor inertias after gear reduction, the diagonal of J, kg·m².
-    #[serde(default = "elastic_arm_params_defaults::motor_inertias")]
+    #[serde(default = "elastic_arm_params_defaults::motor_inertias::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub motor_inertias: SVector<f64, N>,
     /// Joint stiffnesses, the diagonal of K, N·m/rad.
-    #[serde(default = "elastic_arm_params_defaults::stiffness")]
+    #[serde(default = "elastic_arm_params_defaults::stiffness::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub stiffness: SVector<f64, N>,
     /// Joint damping, the diagonal of D, N·m·s/rad.
-    #[serde(default = "elastic_arm_params_defaults::damping")]
+    #[serde(default = "elastic_arm_params_defaults::damping::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub damping: SVector<f64, N>,
     /// A spatial link model (joint axes, origins and full inertias in 3-D, as from a URDF) that
     /// replaces the planar rods: when set, `link_masses`, `tip_masses`, `lengths` and `gravity`

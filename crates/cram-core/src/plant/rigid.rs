@@ -13,23 +13,27 @@ use crate::integrator::{rk4_hold, rk4_step, Dynamics};
 use crate::validate;
 
 /// Physical parameters of the rigid arm. `Default` is Table I with stiff joints.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RigidArmConfig<const N: usize> {
     /// Mass of each uniform rod, kg.
-    #[serde(default = "rigid_arm_params_defaults::link_masses")]
+    #[serde(default = "rigid_arm_params_defaults::link_masses::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub link_masses: SVector<f64, N>,
     /// Point mass at the end of each link, kg.
-    #[serde(default = "rigid_arm_params_defaults::tip_masses")]
+    #[serde(default = "rigid_arm_params_defaults::tip_masses::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub tip_masses: SVector<f64, N>,
     /// Length of each link, m.
-    #[serde(default = "rigid_arm_params_defaults::lengths")]
+    #[serde(default = "rigid_arm_params_defaults::lengths::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub lengths: SVector<f64, N>,
     /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
     #[serde(default = "rigid_arm_params_defaults::gravity")]
     pub gravity: f64,
     /// Motor inertias after gear reduction, added to the diagonal of M, kg·m².
-    #[serde(default = "rigid_arm_params_defaults::motor_inertias")]
+    #[serde(default = "rigid_arm_params_defaults::motor_inertias::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub motor_inertias: SVector<f64, N>,
     /// A spatial link model (joint axes, origins and full inertias in 3-D, as from a URDF) that
     /// replaces the planar rods: when set, `link_masses`, `tip_masses`, `lengths` and `gravity`

@@ -21,27 +21,35 @@ use crate::validate::{self, ValueError};
 
 /// The rigid-body description of a spatial serial chain with `N` revolute joints: one column
 /// per joint. Plain data; [`SpatialChain::new`] validates it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SpatialChainConfig<const N: usize> {
     /// Position of each joint's frame in the previous joint's frame (the base frame for the
     /// first joint) at zero joint angle, m: URDF `<origin xyz>`.
+    #[schemars(with = "Vec<f64>")]
     pub origin_xyz: SMatrix<f64, 3, N>,
     /// Orientation of each joint's frame in the previous one at zero joint angle, as fixed-axis
     /// roll, pitch, yaw, rad: URDF `<origin rpy>`.
+    #[schemars(with = "Vec<f64>")]
     pub origin_rpy: SMatrix<f64, 3, N>,
     /// Axis of each joint in its own frame (normalised when built): URDF `<axis xyz>`.
+    #[schemars(with = "Vec<f64>")]
     pub axes: SMatrix<f64, 3, N>,
     /// Mass of each link, kg.
+    #[schemars(with = "Vec<f64>")]
     pub masses: SVector<f64, N>,
     /// Centre of mass of each link in its joint's frame, m.
+    #[schemars(with = "Vec<f64>")]
     pub coms: SMatrix<f64, 3, N>,
     /// Inertia tensor of each link about its centre of mass, in its joint's frame, as
     /// `(ixx, ixy, ixz, iyy, iyz, izz)`, kg·m².
+    #[schemars(with = "Vec<f64>")]
     pub inertias: SMatrix<f64, 6, N>,
     /// The tip (tool) point in the last joint's frame, m: where tip errors are measured.
+    #[schemars(with = "Vec<f64>")]
     pub tip: Vector3<f64>,
     /// Gravitational acceleration in the base frame, m/s² (e.g. `(0, 0, −9.81)`).
+    #[schemars(with = "Vec<f64>")]
     pub gravity: Vector3<f64>,
 }
 

@@ -31,7 +31,7 @@ use crate::validate;
 
 /// Parameters of the catching task. `Default` is the paper's task (`docs/experiment.md`). In a config
 /// file every field may be omitted (it takes the default); unknown fields are rejected.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct CatchingTaskConfig {
     /// Tip position at rest at `t = 0`, `(x, y)` in m; the path runs along +y at this x.

@@ -201,7 +201,7 @@ pub enum TrajectoryError {
 /// `theta_dot`, `theta_ddot`), so a run's log can record exactly what was tracked. SampledTrajectory
 /// trajectories normally come from the Python boundary ([`SampledTrajectory::from_flat`]) rather than a
 /// hand-written file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum TrajectoryConfig {
     /// The paper's catching task (`docs/experiment.md`).

@@ -9,7 +9,7 @@ use super::{Desired, Trajectory, TrajectoryError};
 use crate::validate;
 
 /// Shape `s(τ)` of a rest-to-rest move, `s(0) = 0`, `s(1) = 1`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Blend {
     /// `10τ³ − 15τ⁴ + 6τ⁵`: zero rate and acceleration at the ends; the jerk jumps there (C²).
@@ -41,12 +41,14 @@ fn default_hold_time() -> f64 {
 /// Parameters of a [`PointToPoint`] move. `Default` (two joints) moves from the straight arm
 /// θ = (0, 0), where `docs/model.md` gives the modal frequencies, to (0.5, 0.5) rad in 3 s and
 /// holds 2 s: peak rate ≈ 0.36 rad/s and acceleration ≈ 0.42 rad/s² per joint.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PointToPointConfig<const N: usize> {
     /// Joint angles at the start, rad.
+    #[schemars(with = "Vec<f64>")]
     pub start: SVector<f64, N>,
     /// Joint angles at the end of the move, rad.
+    #[schemars(with = "Vec<f64>")]
     pub goal: SVector<f64, N>,
     /// Duration of the move, s (the trajectory's [`Trajectory::duration`] adds `hold_time`).
     pub move_time: f64,

@@ -15,7 +15,7 @@ use super::{Desired, Trajectory, TrajectoryError};
 use crate::validate;
 
 /// The data of a [`SampledTrajectory`] trajectory, serialisable with its arrays (`theta = [[θ1, θ2], …]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SampledTrajectoryConfig<const N: usize> {
     /// Spacing of the samples, s; sample `k` is at `t = k·sample_period` (TOML also reads the
@@ -23,10 +23,13 @@ pub struct SampledTrajectoryConfig<const N: usize> {
     #[serde(alias = "dt")]
     pub sample_period: f64,
     /// Desired joint angles at each sample, rad.
+    #[schemars(with = "Vec<Vec<f64>>")]
     pub theta: Vec<SVector<f64, N>>,
     /// Desired joint rates at each sample, rad/s.
+    #[schemars(with = "Vec<Vec<f64>>")]
     pub theta_dot: Vec<SVector<f64, N>>,
     /// Desired joint accelerations at each sample, rad/s².
+    #[schemars(with = "Vec<Vec<f64>>")]
     pub theta_ddot: Vec<SVector<f64, N>>,
     /// Start of the final rest phase, s, if the trajectory has one (for the residual-vibration
     /// metric); within `[0, (len − 1)·sample_period]`.

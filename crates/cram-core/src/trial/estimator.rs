@@ -34,7 +34,7 @@ use super::{Arm, SensorConfig, Signal};
 use crate::validate::{self, ValueError};
 
 /// The Kalman filter on the constant-acceleration model of each joint.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct KalmanConfig {
     /// Spectral density q of the white jerk that drives the model, rad²/s⁵: larger follows
@@ -55,7 +55,7 @@ impl Default for KalmanConfig {
 }
 
 /// Levant's second-order robust exact differentiator.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct LevantConfig {
     /// Bound L on |d³θ/dt³| of the signal (the differentiator is exact for any signal within
@@ -72,7 +72,7 @@ impl Default for LevantConfig {
 }
 
 /// The linear high-gain observer with a triple pole.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct HighGainConfig {
     /// The observer's poles are all at −bandwidth, rad/s (bandwidth × period at most 0.5,
@@ -89,7 +89,7 @@ impl Default for HighGainConfig {
 }
 
 /// The observer on the arm's model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelObserverConfig {
     /// Natural frequency ω of the correction, rad/s (ω × period at most 0.5): the estimate
@@ -104,7 +104,7 @@ impl Default for ModelObserverConfig {
 }
 
 /// How the state the controller sees is made from the measurements.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EstimatorConfig {
     /// None: the controller sees the measurements as the sensors give them, rates included.

@@ -13,7 +13,7 @@ use crate::validate::{self, ValueError};
 pub const MAX_DELAY: usize = 64;
 
 /// What the motors can deliver.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorConfig {
     /// Largest |u| per joint, N·m: one value for every joint or one per joint; empty for
@@ -25,7 +25,7 @@ pub struct ActuatorConfig {
 }
 
 /// Standard deviations of the white Gaussian noise added to each measured signal (0: none).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SignalNoise {
     /// On the link angles θ, rad.
@@ -39,7 +39,7 @@ pub struct SignalNoise {
 }
 
 /// Encoder resolution of the angle measurements (0: continuous).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Quantization {
     /// Step of the link-angle encoders, rad.
@@ -49,7 +49,7 @@ pub struct Quantization {
 }
 
 /// What the controller measures of the plant's state.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
     /// Seed of the noise. Trial `k` of a learner draws from its own stream of this seed (and
@@ -66,7 +66,7 @@ pub struct SensorConfig {
 }
 
 /// When the payload is picked up.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PayloadTime {
     /// At the trajectory's stop command (the catch of the catching task).
@@ -78,7 +78,7 @@ pub enum PayloadTime {
 
 /// A point mass added to the tip of the last link during the trial. The model-based
 /// controller keeps its own model, so a payload is also a model mismatch.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PayloadConfig {
     /// Added tip mass, kg (0: no payload).
@@ -120,7 +120,7 @@ impl SensorConfig {
 /// perturbation of every trial's initial state, far below any sensor's resolution, so their
 /// spread measures how much a result depends on the last bits (of the initial state, of an
 /// evaluation order, of a round-off) rather than on the controller.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RealizationConfig {
     /// Which realization: 0 starts every trial from the exact initial state (a single run's

@@ -35,7 +35,7 @@ use crate::validate::{self, ValueError};
 pub const MAX_SUBSTEPS: usize = 1 << 16;
 
 /// When a trial counts as diverged. Any non-finite state or torque always does.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Bounds {
     /// Largest |θ − θ_d| of any joint, rad.
@@ -54,7 +54,7 @@ impl Default for Bounds {
 
 /// How a trial is run: the control period, the integrator, the divergence bounds, and the
 /// simulated hardware between controller and plant (ideal unless configured).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrialConfig {
     /// Control period h, s: the controller runs once per period and its torque is held.
