@@ -2,11 +2,10 @@ r"""The experiment file as a person reads it (``cram config``): TOML with a comm
 field giving its meaning and unit, short arrays on one line, and every number written so that
 it reads back bit for bit.
 
-The meanings are the doc comments of the Rust config types (``crates/cram-core``), the single
-source: `cram._field_docs` is generated from them, and a test checks that it still
-agrees with the sources. Where a doc comment states no unit because the unit follows from
-the equation (a feedback gain), [`UNITS`][cram.config_file.UNITS] gives it, shown in brackets
-before the meaning.
+The meanings and units are the core's schema of the config (``_cram.config_schema()``, made from
+the doc comments of the Rust config types, the single source). Where a doc comment states no unit
+because the unit follows from the equation (a feedback gain), the schema gives it and the comment
+shows it in brackets before the meaning.
 
 Examples:
     >>> from cram.experiment import ExperimentConfig
@@ -26,27 +25,21 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from collections.abc import Mapping
 from typing import Any
 
-from ._field_docs import CHOICES, STRUCTS, TAGGED
+from . import _cram
 
-UNITS = {
-    "NeuroadaptiveConfig.lambda": "1/s",
-    "NeuroadaptiveConfig.g1": "s",
-    "NeuroadaptiveConfig.g2": "1/s",
-    "NeuroadaptiveConfig.g3": "N·m·s/rad",
-    "ModelBasedConfig.lambda": "1/s",
-    "ModelBasedConfig.g1": "s",
-    "ModelBasedConfig.g2": "1/s",
-    "ModelBasedConfig.g3": "N·m·s/rad",
-    "RigidNeuroadaptiveConfig.lambda": "1/s",
-    "RigidNeuroadaptiveConfig.g": "N·m·s/rad",
+_SCHEMA: dict[str, Any] = _cram.config_schema()
+# Type -> field -> its row: {"type", "doc", "unit", "unit_in_doc"}.
+STRUCTS: dict[str, dict[str, dict[str, Any]]] = _SCHEMA["structs"]
+# Tagged enum -> kind -> (its doc, the payload: a type's name, a table of fields, or None).
+TAGGED: dict[str, dict[str, tuple[str, Any]]] = {
+    name: {kind: (doc, payload) for kind, doc, payload in kinds} for name, kinds in _SCHEMA["tagged"].items()
 }
-"""Units of the fields whose doc comment does not state one (``Type.field`` → unit): the backstepping gains,
-whose units follow from ``z1 = Λe1 + e2`` (rad/s), ``x3* = … − G1 z1`` (rad), ``x4* = … − G2 z2`` (rad/s)
-and ``u = … − G3 z3`` (N·m)."""
+# Enum of plain values -> the values.
+CHOICES: dict[str, list[str]] = _SCHEMA["choices"]
+_NO_FIELD: dict[str, Any] = {"type": None, "doc": "", "unit": None, "unit_in_doc": False}
 
 INLINE_ITEMS = 16
 """Arrays of up to this many numbers are written on one line."""
@@ -82,7 +75,7 @@ def _comment(doc: str, unit: str | None, choices: list[str] | None) -> str:
     return "# " + " ".join(text.split())
 
 
-def _fields_of(type_name: str, table: Mapping[str, Any]) -> tuple[dict[str, tuple[str, str]], str | None]:
+def _fields_of(type_name: str, table: Mapping[str, Any]) -> tuple[dict[str, dict[str, Any]], str | None]:
     """The fields of a struct, or of the variant of a tagged enum that ``table["kind"]``
     names; and the comment of ``kind`` (the variant's doc and the other kinds)."""
     if type_name in TAGGED:
@@ -98,11 +91,6 @@ def _fields_of(type_name: str, table: Mapping[str, Any]) -> tuple[dict[str, tupl
 
 def _write_table(out: list[str], header: str | None, type_name: str, table: Mapping[str, Any]) -> None:
     fields, kind_doc = _fields_of(type_name, table)
-    owner = type_name
-    if type_name in TAGGED:
-        variant: tuple[str, Any] = TAGGED[type_name].get(str(table.get("kind")), ("", None))
-        payload = variant[1]
-        owner = payload if isinstance(payload, str) else type_name
     if header is not None:
         out.append(header)
     nested: list[tuple[str, str, Any]] = []
@@ -111,13 +99,15 @@ def _write_table(out: list[str], header: str | None, type_name: str, table: Mapp
             out.append(kind_doc)
             out.append(f"kind = {toml_value(value)}")
             continue
-        field_type, doc = fields.get(key, ("", ""))
+        row = fields.get(key, _NO_FIELD)
+        field_type = row["type"] or ""
         if isinstance(value, Mapping) or (
             isinstance(value, list) and value and isinstance(value[0], Mapping)
         ):
             nested.append((key, field_type, value))
             continue
-        comment = _comment(doc or key.replace("_", " "), UNITS.get(f"{owner}.{key}"), CHOICES.get(field_type))
+        shown_unit = None if row["unit_in_doc"] else row["unit"]
+        comment = _comment(row["doc"] or key.replace("_", " "), shown_unit, CHOICES.get(field_type))
         if value is None:  # TOML has no null: the field is left out, and takes its default
             out.append(comment)
             out.append(f"# {key} is not set")
@@ -126,7 +116,7 @@ def _write_table(out: list[str], header: str | None, type_name: str, table: Mapp
         out.append(f"{key} = {toml_value(value)}")
     prefix = "" if header is None else header.strip("[]") + "."
     for key, field_type, value in nested:
-        doc = fields.get(key, ("", ""))[1]
+        doc = fields.get(key, _NO_FIELD)["doc"]
         if isinstance(value, Mapping):
             out.append("")
             out.append(_comment(doc or key, None, None))
@@ -138,27 +128,10 @@ def _write_table(out: list[str], header: str | None, type_name: str, table: Mapp
                 _write_table(out, f"[[{prefix}{key}]]", field_type, item)
 
 
-_UNIT_WORDS = (
-    "N·m·s/rad", "N·m/rad", "N·m/s", "N·m", "kg·m²", "kg", "rad/s²", "rad/s", "rad", "m/s²", "m/s",
-    "m", "s", "Hz",
-)  # fmt: skip
-# A unit as the doc comments write it: after a comma, at the end of a clause.
-_UNIT_IN_DOC = re.compile(r",\s*(" + "|".join(re.escape(u) for u in _UNIT_WORDS) + r")(?=[.;:)]|\s\(|\s*$)")
-
-
-def _owner(type_name: str, table: Mapping[str, Any]) -> str:
-    """The struct whose fields ``table`` holds: ``type_name``, or the variant's payload of a
-    tagged enum."""
-    if type_name in TAGGED:
-        payload = TAGGED[type_name].get(str(table.get("kind")), ("", None))[1]
-        return payload if isinstance(payload, str) else type_name
-    return type_name
-
-
 def field_unit(config: Mapping[str, Any], path: str) -> str | None:
     """The unit of the field at the dotted ``path`` of an experiment config (``"trial.period"``
-    → ``"s"``; ``*`` stands for every item of a list, as in sweep axes), from its doc comment
-    or [`UNITS`][cram.config_file.UNITS]; None when the field has no unit (a count, a flag) or is unknown.
+    → ``"s"``; ``*`` stands for every item of a list, as in sweep axes), from the core's
+    schema; None when the field has no unit (a count, a flag) or is unknown.
 
     ```python
     from cram import ExperimentConfig
@@ -169,7 +142,8 @@ def field_unit(config: Mapping[str, Any], path: str) -> str | None:
     assert field_unit(config, "controller.networks.*.layers") is None
     ```
     """
-    type_name, doc, key = "ExperimentConfig", "", ""
+    type_name: str = _SCHEMA["root"]
+    row: dict[str, Any] = _NO_FIELD
     table: Any = config
     for segment in path.split("."):
         if segment == "*" or segment.isdigit():
@@ -180,16 +154,12 @@ def field_unit(config: Mapping[str, Any], path: str) -> str | None:
         if not isinstance(table, Mapping):
             return None
         fields, _ = _fields_of(type_name, table)
-        owner = _owner(type_name, table)
         if segment not in fields:
             return None
-        field_type, doc = fields[segment]
-        key = f"{owner}.{segment}"
-        type_name, table = field_type, table.get(segment)
-    if key in UNITS:
-        return UNITS[key]
-    match = _UNIT_IN_DOC.search(doc)
-    return match.group(1) if match else None
+        row = fields[segment]
+        type_name, table = row["type"] or "", table.get(segment)
+    unit = row["unit"]
+    return str(unit) if unit else None
 
 
 def commented_toml(config: Mapping[str, Any]) -> str:
@@ -199,8 +169,8 @@ def commented_toml(config: Mapping[str, Any]) -> str:
         "# A cram experiment: every field may be left out (it takes the paper's value); unknown",
         "# fields are errors. `cram run FILE.toml` runs it.",
     ]
-    _write_table(out, None, "ExperimentConfig", config)
+    _write_table(out, None, _SCHEMA["root"], config)
     return "\n".join(out).replace("\n\n\n", "\n\n") + "\n"
 
 
-__all__ = ["commented_toml", "toml_value", "field_unit", "UNITS"]
+__all__ = ["commented_toml", "toml_value", "field_unit"]

@@ -216,7 +216,8 @@ fn type_of(schema: &Value) -> Option<String> {
     }
 }
 
-/// `field → [type, doc, unit]` of an object schema's properties (`tag` left out).
+/// `field → {"type", "doc", "unit", "unit_in_doc"}` of an object schema's properties (`tag`
+/// left out): `unit_in_doc` tells whether the doc line states the unit itself.
 fn fields_of(schema: &Value, tag: Option<&str>) -> Map<String, Value> {
     let mut out = Map::new();
     let Some(Value::Object(properties)) = schema.get("properties") else { return out };
@@ -225,12 +226,12 @@ fn fields_of(schema: &Value, tag: Option<&str>) -> Map<String, Value> {
             continue;
         }
         let doc = doc_of(field);
-        let unit = field
-            .get("unit")
-            .and_then(Value::as_str)
-            .map(str::to_string)
-            .or_else(|| unit_in_doc(&doc).map(str::to_string));
-        out.insert(name.clone(), json!([type_of(field), doc, unit]));
+        let stated = unit_in_doc(&doc);
+        let unit = field.get("unit").and_then(Value::as_str).or(stated);
+        out.insert(
+            name.clone(),
+            json!({"type": type_of(field), "doc": doc, "unit": unit, "unit_in_doc": stated.is_some()}),
+        );
     }
     out
 }
@@ -248,7 +249,7 @@ fn tag_value(variant: &Value, tag: &str) -> Option<String> {
 }
 
 /// The config type `T` described as plain data, the one table the binding gives Python:
-/// `{"root": T's name, "structs": {type: {field: [type or null, doc, unit or null]}},
+/// `{"root": T's name, "structs": {type: {field: {"type", "doc", "unit", "unit_in_doc"}}},
 /// "tagged": {type: [[kind, doc, payload], …]}, "choices": {type: [values]}}`, where a field's
 /// type is the name of the struct or enum it holds (null for numbers, strings, flags and
 /// lists of them), a tagged enum's payload is a type's name, the table of the variant's
@@ -368,26 +369,32 @@ mod tests {
         assert!(tables.len() > 20);
         for (ty, fields) in tables {
             for (field, row) in fields.as_object().unwrap() {
-                assert!(row[1].as_str().unwrap().len() > 3, "{ty}.{field} has no doc line");
+                assert!(row["doc"].as_str().unwrap().len() > 3, "{ty}.{field} has no doc line");
             }
         }
         let kind = |section: &str, kind: &str| {
             described["tagged"][section].as_array().unwrap().iter().find(|k| k[0] == kind).unwrap().clone()
         };
         let stiffness = &kind("ArmConfig", "elastic")[2]["stiffness"];
-        assert_eq!(stiffness[1], "Joint stiffnesses, the diagonal of K, N·m/rad.");
-        assert_eq!(stiffness[2], "N·m/rad");
+        assert_eq!(stiffness["doc"], "Joint stiffnesses, the diagonal of K, N·m/rad.");
+        assert_eq!((&stiffness["unit"], &stiffness["unit_in_doc"]), (&json!("N·m/rad"), &json!(true)));
         let neuroadaptive = &kind("ControllerConfig", "neuroadaptive")[2];
-        assert_eq!(neuroadaptive["g3"][2], "N·m·s/rad");
-        assert_eq!(neuroadaptive["lambda"][2], "1/s");
-        assert_eq!(neuroadaptive["networks"][0], "NetworkConfig");
-        assert_eq!(neuroadaptive["scheme"][0], "Scheme");
-        assert_eq!(kind("ControllerConfig", "rigid_neuroadaptive")[2]["g"][2], "N·m·s/rad");
-        assert_eq!(kind("ControllerConfig", "model_based")[2]["g1"][2], "s");
-        assert_eq!(described["structs"]["TrialConfig"]["period"][2], "s");
-        assert_eq!(described["structs"]["ExperimentConfig"]["trials"][2], Value::Null);
+        assert_eq!(
+            (&neuroadaptive["g3"]["unit"], &neuroadaptive["g3"]["unit_in_doc"]),
+            (&json!("N·m·s/rad"), &json!(false))
+        );
+        assert_eq!(neuroadaptive["lambda"]["unit"], "1/s");
+        assert_eq!(neuroadaptive["networks"]["type"], "NetworkConfig");
+        assert_eq!(neuroadaptive["scheme"]["type"], "Scheme");
+        assert_eq!(kind("ControllerConfig", "rigid_neuroadaptive")[2]["g"]["unit"], "N·m·s/rad");
+        assert_eq!(kind("ControllerConfig", "model_based")[2]["g1"]["unit"], "s");
+        assert_eq!(described["structs"]["TrialConfig"]["period"]["unit"], "s");
+        assert_eq!(described["structs"]["ExperimentConfig"]["trials"]["unit"], Value::Null);
         assert_eq!(kind("ArmConfig", "rigid")[1], "The rigid arm (Section 2).");
-        assert_eq!(kind("ArmConfig", "rigid")[2]["lengths"], json!([null, "Length of each link, m.", "m"]));
+        assert_eq!(
+            kind("ArmConfig", "rigid")[2]["lengths"],
+            json!({"type": null, "doc": "Length of each link, m.", "unit": "m", "unit_in_doc": true})
+        );
         assert_eq!(described["choices"]["OffsetScheme"], json!(["uniform", "asymmetric"]));
         assert_eq!(described["choices"]["Scheme"], json!(["A", "B", "C", "D", "E", "F"]));
     }
