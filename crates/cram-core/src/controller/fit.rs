@@ -46,7 +46,7 @@ const MAX_SAMPLES: usize = 1 << 20;
 
 /// Whether the gains and cell sizes of a neuroadaptive config are used as written or fitted
 /// to the trajectory the controller is built for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Fit {
     /// As written.
