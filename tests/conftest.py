@@ -109,7 +109,7 @@ def paper_learner(scheme: str = "E", **overrides) -> cram.Learner:
     task = cram.CatchingTask.paper()
     if scheme == "model_based":
         controller: cram.ControllerConfig = cram.ModelBased(**overrides)
-    elif scheme == "pd":
+    elif scheme == "motor_pd":
         controller = cram.MotorPd(**overrides)
     else:
         controller = cram.Neuroadaptive.paper(scheme, **overrides)
@@ -360,7 +360,7 @@ WIDE_BOUNDS = {"max_joint_error": 1e300, "max_rate": 1e300, "max_torque": 1e300}
 def blowing_up(preset: str, gain: float) -> cram.ExperimentConfig:
     c = cram.ExperimentConfig.paper(preset, trials=1)
     controller = dict(c["controller"])
-    if preset == "pd":
+    if preset == "motor_pd":
         controller.update(kp=[gain, gain], kd=[gain, gain])
     else:
         controller.update(beta=gain, g3=[2e4, 2e4])

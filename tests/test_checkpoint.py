@@ -451,7 +451,7 @@ def test_checkpoint_state_is_checked_against_its_config(tmp_path, small_checkpoi
 @pytest.mark.hardening
 def test_a_checkpoint_with_non_finite_history_loads_bit_for_bit(tmp_path):
     # The torque's square overflows: rms_torque = inf; diverged before the hold: hold metrics NaN.
-    learner = blowing_up("pd", 1e80).learner()
+    learner = blowing_up("motor_pd", 1e80).learner()
     learner.run(1)
     history = learner.history()
     assert history[0]["rms_torque"] == np.inf and np.isnan(history[0]["residual_vibration"])

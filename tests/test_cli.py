@@ -22,7 +22,7 @@ from cram import _cram, cli, report  # noqa: E402
 from cram.results import METRICS  # noqa: E402
 
 #: What `cram reproduce` runs by default: the paper's schemes, ours (F), the baselines.
-PAPER_NAMES = ["A", "B", "C", "D", "E", "F", "model-based", "PD"]
+PAPER_NAMES = ["A", "B", "C", "D", "E", "F", "model_based", "motor_pd"]
 FILES = (
     "config.toml",
     "summary.csv",
@@ -143,13 +143,13 @@ def test_run_small_config(tmp_path, capsys):
 def test_run_set_of_experiments(tmp_path, capsys):
     configs = [
         cram.ExperimentConfig.paper("D", name="d1", trials=1),
-        cram.ExperimentConfig.paper("pd", trials=1),
+        cram.ExperimentConfig.paper("motor_pd", trials=1),
     ]
     path = tmp_path / "set.toml"
     cram.save_configs(configs, path)
     assert "[[experiment]]" in path.read_text()
     assert cli.main(["run", str(path), "--out", str(tmp_path / "o"), "--no-plots", "--quiet"]) == 0
-    assert list(report.read_results_npz(tmp_path / "o" / "results.npz")) == ["d1", "PD"]
+    assert list(report.read_results_npz(tmp_path / "o" / "results.npz")) == ["d1", "motor_pd"]
     capsys.readouterr()
 
 
@@ -218,7 +218,7 @@ def test_module_entry_point_help():
             ],
         ),
         ("run", ["CONFIG.toml", "--trials", "--out", "--jobs", "--no-plots", "--quiet"]),
-        ("config", ["PRESET", "--trials", "model_based", "rigid_pd"]),
+        ("config", ["PRESET", "--trials", "model_based", "joint_pd"]),
         ("info", []),
     ],
 )
@@ -243,7 +243,9 @@ def test_usage_errors(capsys):
     assert cram.__version__ in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("preset", ["A", "c", "E", "f", "model_based", "pd", "rigid", "rigid_pd"])
+@pytest.mark.parametrize(
+    "preset", ["A", "c", "E", "f", "model_based", "motor_pd", "rigid_neuroadaptive", "joint_pd"]
+)
 def test_config_command_prints_loadable_toml(capsys, preset):
     assert cli.main(["config", preset, "--trials", "7"]) == 0
     text = capsys.readouterr().out
@@ -256,7 +258,9 @@ def test_config_command_default_is_scheme_e(capsys):
     assert cram.ExperimentConfig.from_toml(capsys.readouterr().out) == cram.ExperimentConfig.paper("E")
 
 
-@pytest.mark.parametrize("preset", ["A", "C", "E", "model_based", "pd", "rigid", "rigid_pd"])
+@pytest.mark.parametrize(
+    "preset", ["A", "C", "E", "model_based", "motor_pd", "rigid_neuroadaptive", "joint_pd"]
+)
 def test_config_toml_round_trip(preset):
     config = cram.ExperimentConfig.paper(preset)
     back = cram.ExperimentConfig.from_toml(config.to_toml())

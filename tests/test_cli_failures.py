@@ -54,7 +54,8 @@ def limit_file_size() -> None:
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process")
 def test_cram_run_ctrl_c_stops_trials_in_progress(tmp_path):
     """Was: `cram run` ignored Ctrl-C until every running trial finished."""
-    cfg = write_config(tmp_path / "long.toml", cram.ExperimentConfig.paper("pd", trials=2, trial=LONG_TRIAL))
+    config = cram.ExperimentConfig.paper("motor_pd", trials=2, trial=LONG_TRIAL)
+    cfg = write_config(tmp_path / "long.toml", config)
     proc = cram_cli(
         "run", str(cfg), "--out", str(tmp_path / "out"), "--no-plots", "--quiet", preexec_fn=restore_sigint
     )

@@ -250,3 +250,48 @@ def test_field_units_come_from_the_field_docs():
     assert field_unit(config, "controller.networks.*.cell_rate") == "rad/s"
     assert field_unit(config, "controller.networks.*.layers") is None  # a count
     assert field_unit(config, "controller.no_such_field") is None
+
+
+def test_a_config_error_carries_the_fields_keys_and_its_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "x"\n[controller]\nkind = "neuroadaptive"\nbeta = "big"\n', encoding="utf-8")
+    with pytest.raises(cram.ConfigError) as info:
+        cram.load_configs(path)
+    e = info.value
+    assert e.loc == ("controller", "beta") and e.line == 4
+    # The message is the core's, made once: file, line, field, reason (no second prefix).
+    assert str(e).startswith(f"{path}: line 4, column 8: `controller.beta`: ")
+    assert str(e).count(str(path)) == 1
+    with pytest.raises(cram.ConfigError) as info:
+        cram.ExperimentConfig.paper("E").replace(**{"controller.networks": [{"layers": "many"}] * 3})
+    assert info.value.loc == ("controller", "networks", 0, "layers") and info.value.line is None
+    with pytest.raises(cram.ConfigError) as info:
+        cram.ExperimentConfig.paper("E", trial={"period": -1.0})
+    assert info.value.loc[:2] == ("trial", "period")
+    assert cram.ConfigError("plain").loc == () and cram.ConfigError("plain").line is None
+
+
+def test_presets_are_named_by_their_kind_and_the_old_names_warn():
+    for preset in ("model_based", "motor_pd", "rigid_neuroadaptive", "joint_pd"):
+        config = cram.ExperimentConfig.paper(preset)
+        assert config.name == preset == config["controller"]["kind"]
+    for old, new in (("pd", "motor_pd"), ("rigid", "rigid_neuroadaptive"), ("rigid_pd", "joint_pd")):
+        with pytest.warns(DeprecationWarning, match=f"`{old}` is now `{new}`"):
+            assert cram.ExperimentConfig.paper(old) == cram.ExperimentConfig.paper(new)
+    assert dict(cram._cram.CONTROLLER_LABELS)["motor_pd"] == "PD"
+
+
+def test_the_scheme_is_stored_in_the_config():
+    for scheme in cram.SCHEMES:
+        assert cram.ExperimentConfig.paper(scheme)["controller"]["scheme"] == scheme
+    assert "scheme" not in cram.ExperimentConfig.paper("motor_pd")["controller"]
+    custom = cram.Neuroadaptive.paper("E", modifications={"robust_term": False})
+    assert "scheme" not in custom.config
+    assert cram.Neuroadaptive.paper("E", beta=0.5).config["scheme"] == "E"
+
+
+def test_metric_display_names_come_from_the_core():
+    from cram.results import METRIC_NAMES
+
+    assert METRIC_NAMES == {name: display for name, _, _, display in cram._cram.METRIC_FIELDS}
+    assert METRIC_NAMES["rms_tip_error"] == "RMS tip error"

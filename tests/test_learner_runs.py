@@ -119,7 +119,7 @@ def test_undefined_metrics_are_nan_never_a_perfect_score():
 
 
 @pytest.mark.hardening
-@pytest.mark.parametrize("preset, gain", [("pd", 1e8), ("A", 1e8), ("E", 1e6)])
+@pytest.mark.parametrize("preset, gain", [("motor_pd", 1e8), ("A", 1e8), ("E", 1e6)])
 def test_a_blown_up_state_is_diverged_under_every_controller(preset, gain):
     result = blowing_up(preset, gain).learner().run(1)
     assert result.status == ["diverged"], result.messages

@@ -208,7 +208,7 @@ def test_ctrl_c_stops_a_trial_in_progress():
     """Was: Ctrl-C waited for the end of the trial (here minutes)."""
     code = f"""
         import os, threading, time, cram
-        config = cram.ExperimentConfig.paper("pd", trials=3, trial={LONG_TRIAL!r})
+        config = cram.ExperimentConfig.paper("motor_pd", trials=3, trial={LONG_TRIAL!r})
         learner = config.learner()
         threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT)).start()
         t0 = time.monotonic()
@@ -222,7 +222,7 @@ def test_ctrl_c_stops_a_trial_in_progress():
 
 @pytest.mark.hardening
 def test_stop_event_stops_a_trial_in_another_thread_and_keeps_the_learner():
-    learner = cram.ExperimentConfig.paper("pd", trial=LONG_TRIAL).learner()
+    learner = cram.ExperimentConfig.paper("motor_pd", trial=LONG_TRIAL).learner()
     stop = threading.Event()
     out: list = []
     worker = threading.Thread(target=lambda: out.append(learner.run_trial(stop=stop)))
@@ -289,7 +289,7 @@ def test_interrupted_run_keeps_the_log_of_its_last_finished_trial():
 @pytest.mark.hardening
 def test_read_only_calls_work_while_a_trial_runs_and_others_are_busy(tmp_path):
     """Was: "Already (mutably) borrowed", also for read-only calls while a trial ran."""
-    learner = cram.ExperimentConfig.paper("pd", trial=LONG_TRIAL).learner()
+    learner = cram.ExperimentConfig.paper("motor_pd", trial=LONG_TRIAL).learner()
     stop = threading.Event()
     worker = threading.Thread(target=learner.run_trial, kwargs={"stop": stop})
     worker.start()
@@ -328,7 +328,7 @@ def test_second_ctrl_c_while_waiting_for_workers_keeps_finished_results():
 
         cram.Learner.run = slow_run
         task = {SHORT_TASK!r}
-        configs = [cram.ExperimentConfig.paper("pd", name=n, trials=1, trajectory=task) for n in "ab"]
+        configs = [cram.ExperimentConfig.paper("motor_pd", name=n, trials=1, trajectory=task) for n in "ab"]
 
         def ctrl_c_twice():
             time.sleep(0.8)

@@ -41,7 +41,7 @@ def study() -> dict[str, Results]:
     """Schemes A and E and both baselines, 3 trials each, logs of trials 1 and 3."""
     configs = cram.paper_configs(("A", "E"), baselines=True, trials=TRIALS)
     results = cram.run_experiments(configs, jobs=2, progress=False, keep=(1, 10, -1))
-    assert list(results) == ["A", "E", "model-based", "PD"]
+    assert list(results) == ["A", "E", "model_based", "motor_pd"]
     for r in results.values():
         assert r.trials == TRIALS and sorted(r.logs) == [1, TRIALS]
     return results
@@ -155,7 +155,7 @@ def test_learning_curve_lines_and_styles(study):
         np.testing.assert_array_equal(x, np.arange(1, TRIALS + 1))
         np.testing.assert_allclose(y, r.rms_tip_error * 1e3, rtol=1e-12)  # in mm
     assert lines["A"].get_linestyle() == "-" and lines["E"].get_linestyle() == "-"
-    assert lines["model-based"].get_linestyle() != "-" and lines["PD"].get_linestyle() != "-"
+    assert lines["model_based"].get_linestyle() != "-" and lines["motor_pd"].get_linestyle() != "-"
     assert lines["A"].get_color() != lines["E"].get_color()
     assert lines["A"].get_marker() != lines["E"].get_marker()
     assert "mm" in overview.get_ylabel()
@@ -303,10 +303,10 @@ def test_cartesian_time_on_given_axes_and_wrong_count(study):
 def test_torques_and_weight_norms(study):
     fig = plot.torques(study, 1)
     assert len(fig.axes) == 2 * len(study)  # a row per controller, a column per joint
-    log = study["PD"].trial(1)
-    row = list(study).index("PD")
+    log = study["motor_pd"].trial(1)
+    row = list(study).index("motor_pd")
     (line,) = fig.axes[2 * row + 1].get_lines()
-    assert line.get_label() == "PD"
+    assert line.get_label() == "motor_pd"
     np.testing.assert_array_equal(line.get_ydata(), log.torque[:, 1])
     overlaid = Figure().subplots(2, 1)
     fig = plot.torques(study, 1, axes=overlaid)

@@ -21,7 +21,7 @@ def same_metrics(a: dict, b: dict) -> bool:
 
 
 def test_metric_names_come_from_the_core_and_each_is_a_typed_attribute():
-    assert METRICS == tuple(name for name, _, _ in _cram.METRIC_FIELDS)
+    assert METRICS == tuple(name for name, _, _, _ in _cram.METRIC_FIELDS)
     properties = {n for n, v in vars(Results).items() if isinstance(v, property)}
     assert set(METRICS) <= properties
     assert "__getattr__" not in vars(Results) and "__getattr__" not in vars(TrialLog)

@@ -9,7 +9,7 @@ shows it in brackets before the meaning.
 
 Examples:
     >>> from cram.experiment import ExperimentConfig
-    >>> text = commented_toml(ExperimentConfig.paper("pd").to_dict())
+    >>> text = commented_toml(ExperimentConfig.paper("motor_pd").to_dict())
     >>> print(text.split("[controller]")[1].split("\n\n")[0].strip())  # doctest: +ELLIPSIS
     # PD on the motor angles of the elastic arm. One of: neuroadaptive, model_based, motor_pd, ...
     kind = "motor_pd"
@@ -17,7 +17,7 @@ Examples:
     kp = [45.0, 20.0]
     # Derivative gain per joint, N·m·s/rad.
     kd = [6.0, 2.8]
-    >>> ExperimentConfig.from_toml(text) == ExperimentConfig.paper("pd")
+    >>> ExperimentConfig.from_toml(text) == ExperimentConfig.paper("motor_pd")
     True
 """
 

@@ -149,6 +149,9 @@ class Neuroadaptive(ControllerConfig):
         if label not in SCHEMES:
             raise ValueError(f"`scheme` must be one of {', '.join(SCHEMES)}, got {scheme!r}")
         base = _preset_controller(label)
+        if "modifications" in overrides and "scheme" not in overrides:
+            # Modifications of its own: no longer the scheme's preset, so it carries no label.
+            base.pop("scheme", None)
         return cls(merge(base, overrides), label)
 
 
@@ -165,7 +168,7 @@ class ModelBased(ControllerConfig):
         ConfigError: An unknown or invalid field, naming it.
     """
 
-    def __init__(self, config: dict[str, Any] | None = None, name: str = "model-based", **overrides: Any):
+    def __init__(self, config: dict[str, Any] | None = None, name: str = "model_based", **overrides: Any):
         super().__init__(merge(config or _preset_controller("model_based"), overrides), name)
 
 
@@ -181,8 +184,8 @@ class MotorPd(ControllerConfig):
         ConfigError: An unknown or invalid field, naming it.
     """
 
-    def __init__(self, config: dict[str, Any] | None = None, name: str = "PD", **overrides: Any):
-        super().__init__(merge(config or _preset_controller("pd"), overrides), name)
+    def __init__(self, config: dict[str, Any] | None = None, name: str = "motor_pd", **overrides: Any):
+        super().__init__(merge(config or _preset_controller("motor_pd"), overrides), name)
 
 
 class RigidNeuroadaptive(ControllerConfig):
@@ -198,8 +201,10 @@ class RigidNeuroadaptive(ControllerConfig):
         ConfigError: An unknown or invalid field, naming it.
     """
 
-    def __init__(self, config: dict[str, Any] | None = None, name: str = "rigid", **overrides: Any):
-        super().__init__(merge(config or _preset_controller("rigid"), overrides), name)
+    def __init__(
+        self, config: dict[str, Any] | None = None, name: str = "rigid_neuroadaptive", **overrides: Any
+    ):
+        super().__init__(merge(config or _preset_controller("rigid_neuroadaptive"), overrides), name)
 
 
 class JointPd(ControllerConfig):
@@ -214,8 +219,8 @@ class JointPd(ControllerConfig):
         ConfigError: An unknown or invalid field, naming it.
     """
 
-    def __init__(self, config: dict[str, Any] | None = None, name: str = "rigid PD", **overrides: Any):
-        super().__init__(merge(config or _preset_controller("rigid_pd"), overrides), name)
+    def __init__(self, config: dict[str, Any] | None = None, name: str = "joint_pd", **overrides: Any):
+        super().__init__(merge(config or _preset_controller("joint_pd"), overrides), name)
 
 
 #: The old spellings, kept one release (they warn).

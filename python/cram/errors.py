@@ -2,6 +2,9 @@
 
 - [`CramError`][cram.CramError] — base of everything cram raises on purpose.
 - [`ConfigError`][cram.ConfigError] — an invalid parameter, config or input value (also a ``ValueError``).
+  Where the fault is one config field's, ``e.loc`` holds its keys from the top of the experiment
+  config (``("controller", "beta")``, list indices as ints) and ``e.line`` its line in the TOML file
+  it was read from (else ``None``); the message is built from them by the core.
 - [`CheckpointError`][cram.CheckpointError] — a damaged, foreign or future-version file (also a
   ``ValueError``).
 - [`CapacityError`][cram.CapacityError] — a network's memory is full (also a ``RuntimeError``).

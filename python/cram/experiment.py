@@ -27,7 +27,7 @@ PAPER_SCHEMES: tuple[str, ...] = tuple(_cram.PAPER_SCHEMES)
 STUDY_SCHEMES: tuple[str, ...] = tuple(_cram.SCHEMES)
 """What ``cram reproduce`` runs by default: the paper's schemes, then ours (F: smooth torques), which the
 figures and tables label as not the paper's."""
-BASELINES = ("model_based", "pd")
+BASELINES = ("model_based", "motor_pd")
 """The baselines: model-based backstepping (a perfect model) and PD on the motors."""
 
 
@@ -62,7 +62,8 @@ class ExperimentConfig:
         """The paper's experiment with a preset controller, sections or fields replaced.
 
         Args:
-            name: `"A"` … `"F"`, `"model_based"`, `"pd"`, `"rigid"` or `"rigid_pd"`.
+            name: `"A"` … `"F"`, `"model_based"`, `"motor_pd"`, `"rigid_neuroadaptive"` or
+                `"joint_pd"` (the former `"pd"`, `"rigid"`, `"rigid_pd"` still work and warn).
             **overrides: Sections, fields or dotted paths to replace, as `replace` takes them:
                 `trials=10`, `controller={"beta": 0.5}`.
 
@@ -80,7 +81,8 @@ class ExperimentConfig:
         """The paper's experiment with a preset controller (the same as `preset`).
 
         Args:
-            preset: `"A"` … `"F"`, `"model_based"`, `"pd"`, `"rigid"` or `"rigid_pd"`.
+            preset: `"A"` … `"F"`, `"model_based"`, `"motor_pd"`, `"rigid_neuroadaptive"` or
+                `"joint_pd"` (the former `"pd"`, `"rigid"`, `"rigid_pd"` still work and warn).
             **overrides: Sections, fields or dotted paths to replace.
 
         Returns:
@@ -226,11 +228,8 @@ def load_configs(source: str | Path) -> list[ExperimentConfig]:
         text = read_text(path, "config file")
     else:
         text = str(source)
-    try:
-        natives = _cram.experiments_from_toml(text)
-    except ConfigError as e:
-        where = f"{path}: " if path is not None else ""
-        raise ConfigError(f"{where}{e}") from None
+    # The core names the file in the message, with the line and the field (`.loc`, `.line`).
+    natives = _cram.experiments_from_toml(text, path)
     return [ExperimentConfig(n) for n in natives]
 
 

@@ -11,29 +11,15 @@ import numpy as np
 
 from . import _cram
 
-METRICS: tuple[str, ...] = tuple(name for name, _, _ in _cram.METRIC_FIELDS)
+METRICS: tuple[str, ...] = tuple(name for name, _, _, _ in _cram.METRIC_FIELDS)
 """Per-trial metrics, in the order tables and files list them (defined in the core)."""
 
-UNITS: dict[str, str] = {name: unit for name, unit, _ in _cram.METRIC_FIELDS}
+UNITS: dict[str, str] = {name: unit for name, unit, _, _ in _cram.METRIC_FIELDS}
 """Units of each metric, for tables and axis labels."""
 
-#: The name each metric is shown by in plots (axes, titles, colour bars); the one table both
-#: `cram.plot` and `cram.sweeps.plot` read. (The core's metric table has names and units;
-#: these display names sit beside it until it carries them too.)
-METRIC_NAMES: dict[str, str] = {
-    "rms_tip_error": "RMS tip error",
-    "peak_tip_error": "peak tip error",
-    "rms_tip_velocity_error": "RMS tip velocity error",
-    "residual_vibration": "residual vibration",
-    "hold_rms_tip_error": "RMS tip error while holding",
-    "rms_torque": "RMS torque",
-    "rms_torque_increment": "RMS torque increment",
-    "peak_torque": "peak torque",
-    "saturated_fraction": "fraction of periods at a torque limit",
-    "stored_cells": "stored cells",
-    "weight_norm": "weight norm",
-    "steps": "control periods",
-}
+#: The name each metric is shown by in plots (axes, titles, colour bars), from the core's metric
+#: table; the one table both `cram.plot` and `cram.sweeps.plot` read.
+METRIC_NAMES: dict[str, str] = {name: display for name, _, _, display in _cram.METRIC_FIELDS}
 #: The scale and unit a metric in a base unit is shown in: lengths in mm, velocities in mm/s.
 DISPLAY_UNITS: dict[str, tuple[float, str]] = {"m": (1e3, "mm"), "m/s": (1e3, "mm/s")}
 
@@ -55,7 +41,7 @@ def metric_label(metric: str) -> str:
     return f"{metric_name(metric)} [{unit}]" if unit else metric_name(metric)
 
 
-COUNT_METRICS: tuple[str, ...] = tuple(name for name, _, count in _cram.METRIC_FIELDS if count)
+COUNT_METRICS: tuple[str, ...] = tuple(name for name, _, count, _ in _cram.METRIC_FIELDS if count)
 """The metrics that count (periods, cells), held as integers."""
 
 LOG_FIELDS: tuple[str, ...] = tuple(_cram.LOG_FIELDS)

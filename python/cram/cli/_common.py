@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import re
 import signal
 import sys
 import threading
@@ -61,10 +60,9 @@ def trial_number(text: str) -> int | str:
 
 # -- errors ----------------------------------------------------------------------------------
 def one_line(message: str) -> str:
-    """An error message on one line: TOML's source excerpts (`  |`, `67 | beta = …`) dropped,
-    the rest joined."""
-    lines = [ln.strip() for ln in message.splitlines()]
-    kept = [ln for ln in lines if ln and not re.match(r"^\d*\s*\|", ln) and not re.match(r"^\^+$", ln)]
+    """An error message on one line: its non-empty lines joined (the core's config errors are
+    one line already: file, line, field and reason)."""
+    kept = [ln.strip() for ln in message.splitlines() if ln.strip()]
     return ": ".join(kept) if kept else message.strip()
 
 

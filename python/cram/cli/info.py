@@ -13,6 +13,8 @@ from ._common import count_option
 #: Preset names (`cram config NAME`) and the schemes' labels, both defined in the core.
 PRESETS: tuple[str, ...] = tuple(_cram.PRESETS)
 SCHEMES: tuple[str, ...] = tuple(_cram.SCHEMES)
+#: Former preset names, still read for one release (the core warns when one is used).
+RENAMED: dict[str, str] = dict(_cram.RENAMED_PRESETS)
 
 
 def _preset(text: str) -> str:
@@ -20,7 +22,7 @@ def _preset(text: str) -> str:
     if upper in SCHEMES:
         return upper
     lower = text.strip().lower().replace("-", "_")
-    if lower in PRESETS:
+    if lower in PRESETS or lower in RENAMED:
         return lower
     raise argparse.ArgumentTypeError(f"unknown preset {text!r}: expected one of {', '.join(PRESETS)}")
 
@@ -40,8 +42,9 @@ def add_parsers(sub: Any) -> None:
         type=_preset,
         default="E",
         help="A, B, C, D or E (the paper's schemes on the elastic arm), F (ours: smooth torques), "
-        "model_based, pd (baselines), "
-        "rigid (the neuroadaptive controller of Section 2 on the rigid arm) or rigid_pd (default: E)",
+        "model_based, motor_pd (baselines), "
+        "rigid_neuroadaptive (the neuroadaptive controller of Section 2 on the rigid arm) or joint_pd "
+        "(default: E)",
     )
     count_option(
         p,

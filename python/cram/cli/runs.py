@@ -18,7 +18,6 @@ from ._common import (
     count_option,
     default_jobs,
     deferred_interrupts,
-    in_file,
     write_outputs,
 )
 
@@ -189,8 +188,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         configs = load_configs(path)
     except OSError as e:
         raise CliError(f"cannot read {path}: {e.strerror or e}") from None
-    except ConfigError as e:
-        raise CliError(in_file(path, str(e))) from None
+    # A ConfigError names the file, the line and the field already (the core builds it).
     if not configs:
         raise CliError(f"{path}: no experiment in the file")
     for field in ("trials", "realizations"):

@@ -17,7 +17,7 @@ BASELINE_KINDS = ("model_based", "motor_pd", "joint_pd")
 """Controller kinds drawn as baselines (dashed, grey)."""
 
 
-_BASELINE_NAMES = ("model-based", "model_based", "pd", "rigid pd", "rigid_pd")
+_BASELINE_NAMES = ("model-based", "model_based", "motor_pd", "joint_pd", "pd", "rigid pd", "rigid_pd")
 
 
 # tab10: the paper's schemes take the first five in order; other learners the rest.
