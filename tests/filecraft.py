@@ -21,9 +21,32 @@ def fnv1a64(data: bytes) -> int:
     return h
 
 
+def _crc32c_table() -> list[int]:
+    table = []
+    for i in range(256):
+        c = i
+        for _ in range(8):
+            c = (c >> 1) ^ 0x82F63B78 if c & 1 else c >> 1
+        table.append(c)
+    return table
+
+
+_CRC32C = _crc32c_table()
+
+
+def crc32c(data: bytes) -> int:
+    """CRC-32C (Castagnoli, reflected), the checksum of format version 2 files."""
+    c = 0xFFFFFFFF
+    for byte in data:
+        c = _CRC32C[(c ^ byte) & 0xFF] ^ (c >> 8)
+    return c ^ 0xFFFFFFFF
+
+
 def frame(magic: bytes, payload: bytes, version: int = 1) -> bytes:
-    """magic | version u32 LE | payload length u64 LE | payload | FNV-1a 64 of the payload."""
-    return magic + struct.pack("<IQ", version, len(payload)) + payload + struct.pack("<Q", fnv1a64(payload))
+    """magic | version u32 LE | payload length u64 LE | payload | checksum of the payload: FNV-1a 64
+    (u64) for version 1, CRC-32C (u32) from version 2 on."""
+    checksum = struct.pack("<Q", fnv1a64(payload)) if version <= 1 else struct.pack("<I", crc32c(payload))
+    return magic + struct.pack("<IQ", version, len(payload)) + payload + checksum
 
 
 def unframe(data: bytes) -> bytes:

@@ -25,18 +25,11 @@ from conftest import (
     short_config,
 )
 from cram.results import LOG_FIELDS
-from filecraft import frame_checkpoint, read_checkpoint_json
+from filecraft import crc32c, frame_checkpoint, read_checkpoint_json
 
 
 def rigid_learner() -> cram.Learner:
     return cram.Learner(cram.RigidArm.paper(), cram.CatchingTask.paper(), cram.RigidNeuroadaptive())
-
-
-def fnv1a64(data: bytes) -> int:
-    h = 0xCBF29CE484222325
-    for byte in data:
-        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
-    return h
 
 
 @pytest.fixture(scope="module")
@@ -360,13 +353,14 @@ def test_corrupted_payload_with_valid_checksum_never_panics(tmp_path, checkpoint
     data = checkpoint_bytes
     (length,) = struct.unpack("<Q", data[12:20])
     payload = data[20 : 20 + length]
-    assert fnv1a64(payload) == struct.unpack("<Q", data[-8:])[0]
+    assert struct.unpack("<I", data[8:12])[0] == 2 and crc32c(b"123456789") == 0xE3069283
+    assert crc32c(payload) == struct.unpack("<I", data[-4:])[0]
     rng = np.random.default_rng(11)
     loaded = 0
     for _ in range(40):
         damaged = bytearray(payload)
         damaged[int(rng.integers(len(damaged)))] ^= int(rng.integers(1, 256))
-        framed = data[:20] + bytes(damaged) + struct.pack("<Q", fnv1a64(bytes(damaged)))
+        framed = data[:20] + bytes(damaged) + struct.pack("<I", crc32c(bytes(damaged)))
         learner, exc = call_cleanly(_load, tmp_path, framed, allowed=(cram.CheckpointError,))
         if exc is not None:
             continue

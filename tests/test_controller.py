@@ -233,8 +233,9 @@ def test_a_controller_for_the_other_arm_says_which_arm_it_drives():
     ],
 )
 def test_unknown_controller_options_are_refused_where_given(make):
-    with pytest.raises(cram.ConfigError, match="`gain`: unknown field"):
+    with pytest.raises(cram.ConfigError, match="`controller.gain`: unknown field") as info:
         make()
+    assert info.value.loc == ("controller", "gain")
 
 
 def test_bad_controller_values_are_refused_where_given():

@@ -279,7 +279,7 @@ def test_cartesian_time_and_errors(study):
     desired = next(ln for ln in bottom.get_lines() if ln.get_label() == "desired")
     np.testing.assert_array_equal(desired.get_ydata(), log.tip_d[:, 1])
     names = {ln.get_label() for a in fig.axes[: len(groups)] for ln in a.get_lines()}
-    assert {"A, actual", "E, actual", "PD, actual"} <= names
+    assert {"A, actual", "E, actual", "motor_pd, actual"} <= names
 
     fig = plot.cartesian_errors(study, -1)
     ex, ey = fig.axes[0], fig.axes[len(groups)]

@@ -54,8 +54,9 @@ def test_the_exceptions_are_the_bindings_own_and_re_exported():
     assert issubclass(cram.CapacityError, RuntimeError) and issubclass(cram.CheckpointError, ValueError)
     with pytest.raises(cram.ConfigError, match="lengths"):
         cram.ElasticArm(lengths=[1.0, -1.0])
-    with pytest.raises(cram.ConfigError, match="`beta`"):
+    with pytest.raises(cram.ConfigError, match="`controller.beta`") as info:
         cram.Neuroadaptive.paper("E", beta="fast").build()
+    assert info.value.loc == ("controller", "beta")
     with pytest.raises(cram.ConfigError, match="`g`"):
         cram.Learner(controller=cram.RigidNeuroadaptive(g=[1.0]))
 

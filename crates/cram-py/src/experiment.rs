@@ -181,14 +181,16 @@ impl PyExperimentConfig {
 #[pyfunction]
 #[pyo3(signature = (text, file = None))]
 pub fn experiments_from_toml(text: &str, file: Option<PathBuf>) -> PyResult<Vec<PyExperimentConfig>> {
-    let configs = ExperimentSet::from_toml(text).map_err(|e| match (e, file) {
-        // The file's name goes into the message with the line, once.
-        (cram_core::experiment::ExperimentError::Field(f), Some(file)) => {
+    // The file's name goes into the message once, before the line and the field.
+    let in_file = |e: cram_core::experiment::ExperimentError| match (&file, e) {
+        (Some(file), cram_core::experiment::ExperimentError::Field(f)) => {
             ConfigError::from_field(&f.in_file(file.display().to_string()))
         }
-        (e, _) => e.into_py_err(),
-    })?;
-    configs.into_iter().map(PyExperimentConfig::checked).collect()
+        (Some(file), e) => ConfigError::located(format!("{}: {e}", file.display()), &e.loc(), e.line()),
+        (None, e) => e.into_py_err(),
+    };
+    let configs = ExperimentSet::from_toml(text).map_err(in_file)?;
+    configs.into_iter().map(|inner| inner.validate().map_err(in_file).map(|()| PyExperimentConfig { inner })).collect()
 }
 
 /// Every section, kind and field of the experiment config with its doc line and unit, as the
