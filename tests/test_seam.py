@@ -57,7 +57,7 @@ def test_the_exceptions_are_the_bindings_own_and_re_exported():
     with pytest.raises(cram.ConfigError, match="`controller.beta`") as info:
         cram.Neuroadaptive.paper("E", beta="fast").build()
     assert info.value.loc == ("controller", "beta")
-    with pytest.raises(cram.ConfigError, match="`g`"):
+    with pytest.raises(cram.ConfigError, match="`controller.g`"):
         cram.Learner(controller=cram.RigidNeuroadaptive(g=[1.0]))
 
 

@@ -3,7 +3,7 @@
 //! types' `schemars` derive, whose descriptions are the fields' `///` doc comments).
 //!
 //! It feeds the TOML decoding's errors (a tagged section is decoded again as the type its kind
-//! names, to find the field at fault: [`Kind::check`]), the kind lists
+//! names, to find the field at fault: `Kind::check`), the kind lists
 //! ([`ControllerConfig::KINDS`](super::ControllerConfig::KINDS) is checked against it), the
 //! commented `cram config` output and the Python field docs (`_cram.config_schema()`).
 //!

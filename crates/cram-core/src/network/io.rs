@@ -24,7 +24,7 @@
 //!
 //! Version 1 differs only in its checksum: 8 bytes, FNV-1a 64 of the payload
 //! (`h = 0xcbf29ce484222325`; for each byte `h = (h ^ byte) · 0x100000001b3`, wrapping);
-//! such files still load (see [`container`](crate::container)). Decoding checks, in order, the magic, the version, the length (truncation or
+//! such files still load (see [`crate::container`]). Decoding checks, in order, the magic, the version, the length (truncation or
 //! trailing bytes), the checksum, then the payload's contents, and names the first problem in
 //! a [`NetworkError::Format`].
 
