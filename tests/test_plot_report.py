@@ -148,14 +148,15 @@ def test_learning_curve_lines_and_styles(study):
     assert without.get_yscale() == with_robust.get_yscale() == "linear"
     # Every legend gives each line's value at the last trial, the overview's too.
     lines = {line.get_label().split(" — ")[0]: line for line in overview.get_lines()}
-    assert set(lines) >= set(study)
+    shown = {"motor_pd": "PD", "model_based": "model-based"}  # a baseline shows its kind's label
+    assert set(lines) >= {shown.get(name, name) for name in study}
     assert all(f"at trial {TRIALS}" in line.get_label() for line in overview.get_lines())
     for name, r in study.items():
-        x, y = lines[name].get_data()
+        x, y = lines[shown.get(name, name)].get_data()
         np.testing.assert_array_equal(x, np.arange(1, TRIALS + 1))
         np.testing.assert_allclose(y, r.rms_tip_error * 1e3, rtol=1e-12)  # in mm
     assert lines["A"].get_linestyle() == "-" and lines["E"].get_linestyle() == "-"
-    assert lines["model_based"].get_linestyle() != "-" and lines["motor_pd"].get_linestyle() != "-"
+    assert lines["model-based"].get_linestyle() != "-" and lines["PD"].get_linestyle() != "-"
     assert lines["A"].get_color() != lines["E"].get_color()
     assert lines["A"].get_marker() != lines["E"].get_marker()
     assert "mm" in overview.get_ylabel()
@@ -249,8 +250,9 @@ def test_task_space_arm_matches_logged_tip(study):
 
 def test_task_space_panels_and_single_axes(study):
     fig = plot.task_space(study, 1)
-    panels = [a for a in fig.axes if a.get_visible() and a.get_title() in study]
-    assert [a.get_title() for a in panels] == list(study)
+    shown = [{"motor_pd": "PD", "model_based": "model-based"}.get(n, n) for n in study]
+    panels = [a for a in fig.axes if a.get_visible() and a.get_title() in shown]
+    assert [a.get_title() for a in panels] == shown
     for a in panels:
         assert a.get_aspect() == 1.0
         assert a.child_axes, "zoom inset missing"
@@ -261,7 +263,7 @@ def test_task_space_panels_and_single_axes(study):
     ax = fig2.add_subplot()
     assert plot.task_space(study, -1, ax=ax, instants=3) is fig2
     labels = [line.get_label() for line in ax.get_lines()]
-    assert "desired" in labels and all(name in labels for name in study)
+    assert "desired" in labels and all(name in labels for name in shown)
     assert "trial 3" in ax.get_title()
     with pytest.raises(KeyError):
         plot.task_space(study, 2)  # trial 2 was not kept
@@ -279,7 +281,7 @@ def test_cartesian_time_and_errors(study):
     desired = next(ln for ln in bottom.get_lines() if ln.get_label() == "desired")
     np.testing.assert_array_equal(desired.get_ydata(), log.tip_d[:, 1])
     names = {ln.get_label() for a in fig.axes[: len(groups)] for ln in a.get_lines()}
-    assert {"A, actual", "E, actual", "motor_pd, actual"} <= names
+    assert {"A, actual", "E, actual", "PD, actual"} <= names  # the kind's label, not its key
 
     fig = plot.cartesian_errors(study, -1)
     ex, ey = fig.axes[0], fig.axes[len(groups)]
@@ -306,11 +308,12 @@ def test_torques_and_weight_norms(study):
     log = study["motor_pd"].trial(1)
     row = list(study).index("motor_pd")
     (line,) = fig.axes[2 * row + 1].get_lines()
-    assert line.get_label() == "motor_pd"
+    assert line.get_label() == "PD"
     np.testing.assert_array_equal(line.get_ydata(), log.torque[:, 1])
     overlaid = Figure().subplots(2, 1)
     fig = plot.torques(study, 1, axes=overlaid)
-    assert [ln.get_label() for ln in overlaid[0].get_lines()] == list(study)
+    shown = [{"motor_pd": "PD", "model_based": "model-based"}.get(n, n) for n in study]
+    assert [ln.get_label() for ln in overlaid[0].get_lines()] == shown
 
     fig = plot.weight_norms(study)
     norm_a, norm_e, cells_a, cells_e = fig.axes  # a column per group: A, then E

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .._cram import CONTROLLER_LABELS
 from .._study import ResultsLike, as_study
 from ..controllers import SCHEMES
 from ..experiment import PAPER_SCHEMES
@@ -74,9 +75,18 @@ def _is_ours(name: str, r: Results) -> bool:
     return label is not None and label not in PAPER_SCHEMES
 
 
+_KIND_LABELS = dict(CONTROLLER_LABELS)
+"""Each controller kind's label in figures and tables, from the core ("PD", "model-based")."""
+
+
 def _display(name: str, r: Results) -> str:
-    """The legend name: a scheme that is not the paper's says so."""
-    return f"{name} ({NOT_THE_PAPERS})" if _is_ours(name, r) else name
+    """The legend name: a scheme that is not the paper's says so, and an experiment still
+    named after its controller kind (a baseline preset's default name) shows the kind's label."""
+    if _is_ours(name, r):
+        return f"{name} ({NOT_THE_PAPERS})"
+    controller = r.config.get("controller") if isinstance(r.config, Mapping) else None
+    kind = controller.get("kind") if isinstance(controller, Mapping) else None
+    return _KIND_LABELS.get(name, name) if name == kind else name
 
 
 def _styles(results: dict[str, Results]) -> dict[str, dict[str, Any]]:
