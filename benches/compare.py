@@ -35,21 +35,11 @@ import sys
 import time
 
 import numpy as np
-from compare_panda import panda_section
+from compare_panda import median_time, panda_section
 from ports import H, np_closed_loop, np_simulate, numba_closed_loop
 
 import cram
 from cram.mujoco import MujocoArm
-
-
-def median_time(f, repeats: int) -> float:
-    """Median wall time of `f()` over `repeats` calls, in seconds."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def mj_run(mj: MujocoArm, torques: np.ndarray) -> None:
