@@ -65,7 +65,7 @@ fn save_load_round_trips_bitwise() {
         // In-memory image and serde (postcard) agree.
         let bytes = net.to_bytes();
         assert_eq!(&bytes[..8], b"CRAMNET\0");
-        assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 1);
+        assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), io::FORMAT_VERSION);
         assert_eq!(Cram::from_bytes(&bytes).unwrap(), net);
         let via_serde: Cram = postcard::from_bytes(&postcard::to_stdvec(&net).unwrap()).unwrap();
         assert_eq!(via_serde, net);
@@ -133,14 +133,14 @@ fn corrupted_files_give_format_errors() {
             0..=7 => "magic",
             8..=11 => "version",
             12..=19 => "",
-            _ => "checksum",
+            _ => "CRC-32C mismatch", // new files are closed by CRC-32C (format version 2)
         };
         assert!(m.contains(expected), "byte {i}: {m}");
     }
     // Future version.
     let mut b = bytes.clone();
-    b[8..12].copy_from_slice(&2u32.to_le_bytes());
-    assert!(format_error(&b).contains("unsupported format version 2"));
+    b[8..12].copy_from_slice(&(io::FORMAT_VERSION + 1).to_le_bytes());
+    assert!(format_error(&b).contains(&format!("unsupported format version {}", io::FORMAT_VERSION + 1)));
     // Trailing bytes.
     let mut b = bytes.clone();
     b.push(0);
