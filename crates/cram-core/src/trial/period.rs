@@ -28,8 +28,7 @@ impl<const N: usize> DesiredSample<N> {
     /// The tip motion of `joints` on `chain`.
     #[inline(always)]
     pub fn new(chain: &SerialChain<N>, joints: Desired<N>) -> Self {
-        let tip = chain.tip(&joints.theta);
-        let tip_velocity = chain.jacobian(&joints.theta) * joints.theta_dot;
+        let (tip, tip_velocity) = tip_motion(chain, &joints.theta, &joints.theta_dot);
         Self { joints, tip, tip_velocity }
     }
 
@@ -38,6 +37,17 @@ impl<const N: usize> DesiredSample<N> {
     pub fn at<T: Trajectory<N>>(trajectory: &T, chain: &SerialChain<N>, t: f64) -> Self {
         Self::new(chain, trajectory.sample(t))
     }
+}
+
+/// Tip position and velocity of `chain` at link angles `theta` moving at `theta_dot`: the
+/// forward kinematics the desired sample and the measured record share.
+#[inline(always)]
+fn tip_motion<const N: usize>(
+    chain: &SerialChain<N>,
+    theta: &SVector<f64, N>,
+    theta_dot: &SVector<f64, N>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    (chain.tip(theta), chain.jacobian(theta) * theta_dot)
 }
 
 /// What one control period measured, for the log.
@@ -64,7 +74,13 @@ pub struct StepRecord<const N: usize> {
     pub signals: Signals,
 }
 
-/// The first bound the sample breaks, as a message naming signal, bound, value and time.
+/// What a trial that stops on a non-finite state says, under every controller.
+fn non_finite_state(t: f64) -> String {
+    format!("state became non-finite at t = {t:.4} s")
+}
+
+/// The first bound the sample breaks, as a message naming signal, bound, value and time; the
+/// controller's error norms `signals` must stay finite too.
 #[inline]
 fn check<const N: usize>(
     t: f64,
@@ -73,9 +89,10 @@ fn check<const N: usize>(
     joint_error: &SVector<f64, N>,
     rates: [&SVector<f64, N>; 2],
     u: &SVector<f64, N>,
+    signals: &Signals,
 ) -> Option<String> {
     if !finite {
-        return Some(format!("state became non-finite at t = {t:.4} s"));
+        return Some(non_finite_state(t));
     }
     if !u.iter().all(|v| v.is_finite()) {
         return Some(format!("torque became non-finite at t = {t:.4} s"));
@@ -95,10 +112,12 @@ fn check<const N: usize>(
     if torque > bounds.max_torque {
         return Some(format!("torque {torque:.4e} N·m left the bound {} N·m at t = {t:.4} s", bounds.max_torque));
     }
+    if !signals.z_norm.iter().chain(&signals.r_norm).all(|v| v.is_finite()) {
+        return Some(format!("controller errors ‖z‖, ‖r‖ became non-finite at t = {t:.4} s"));
+    }
     None
 }
 
-/// The running part of one trial: its metrics so far, the previous torque, and how it ended.
 /// How a controller's error ends a trial: the one place that tells a diverged trial from a
 /// failed one. A trial *diverged* when the plant's state left the finite numbers or the
 /// controller's inputs left every range it can represent (a non-finite or out-of-range network
@@ -113,8 +132,8 @@ fn stopped_by(t: f64, state_finite: bool, error: &ControllerError) -> TrialStatu
             ControllerError::Network { source: NetworkError::NonFinite { .. } | NetworkError::OutOfRange { .. }, .. }
         );
     if !state_finite {
-        // Word for word what the bounds check says of a non-finite state under any controller.
-        TrialStatus::Diverged { time: t, message: format!("state became non-finite at t = {t:.4} s") }
+        // Word for word what the bounds check says of a non-finite state.
+        TrialStatus::Diverged { time: t, message: non_finite_state(t) }
     } else if blew_up {
         let message = format!("the controller's inputs left its range at t = {t:.4} s ({error})");
         TrialStatus::Diverged { time: t, message }
@@ -123,6 +142,7 @@ fn stopped_by(t: f64, state_finite: bool, error: &ControllerError) -> TrialStatu
     }
 }
 
+/// The running part of one trial: its metrics so far, the previous torque, and how it ended.
 /// [`step`](Self::step) is the control period of every trial, built-in or external.
 #[derive(Debug, Clone)]
 pub struct TrialMonitor<const N: usize> {
@@ -226,9 +246,7 @@ impl<const N: usize> TrialMonitor<N> {
         let (u, limited) = self.actuator.apply(&command, &self.u_prev);
         controller.actuated(&u, self.actuator.torque_limit());
         let motors = A::motors(x);
-        let chain = arm.chain();
-        let tip = chain.tip(&theta);
-        let tip_velocity = chain.jacobian(&theta) * theta_dot;
+        let (tip, tip_velocity) = tip_motion(arm.chain(), &theta, &theta_dot);
         let signals = controller.signals();
         let out = StepRecord { torque: u, command, limited, theta, theta_dot, motors, tip, tip_velocity, signals };
         if !self.is_running() {
@@ -236,13 +254,8 @@ impl<const N: usize> TrialMonitor<N> {
         }
         let motor_rate = motors.map_or(theta_dot, |(_, r)| r);
         if let Some(message) =
-            check(t, &self.bounds, A::is_finite(x), &(theta - d.theta), [&theta_dot, &motor_rate], &command)
+            check(t, &self.bounds, A::is_finite(x), &(theta - d.theta), [&theta_dot, &motor_rate], &command, &signals)
         {
-            self.status = TrialStatus::Diverged { time: t, message };
-            return Ok(out);
-        }
-        if !signals.z_norm.iter().chain(&signals.r_norm).all(|v| v.is_finite()) {
-            let message = format!("controller errors ‖z‖, ‖r‖ became non-finite at t = {t:.4} s");
             self.status = TrialStatus::Diverged { time: t, message };
             return Ok(out);
         }
