@@ -5,16 +5,16 @@
 //! Every controller implements [`FeedbackLaw`]: it is called once per control period with the
 //! measured state and the desired trajectory, and writes nothing but its own scratch space.
 
-mod elastic;
 mod fit;
 mod model_based;
+mod neuroadaptive;
 mod pd;
 mod rigid;
 mod scheme;
 
-pub use elastic::{spring_factors, NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
 pub use fit::{Fit, TrajectoryExtent, REFERENCE_RATE, REFERENCE_SPRING_RATE};
 pub use model_based::{ModelBased, ModelBasedConfig};
+pub use neuroadaptive::{spring_factors, NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
 pub use pd::{JointPd, JointPdConfig, MotorPd, MotorPdConfig};
 pub use rigid::{RigidNeuroadaptive, RigidNeuroadaptiveConfig, RobustTerm};
 pub use scheme::{Modifications, Scheme};
