@@ -7,6 +7,15 @@
 //! control period, which would feed back at gain 1/h and 1/h². The joint damping couples the
 //! link equation to the motor rate, so `f` depends on `u` through `ẋ4`; the flow is taken with
 //! the torque of the previous period, an error of order `K⁻¹D` (≈ 6e-4 on the paper's arm).
+//!
+//! G1 is written for springs as soft against their links as the paper's: the link loop it
+//! closes, `M ż1 = −K·G1·z1 + …`, runs at the rate `G1_i·K_i/M_ii`, about 8 /s on the paper's
+//! arm but 10⁶ /s on a harmonic-drive wrist (K = 10⁴ N·m/rad, M ≈ 10⁻³ kg·m²), where a loop
+//! sampled at 1 kHz is unstable whatever the model's accuracy. So on a joint whose spring rate
+//! `√(K_i/M_ii(θ))` is above [`REFERENCE_SPRING_RATE`](super::REFERENCE_SPRING_RATE) G1_i is
+//! scaled by `(M_ii(θ)/K_i)·(2 rad/s)²` at the current configuration, which keeps the rate
+//! the paper's arm has; on softer joints (the paper's, in every configuration) G1 is used as
+//! written, bit for bit.
 
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
@@ -26,7 +35,9 @@ pub struct ModelBasedConfig<const N: usize> {
     #[schemars(with = "Vec<f64>")]
     #[schemars(extend("unit" = "1/s"))]
     pub lambda: SVector<f64, N>,
-    /// G1 (diagonal), feedback on z1 in x3*.
+    /// G1 (diagonal), feedback on z1 in x3*; on joints whose springs are stiffer against their
+    /// links than the paper's (`√(K_i/M_ii)` above 2 rad/s) scaled by `(M_ii/K_i)·(2 rad/s)²`
+    /// at each configuration, so the link loop keeps the paper's rate.
     #[serde(default = "model_based_elastic_config_defaults::g1::<N>")]
     #[schemars(with = "Vec<f64>")]
     #[schemars(extend("unit" = "s"))]
@@ -110,7 +121,19 @@ impl<const N: usize> ModelBased<N> {
         let f1 = bias + (x.theta_dot - x.phi_dot).component_mul(&p.damping);
         let gamma1_w1 = (m * (self.config.lambda.component_mul(&e2) - d.theta_ddot) - f1 + m_dot * z1 * 0.5)
             .component_div(&p.stiffness);
-        -gamma1_w1 + x.theta - self.config.g1.component_mul(&z1)
+        -gamma1_w1 + x.theta - self.link_gain(&m).component_mul(&z1)
+    }
+
+    /// G1 on this configuration's mass matrix `m`: `G1_i·min(1, (M_ii/K_i)·(2 rad/s)²)`, so the
+    /// link loop's rate `G1_i·K_i/M_ii` never exceeds the one the paper's arm has.
+    fn link_gain(&self, m: &SMatrix<f64, N, N>) -> SVector<f64, N> {
+        let k = &self.model.params().stiffness;
+        let w2 = super::REFERENCE_SPRING_RATE * super::REFERENCE_SPRING_RATE;
+        SVector::from_fn(|i, _| {
+            let f = m[(i, i)] / k[i] * w2;
+            let f = if f.is_finite() && f > 0.0 { f.min(1.0) } else { 1.0 };
+            self.config.g1[i] * f
+        })
     }
 
     /// Central difference of `g` along `(1, f(x, u_prev))`.
@@ -169,5 +192,70 @@ impl<const N: usize> FeedbackLaw<N> for ModelBased<N> {
 
     fn signals(&self) -> Signals {
         self.signals
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::ElasticArmConfig;
+    use crate::trajectory::{CatchingTask, PointToPoint, PointToPointConfig};
+    use crate::trial::{Learner, TrialConfig, TrialStatus};
+    use nalgebra::{SVector, Vector1};
+
+    /// A 1 kg, 1 m rod under gravity on a harmonic-drive-like spring (K = 10⁴ N·m/rad against
+    /// M = 1/3 kg·m²): with G1 as written its link loop would run at G1·K/M = 6·10⁴ /s, 60
+    /// times the 1 kHz control rate, and the exact model diverges within milliseconds.
+    #[test]
+    fn the_exact_model_tracks_a_stiff_joint() {
+        let arm = ElasticArm::new(ElasticArmConfig::<1> {
+            link_masses: Vector1::new(1.0),
+            tip_masses: Vector1::new(0.0),
+            lengths: Vector1::new(1.0),
+            gravity: 9.81,
+            motor_inertias: Vector1::new(0.5),
+            stiffness: Vector1::new(1e4),
+            damping: Vector1::zeros(),
+            spatial: None,
+        })
+        .unwrap();
+        let move_ = PointToPoint::new(PointToPointConfig {
+            start: Vector1::new(0.0),
+            goal: Vector1::new(0.3),
+            move_time: 2.0,
+            hold_time: 1.0,
+            blend: Default::default(),
+        })
+        .unwrap();
+        let controller = ModelBased::new(ModelBasedConfig::default(), arm).unwrap();
+        let mut learner = Learner::new(arm, controller, move_, TrialConfig::default());
+        let m = learner.run_trial(None).clone();
+        assert_eq!(m.status, TrialStatus::Completed, "{:?}", m.status);
+        assert!(m.rms_tip_error < 1e-3, "{}", m.rms_tip_error);
+        assert!(m.rms_torque_increment < 0.1, "{}", m.rms_torque_increment);
+    }
+
+    /// On the paper's arm every configuration of the catching task is softer than the
+    /// reference, so G1 is used exactly as written (the paper's model-based baseline keeps its
+    /// bits).
+    #[test]
+    fn the_paper_arm_keeps_the_written_link_gain() {
+        let arm = ElasticArm::paper();
+        let controller = ModelBased::new(ModelBasedConfig::default(), arm).unwrap();
+        let task = CatchingTask::paper();
+        let mut t = 0.0;
+        while t <= task.duration() {
+            let m = arm.chain().mass_matrix(&task.sample(t).theta);
+            assert_eq!(controller.link_gain(&m), controller.config.g1, "t = {t}");
+            t += 0.01;
+        }
+        let stiff = ElasticArm::new(ElasticArmConfig { stiffness: SVector::repeat(1e4), ..*arm.params() }).unwrap();
+        let controller = ModelBased::new(ModelBasedConfig::default(), stiff).unwrap();
+        let m = stiff.chain().mass_matrix(&task.sample(0.0).theta);
+        let g1 = controller.link_gain(&m);
+        for i in 0..2 {
+            let rate = g1[i] * 1e4 / m[(i, i)];
+            assert!((rate - 2.0 * 4.0).abs() < 1e-9, "{rate}");
+        }
     }
 }
