@@ -40,3 +40,27 @@ fn scheme_f_as_written_diverges_on_a_fast_move() {
     let m = learner.run_trial(None);
     assert!(matches!(m.status, TrialStatus::Diverged { .. }), "{:?}", m.status);
 }
+
+/// The paper's arm stretched out (θ = 0, where coupling makes its fastest spring mode four
+/// times the diagonal's), both joints 0.3 rad in 2 s and a 1 s hold: with the speed rule alone
+/// (k1 = 61 s) F diverged in trial 1 (t = 1.30 s here, 0.96 s without joint damping), a motor
+/// running past 50 rad/s while the link error was mrad; with k1 capped by the spring mode it
+/// completes and keeps its torque
+/// increments below 1 N·m a period.
+#[test]
+fn scheme_f_fitted_to_the_stretched_arm_completes() {
+    let mut config = ExperimentConfig::preset("F").unwrap();
+    config.trajectory = TrajectoryConfig::PointToPoint(PointToPointConfig {
+        start: Vector2::zeros(),
+        goal: Vector2::repeat(0.3),
+        move_time: 2.0,
+        hold_time: 1.0,
+        ..Default::default()
+    });
+    let mut learner = config.build().unwrap();
+    for _ in 0..3 {
+        let m = learner.run_trial(None);
+        assert_eq!(m.status, TrialStatus::Completed, "{:?}", m.status);
+        assert!(m.rms_torque_increment < 1.0, "{}", m.rms_torque_increment);
+    }
+}

@@ -105,6 +105,47 @@ impl TrajectoryExtent {
     }
 }
 
+/// The fastest link-side spring mode of `arm` at `theta` with the motors held: the largest
+/// eigenvalue `λ_max` of `M(θ)⁻¹K`, (rad/s)² (the largest of `K^½M⁻¹K^½`, by power iteration;
+/// coupling makes it exceed every `K_i/M_ii`: 15.1 against 3.75 on the paper's arm stretched
+/// out). `None` for a singular or non-finite mass matrix.
+pub fn spring_mode_rate_squared<const N: usize>(
+    arm: &crate::plant::ElasticArm<N>,
+    theta: &nalgebra::SVector<f64, N>,
+) -> Option<f64> {
+    let m_inv = arm.chain().mass_matrix(theta).try_inverse()?;
+    let k_half = nalgebra::SMatrix::<f64, N, N>::from_diagonal(&arm.params().stiffness.map(f64::sqrt));
+    let a = k_half * m_inv * k_half;
+    let mut v = nalgebra::SVector::<f64, N>::from_fn(|i, _| 1.0 + 0.1 * i as f64);
+    for _ in 0..1000 {
+        let w = a * v;
+        let norm = w.norm();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        v = w / norm;
+    }
+    let rate = (a * v).dot(&v);
+    (rate.is_finite() && rate > 0.0).then_some(rate)
+}
+
+/// The cap of the first robust term's gain `k1` off the catching task: `1 / (2·lag·λ_max)`,
+/// so that the link loop the term closes at its steepest, `k1·λ_max` (`λ_max` of
+/// [`spring_mode_rate_squared`]), stays within half the bandwidth `1/lag` of the differences
+/// that give stage 2 the rate of `x3*` (scheme F's `difference_filter`, else the control
+/// period). Past it the motor loops follow `x3*` late and the robust terms of stages 2 and 3
+/// feed on the lag. Infinite where the mode rate is undefined.
+pub fn robust_link_cap<const N: usize>(
+    arm: &crate::plant::ElasticArm<N>,
+    theta: &nalgebra::SVector<f64, N>,
+    lag: f64,
+) -> f64 {
+    match spring_mode_rate_squared(arm, theta) {
+        Some(rate) if lag > 0.0 => 1.0 / (2.0 * lag * rate),
+        _ => f64::INFINITY,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,7 +202,12 @@ mod tests {
         assert_eq!(fitted.g1, config.g1 * s);
         assert_eq!(fitted.g2, config.g2 * s);
         assert_eq!(fitted.g3, config.g3 * s);
-        assert_eq!(fitted.robust_gain_limit[0], config.robust_gain_limit[0] / s);
+        // k1 ÷ s = 18.3 s is past the cap 1/(2·0.01 s·λ_max) = 10.3 s of the folded arm's
+        // fastest spring mode (λ_max = 4.86 (rad/s)²): the cap binds.
+        let cap = robust_link_cap(&arm, &task.sample(0.0).theta, config.difference_filter);
+        assert!((cap - 10.3).abs() < 0.1, "{cap}");
+        assert_eq!(fitted.robust_gain_limit[0], (config.robust_gain_limit[0] / s).min(cap));
+        assert_eq!(fitted.robust_gain_limit[0], cap);
         assert_eq!(fitted.robust_gain_limit[1..], config.robust_gain_limit[1..]);
         for net in &fitted.networks {
             assert_eq!(
@@ -174,6 +220,40 @@ mod tests {
         // The paper's schemes keep their published gains unless asked.
         let e = NeuroadaptiveConfig::<2>::paper(Scheme::E);
         assert_eq!(e.fitted(&arm, &task, 1e-3), e);
+    }
+
+    /// The paper's arm stretched out (θ = 0) moving both joints 0.3 rad in 2 s: coupling puts
+    /// its fastest spring mode at λ_max = 15.1 (rad/s)², four times the largest K_i/M_ii, and
+    /// k1 is capped at 1/(2·0.01 s·λ_max) = 3.3 s (the speed rule alone gives 61 s, with
+    /// which F diverges in trial 1).
+    #[test]
+    fn a_stretched_arm_caps_the_first_robust_gain_by_its_spring_mode() {
+        let arm = ElasticArm::paper();
+        let task = PointToPoint::new(PointToPointConfig {
+            start: Vector2::zeros(),
+            goal: Vector2::repeat(0.3),
+            move_time: 2.0,
+            hold_time: 1.0,
+            ..Default::default()
+        })
+        .unwrap();
+        let rate = spring_mode_rate_squared(&arm, &Vector2::zeros()).unwrap();
+        let m = arm.chain().mass_matrix(&Vector2::zeros());
+        let diagonal = (0..2).map(|i| arm.params().stiffness[i] / m[(i, i)]).fold(0.0, f64::max);
+        assert!((rate - 15.13).abs() < 0.01 && rate > 4.0 * diagonal * 0.99, "{rate} {diagonal}");
+        // The largest eigenvalue: M⁻¹K − λ_max has a zero determinant.
+        let k = nalgebra::Matrix2::from_diagonal(&arm.params().stiffness);
+        let det = (m.try_inverse().unwrap() * k - nalgebra::Matrix2::identity() * rate).determinant();
+        assert!(det.abs() < 1e-9 * rate * rate, "{det}");
+        let config = NeuroadaptiveConfig::<2>::paper(Scheme::F);
+        let fitted = config.fitted(&arm, &task, 1e-3);
+        let cap = 1.0 / (2.0 * config.difference_filter * rate);
+        assert!((fitted.robust_gain_limit[0] - cap).abs() < 1e-12 * cap);
+        assert!(fitted.robust_gain_limit[0] < config.robust_gain_limit[0] / task_speed(&task) / 10.0);
+    }
+
+    fn task_speed<T: Trajectory<2>>(task: &T) -> f64 {
+        TrajectoryExtent::of(task, 1e-3).speed_factor()
     }
 
     /// A stiffer arm: springs 1000× the paper's make G1 and k1 shrink by M/K·(2 rad/s)², so
@@ -200,7 +280,8 @@ mod tests {
             assert!((rate - config.g1[i] * REFERENCE_SPRING_RATE.powi(2)).abs() < 1e-9 * rate, "{rate}");
         }
         let smallest = crate::controller::spring_factors(&stiff, &theta).min();
-        assert_eq!(fitted.robust_gain_limit[0], config.robust_gain_limit[0] * smallest);
+        let cap = robust_link_cap(&stiff, &theta, config.difference_filter);
+        assert_eq!(fitted.robust_gain_limit[0], (config.robust_gain_limit[0] * smallest).min(cap));
         assert_eq!((fitted.g2, fitted.g3), (config.g2, config.g3));
         for net in &fitted.networks {
             assert_eq!(net.cell_accel, config.networks[0].cell_accel / smallest.sqrt());

@@ -12,7 +12,9 @@ mod pd;
 mod rigid;
 mod scheme;
 
-pub use fit::{Fit, TrajectoryExtent, REFERENCE_RATE, REFERENCE_SPRING_RATE};
+pub use fit::{
+    robust_link_cap, spring_mode_rate_squared, Fit, TrajectoryExtent, REFERENCE_RATE, REFERENCE_SPRING_RATE,
+};
 pub use model_based::{ModelBased, ModelBasedConfig};
 pub use neuroadaptive::{spring_factors, NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
 pub use pd::{JointPd, JointPdConfig, MotorPd, MotorPdConfig};

@@ -5,7 +5,9 @@
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
-use crate::controller::{ControllerError, Fit, Modifications, Scheme, TrajectoryExtent, REFERENCE_SPRING_RATE};
+use crate::controller::{
+    robust_link_cap, ControllerError, Fit, Modifications, Scheme, TrajectoryExtent, REFERENCE_SPRING_RATE,
+};
 use crate::network::{BasisKind, CramConfig, OffsetScheme};
 use crate::plant::ElasticArm;
 use crate::trajectory::Trajectory;
@@ -194,7 +196,8 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
     /// springs (and `fit` set to `as_written`, so fitting the result again changes nothing).
     /// With `s` the extent's [`speed_factor`](TrajectoryExtent::speed_factor) and `f_i` the
     /// arm's [`spring_factors`]: Λ, G2, G3 × s; G1_i × s·f_i; `k1` of `robust_gain_limit`
-    /// × min_i f_i ÷ s; every network's `cell_theta`, `cell_rate` at least the trajectory's
+    /// × min_i f_i ÷ s, and off the catching task's references (s > 1 or some f_i < 1) at most
+    /// [`robust_link_cap`]; every network's `cell_theta`, `cell_rate` at least the trajectory's
     /// range and peak rate, `cell_accel` widened by `1/√(min_i f_i)` and at least the peak
     /// acceleration. On the paper's arm and catching task every value stays as written.
     pub fn fitted<T: Trajectory<N>>(&self, arm: &ElasticArm<N>, trajectory: &T, period: f64) -> Self {
@@ -210,6 +213,14 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
         c.g2 *= s;
         c.g3 *= s;
         c.robust_gain_limit[0] = c.robust_gain_limit[0] * f.min() / s;
+        if s > 1.0 || f.min() < 1.0 {
+            // Off the catching task's references, the first robust term at its steepest keeps
+            // the link loop within half the bandwidth of the differences that feed ẋ3* to
+            // stage 2 (`docs/controllers.md`).
+            let lag = if self.modifications.filtered_differences { self.difference_filter.max(period) } else { period };
+            let cap = robust_link_cap(arm, &trajectory.sample(0.0).theta, lag);
+            c.robust_gain_limit[0] = c.robust_gain_limit[0].min(cap);
+        }
         // The measured accelerations of a stiff joint carry its vibration, of a size that grows
         // with the spring rate √(K/M): the acceleration cells widen by the stiffest joint's
         // spring rate over the reference, 1/√(min f) (1 on the paper's arm).
