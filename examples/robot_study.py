@@ -170,8 +170,10 @@ def figure(results: dict, path: Path, trials: int) -> None:
     for ax, (robot, by_ctl) in zip(axes[0], results.items()):
         for ctl, r in by_ctl.items():
             color, label = colors[ctl], CONTROLLERS[ctl]
-            done = [x for x in r["rows"] if x["status"] == "completed"]
             bad = next((x for x in r["rows"] if x["status"] != "completed"), None)
+            # The curve up to the first trial that did not complete (the learner goes on after
+            # it, from a broken memory: those trials are not the controller's learning curve).
+            done = [x for x in r["rows"] if bad is None or x["trial"] < bad["trial"]]
             if ctl in FIXED and done:
                 ax.axhline(done[0]["joint"], ls="--", lw=1, color=color, label=label)
             elif done:
@@ -185,7 +187,7 @@ def figure(results: dict, path: Path, trials: int) -> None:
         ax.set_xlabel("trial")
         ax.set_xlim(0, trials)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left")
+        ax.legend(fontsize=6, loc="best", framealpha=0.6)
     axes[0][0].set_ylabel("RMS joint error (rad)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

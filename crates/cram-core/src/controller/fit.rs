@@ -19,6 +19,10 @@
 //!   (`√(K_i/M_ii)` above [`REFERENCE_SPRING_RATE`]), G1_i is multiplied by
 //!   `f_i = (M_ii/K_i)·ω_ref²` and `k1` by the smallest `f_i`, so the link loop keeps the
 //!   paper's rate `G1·K/M` instead of outrunning the control period;
+//! - off the catching task's references (`s > 1` or some `f_i < 1`), `k1` is at most
+//!   [`robust_link_cap`], `1/(2·τ·λ_max)`: the link loop the first robust term closes at its
+//!   steepest stays within half the bandwidth of the differences (scheme F's low-pass `τ`)
+//!   that give stage 2 the rate of `x3*`, `λ_max` the arm's fastest spring mode;
 //! - on such an arm the acceleration cells widen by `1/√(min_i f_i)`, the stiffest joint's
 //!   spring rate over the reference: the accelerations it measures carry its vibration;
 //! - each network's cell sizes are at least the trajectory's extent along that input: the
@@ -55,7 +59,8 @@ pub enum Fit {
     /// Written for the paper's arm and catching task, fitted to the arm and the trajectory by
     /// the rule of `docs/controllers.md`: feedback gains × s and the first robust cap ÷ s,
     /// with `s = max(1, peak |θ̇_d| / 0.2 rad/s)`; G1 and the first cap also × `(M/K)·(2 rad/s)²`
-    /// on joints stiffer than the paper's; cell sizes at least the trajectory's angle range,
+    /// on joints stiffer than the paper's, and the first cap at most `1/(2·τ·λ_max)` off the
+    /// catching task (`τ` the difference filter, `λ_max` the arm's fastest spring mode); cell sizes at least the trajectory's angle range,
     /// peak rate and peak acceleration. The same values on the paper's arm and catching task.
     Trajectory,
 }
