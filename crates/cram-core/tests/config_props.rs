@@ -68,7 +68,7 @@ proptest! {
         speed in any_float(), ramp in any_float(), stop_y in any_float(), hold in any_float(), x in any_float(),
     ) {
         let p = CatchingTaskConfig { speed, ramp_time: ramp, stop_y, hold_time: hold, start: [x, 0.0], ..Default::default() };
-        if let Ok(t) = TrajectoryConfig::Catching(p).build() {
+        if let Ok(t) = TrajectoryConfig::<2>::Catching(p).build() {
             use cram_core::trajectory::Trajectory;
             let d = t.sample(t.duration() * 0.5);
             prop_assert!(d.theta.iter().chain(d.theta_dot.iter()).chain(d.theta_ddot.iter()).all(|v| v.is_finite()));

@@ -104,7 +104,7 @@ fn base_checkpoint() -> serde_json::Value {
     let config = ExperimentConfig {
         trials: 1,
         trajectory: TrajectoryConfig::Catching(CatchingTaskConfig { hold_time: 0.1, ..Default::default() }),
-        ..ExperimentConfig::default()
+        ..ExperimentConfig::<2>::default()
     };
     let mut learner = config.build().unwrap();
     learner.run_trial(None);

@@ -53,8 +53,8 @@ fn a_changed_trajectory_is_noticed() {
     run_trial(&reference.arm, &mut reference.law, &reference.trajectory, &reference.config, None);
     // A faster catch: a different desired path, so stale rows would give other metrics.
     let faster = CatchingTask::new(CatchingTaskConfig { speed: 0.6, ..Default::default() }).unwrap();
-    elastic(&mut learner).trajectory = AnyTrajectory::Catching(faster);
-    reference.trajectory = AnyTrajectory::Catching(faster);
+    elastic(&mut learner).trajectory = AnyTrajectory::from(faster);
+    reference.trajectory = AnyTrajectory::from(faster);
     let a = learner.run_trial(None).clone();
     let b = run_trial(&reference.arm, &mut reference.law, &reference.trajectory, &reference.config, None);
     assert_eq!(a, b);

@@ -5,8 +5,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use cram_core::trajectory::{
-    AnyTrajectory, Blend, CatchingTask, CatchingTaskConfig, Desired, PointToPoint, PointToPointConfig,
-    SampledTrajectory, SampledTrajectoryConfig, Trajectory, TrajectoryConfig, TrajectoryError,
+    AnyTrajectory, Blend, CatchingTask, CatchingTaskConfig, Desired, Periodic, PeriodicConfig, PointToPoint,
+    PointToPointConfig, SampledTrajectory, SampledTrajectoryConfig, Trajectory, TrajectoryConfig, TrajectoryError,
 };
 use cram_core::validate::ValueError;
 use nalgebra::{SVector, Vector2, Vector3};
@@ -325,7 +325,7 @@ fn point_to_point_septic_is_c3_rest_to_rest() {
 
 #[test]
 fn point_to_point_quintic_is_c2_with_a_jerk_step() {
-    let p = PointToPointConfig { blend: Blend::Quintic, ..PointToPointConfig::default() };
+    let p = PointToPointConfig { blend: Blend::Quintic, ..PointToPointConfig::<2>::default() };
     let traj = PointToPoint::new(p).unwrap();
     assert_eq!(traj.duration(), 5.0);
     // Off the ends, where the jerk steps and central differences lose an order.
@@ -453,7 +453,7 @@ fn sampled_validation_names_the_field() {
 fn config_toml_defaults_and_overrides() {
     let cfg: TrajectoryConfig = toml::from_str("kind = \"catching\"").unwrap();
     assert_eq!(cfg, TrajectoryConfig::default());
-    assert_eq!(cfg.build().unwrap(), AnyTrajectory::Catching(CatchingTask::paper()));
+    assert_eq!(cfg.build().unwrap(), AnyTrajectory::from(CatchingTask::paper()));
 
     let cfg: TrajectoryConfig = toml::from_str("kind = \"catching\"\nstop_y = 0.6\nhold_time = 1.0").unwrap();
     let traj = cfg.build().unwrap();
@@ -493,7 +493,7 @@ fn config_as_a_toml_section() {
         trajectory: TrajectoryConfig,
     }
     let f: File = toml::from_str("[trajectory]\nkind = \"catching\"\nstop_y = 0.75\n").unwrap();
-    assert_eq!(f.trajectory.build().unwrap(), AnyTrajectory::Catching(CatchingTask::paper()));
+    assert_eq!(f.trajectory.build().unwrap(), AnyTrajectory::from(CatchingTask::paper()));
 }
 
 #[test]
@@ -508,6 +508,11 @@ fn config_round_trips_every_kind() {
             theta_dot: thd,
             theta_ddot: thdd,
             hold_start: Some(0.2),
+        }),
+        TrajectoryConfig::Periodic(PeriodicConfig {
+            sine: vec![Vector2::new(0.25, -0.125), Vector2::new(0.0625, 0.5)],
+            cosine: vec![Vector2::new(0.5, 0.0), Vector2::new(-0.25, 0.125)],
+            ..Default::default()
         }),
     ];
     for cfg in configs {
@@ -527,6 +532,7 @@ fn config_round_trips_every_kind() {
             TrajectoryConfig::Catching(p) => Box::new(CatchingTask::new(*p).unwrap()),
             TrajectoryConfig::PointToPoint(p) => Box::new(PointToPoint::new(*p).unwrap()),
             TrajectoryConfig::Sampled(p) => Box::new(SampledTrajectory::from_params(p.clone()).unwrap()),
+            TrajectoryConfig::Periodic(p) => Box::new(Periodic::new(p.clone()).unwrap()),
         };
         assert_eq!(built.duration(), direct.duration());
         assert_eq!(built.hold_start(), direct.hold_start());
@@ -535,7 +541,7 @@ fn config_round_trips_every_kind() {
             assert_eq!(built.sample(t), direct.sample(t));
         }
     }
-    assert!(serde_json::to_string(&TrajectoryConfig::default()).unwrap().contains("\"kind\":\"catching\""));
+    assert!(serde_json::to_string(&TrajectoryConfig::<2>::default()).unwrap().contains("\"kind\":\"catching\""));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,22 +1,22 @@
-//! `ElasticArm` and `RigidArm`: the plants, with whole simulations run with the GIL released.
+//! `ElasticArm` and `RigidArm`: the plants of 1 to 7 joints, with whole simulations run with
+//! the GIL released. One generic implementation per method; each arm holds one of the seven
+//! monomorphised sizes and a call matches on it once.
 
 use cram_core::integrator::{rk4_hold, Dynamics};
 use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, RigidArm, RigidArmConfig, RigidState};
-use nalgebra::{SVector, Vector2};
+use cram_core::plant::{PlantError, SerialChain};
+use nalgebra::{SMatrix, SVector};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{array1, array2, matrix, positive, read_flat, svector, to_python, ArrayPair};
+use crate::convert::{array1, array2, joint_vector, matrix, positive, read_joints, to_json, to_python, ArrayPair};
 use crate::errors::{ConfigError, OrPyErr};
 use crate::interrupt::{detach_interruptible, Stopped};
+use crate::sizes::{each_size, sized, with_joints};
 use cram_core::budget;
 use cram_core::trial::{MAX_SUBSTEPS, POLL_STEPS};
-
-fn param(name: &str, obj: Option<&Bound<'_, PyAny>>, default: Vector2<f64>) -> PyResult<Vector2<f64>> {
-    obj.map_or(Ok(default), |o| svector::<2>(name, o))
-}
 
 /// RK4 steps per control period, 1 to the trial loop's [`MAX_SUBSTEPS`], naming the argument.
 fn substeps_checked(substeps: i128) -> PyResult<usize> {
@@ -27,9 +27,116 @@ fn substeps_checked(substeps: i128) -> PyResult<usize> {
     Ok(n)
 }
 
-/// Shared by both arms: run `torques` (T, 2) from `x0`, writing T+1 flat states; stops early
-/// (`None`) when `interrupt` says so.
-fn simulate_flat<A, const W: usize>(
+/// The longest state of any arm: the elastic arm of seven joints.
+pub const MAX_STATE: usize = 28;
+
+/// What the two arms share, generic over their size, for the methods below.
+pub trait Arm<const N: usize>: Dynamics<Input = SVector<f64, N>> + Copy + Send + 'static
+where
+    Self::State: Send,
+{
+    /// `"elastic"` or `"rigid"`.
+    const KIND: &'static str;
+    /// Length of the flat state.
+    const LEN: usize;
+    /// The state from its flat form.
+    fn state(flat: &[f64]) -> Result<Self::State, PlantError>;
+    /// The flat form of a state.
+    fn write(x: &Self::State, out: &mut [f64]);
+    /// The links' chain.
+    fn links(&self) -> &SerialChain<N>;
+    /// The mass matrix of the equations (for the rigid arm, with the motor inertias).
+    fn mass(&self, theta: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+    /// The total energy.
+    fn energy_of(&self, x: &Self::State) -> f64;
+    /// The parameters, as plain data.
+    fn params_value(&self) -> serde_json::Value;
+}
+
+impl<const N: usize> Arm<N> for ElasticArm<N> {
+    const KIND: &'static str = "elastic";
+    const LEN: usize = ElasticState::<N>::LEN;
+    fn state(flat: &[f64]) -> Result<Self::State, PlantError> {
+        ElasticState::from_flat(flat)
+    }
+    fn write(x: &Self::State, out: &mut [f64]) {
+        x.write_flat(out).expect("length matches");
+    }
+    fn links(&self) -> &SerialChain<N> {
+        self.chain()
+    }
+    fn mass(&self, theta: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.chain().mass_matrix(theta)
+    }
+    fn energy_of(&self, x: &Self::State) -> f64 {
+        self.energy(x)
+    }
+    fn params_value(&self) -> serde_json::Value {
+        serde_json::to_value(self.params()).expect("arm parameters serialise")
+    }
+}
+
+impl<const N: usize> Arm<N> for RigidArm<N> {
+    const KIND: &'static str = "rigid";
+    const LEN: usize = RigidState::<N>::LEN;
+    fn state(flat: &[f64]) -> Result<Self::State, PlantError> {
+        RigidState::from_flat(flat)
+    }
+    fn write(x: &Self::State, out: &mut [f64]) {
+        x.write_flat(out).expect("length matches");
+    }
+    fn links(&self) -> &SerialChain<N> {
+        self.chain()
+    }
+    fn mass(&self, theta: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+        self.mass_matrix(theta)
+    }
+    fn energy_of(&self, x: &Self::State) -> f64 {
+        self.energy(x)
+    }
+    fn params_value(&self) -> serde_json::Value {
+        serde_json::to_value(self.params()).expect("arm parameters serialise")
+    }
+}
+
+/// The state `obj` of an arm `A` of `N` joints (no allocation for a contiguous float64 array).
+fn read_state<const N: usize, A: Arm<N>>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<A::State>
+where
+    A::State: Send,
+{
+    let mut buffer = [0.0; MAX_STATE];
+    let flat = &mut buffer[..A::LEN];
+    read_joints(name, obj, flat, N)?;
+    A::state(flat).or_py()
+}
+
+fn flat<'py, const N: usize, A: Arm<N>>(
+    py: Python<'py>,
+    x: &A::State,
+    what: &str,
+) -> PyResult<Bound<'py, PyArray1<f64>>>
+where
+    A::State: Send,
+{
+    let mut buffer = [0.0; MAX_STATE];
+    let v = &mut buffer[..A::LEN];
+    A::write(x, v);
+    finite_result(what, v)?;
+    Ok(array1(py, v))
+}
+
+/// Never a silent NaN: a result that overflowed is an error naming the call.
+fn finite_result(what: &str, v: &[f64]) -> PyResult<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!("{what} is not finite: the inputs are out of the model's range")))
+    }
+}
+
+/// Run `torques` (T, N) from `x0`, writing T+1 flat states; stops early (`None`) when
+/// `interrupt` says so.
+fn simulate_flat<const N: usize, A: Arm<N>>(
     arm: &A,
     mut x: A::State,
     torques: &[f64],
@@ -39,23 +146,169 @@ fn simulate_flat<A, const W: usize>(
     mut out: Vec<f64>,
 ) -> Option<Vec<f64>>
 where
-    A: Dynamics<Input = SVector<f64, 2>>,
-    A::State: Flat<W>,
+    A::State: Send,
 {
-    debug_assert_eq!(out.len(), (torques.len() / 2 + 1) * W);
-    x.write(&mut out[..W]);
+    let w = A::LEN;
+    debug_assert_eq!(out.len(), (torques.len() / N + 1) * w);
+    A::write(&x, &mut out[..w]);
     let poll_every = (POLL_STEPS / substeps).max(1);
-    for (k, u) in torques.chunks_exact(2).enumerate() {
+    for (k, u) in torques.chunks_exact(N).enumerate() {
         if k % poll_every == poll_every - 1 && interrupt() {
             return None;
         }
-        rk4_hold(arm, &mut x, &Vector2::new(u[0], u[1]), h, substeps);
-        x.write(&mut out[(k + 1) * W..(k + 2) * W]);
+        rk4_hold(arm, &mut x, &SVector::from_column_slice(u), h, substeps);
+        A::write(&x, &mut out[(k + 1) * w..(k + 2) * w]);
     }
     Some(out)
 }
 
-/// A parameter dict's optional `kind` must name this arm; it is then removed.
+fn derivative_n<'py, const N: usize, A: Arm<N>>(
+    py: Python<'py>,
+    arm: &A,
+    state: &Bound<'py, PyAny>,
+    torque: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>>
+where
+    A::State: Send,
+{
+    let x = read_state::<N, A>("state", state)?;
+    let u = joint_vector::<N>("torque", torque)?;
+    flat::<N, A>(py, &arm.derivative(&x, &u), "derivative")
+}
+
+fn step_n<'py, const N: usize, A: Arm<N>>(
+    py: Python<'py>,
+    arm: &A,
+    state: &Bound<'py, PyAny>,
+    torque: &Bound<'py, PyAny>,
+    h: f64,
+    substeps: i128,
+) -> PyResult<Bound<'py, PyArray1<f64>>>
+where
+    A::State: Send,
+{
+    let mut x = read_state::<N, A>("state", state)?;
+    let u = joint_vector::<N>("torque", torque)?;
+    rk4_hold(arm, &mut x, &u, positive("h", h)?, substeps_checked(substeps)?);
+    flat::<N, A>(py, &x, "the stepped state")
+}
+
+fn simulate_n<'py, const N: usize, A: Arm<N>>(
+    py: Python<'py>,
+    arm: &A,
+    state0: &Bound<'py, PyAny>,
+    torques: &Bound<'py, PyAny>,
+    h: f64,
+    substeps: i128,
+) -> PyResult<Bound<'py, PyArray2<f64>>>
+where
+    A::State: Send,
+{
+    let width = A::LEN;
+    let x0 = read_state::<N, A>("state0", state0)?;
+    let (u, rows) = matrix("torques", torques, N)?;
+    let (h, substeps) = (positive("h", h)?, substeps_checked(substeps)?);
+    let what = || format!("{rows} torque rows × {substeps} substeps");
+    budget::check_work("substeps", what, rows as f64 * substeps as f64)
+        .and_then(|()| {
+            budget::check_memory("torques", || format!("{rows} states"), budget::bytes(&[(rows + 1, 8 * width)]))
+        })
+        .map_err(|e| ConfigError::new_err(e.to_string()))?;
+    let arm = *arm;
+    let buffer = crate::convert::zeros("torques", rows + 1, width)?;
+    let (out, stopped) =
+        detach_interruptible(py, None, move |hook| simulate_flat::<N, A>(&arm, x0, &u, h, substeps, hook, buffer));
+    let out = match (out, stopped) {
+        (Some(out), None) => out,
+        (_, Some(Stopped::Raised(e))) => return Err(e),
+        _ => return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("simulation interrupted")),
+    };
+    if let Some(k) = out.iter().position(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "the simulation became non-finite at step {}: the inputs are out of the model's range",
+            k / width
+        )));
+    }
+    array2(py, out, width)
+}
+
+fn mass_matrix_n<'py, const N: usize, A: Arm<N>>(
+    py: Python<'py>,
+    arm: &A,
+    theta: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>>
+where
+    A::State: Send,
+{
+    let m = arm.mass(&joint_vector::<N>("theta", theta)?);
+    finite_result("the mass matrix", m.as_slice())?;
+    array2(py, m.transpose().as_slice().to_vec(), N)
+}
+
+fn tip_n<'py, const N: usize, A: Arm<N>>(
+    py: Python<'py>,
+    arm: &A,
+    theta: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>>
+where
+    A::State: Send,
+{
+    let chain = arm.links();
+    let tip = chain.tip(&joint_vector::<N>("theta", theta)?);
+    let tip = &tip.as_slice()[..chain.tip_dims()];
+    finite_result("the tip position", tip)?;
+    Ok(array1(py, tip))
+}
+
+fn jacobian_n<'py, const N: usize, A: Arm<N>>(
+    py: Python<'py>,
+    arm: &A,
+    theta: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>>
+where
+    A::State: Send,
+{
+    let chain = arm.links();
+    let j = chain.jacobian(&joint_vector::<N>("theta", theta)?);
+    finite_result("the Jacobian", j.as_slice())?;
+    let rows: Vec<f64> = (0..chain.tip_dims()).flat_map(|r| (0..N).map(move |c| j[(r, c)])).collect();
+    array2(py, rows, N)
+}
+
+fn energy_n<const N: usize, A: Arm<N>>(arm: &A, state: &Bound<'_, PyAny>) -> PyResult<f64>
+where
+    A::State: Send,
+{
+    let e = arm.energy_of(&read_state::<N, A>("state", state)?);
+    finite_result("the energy", &[e])?;
+    Ok(e)
+}
+
+fn params_n<'py, const N: usize, A: Arm<N>>(py: Python<'py>, arm: &A) -> PyResult<Bound<'py, PyAny>>
+where
+    A::State: Send,
+{
+    let dict = to_python(py, &arm.params_value())?;
+    dict.cast::<PyDict>()?.set_item("kind", A::KIND)?;
+    Ok(dict)
+}
+
+fn repr_n<const N: usize, A: Arm<N>>(name: &str, arm: &A) -> String
+where
+    A::State: Send,
+{
+    let p = arm.params_value();
+    let field = |k: &str| p.get(k).map_or_else(|| "None".to_string(), |v| v.to_string());
+    format!(
+        "{name}(joints={N}, link_masses={}, tip_masses={}, lengths={}, motor_inertias={}, gravity={})",
+        field("link_masses"),
+        field("tip_masses"),
+        field("lengths"),
+        field("motor_inertias"),
+        field("gravity")
+    )
+}
+
 /// The `kind` argument of a constructor: absent, or the arm's own kind (so that
 /// `ElasticArm(**arm.params())` rebuilds the arm).
 fn check_kind_arg(kind: Option<&str>, expected: &str) -> PyResult<()> {
@@ -67,6 +320,7 @@ fn check_kind_arg(kind: Option<&str>, expected: &str) -> PyResult<()> {
     }
 }
 
+/// A parameter dict's optional `kind` must name this arm; it is then removed.
 fn check_kind(dict: &Bound<'_, PyDict>, expected: &str) -> PyResult<()> {
     if let Some(kind) = dict.get_item("kind")? {
         let kind: Option<String> = kind.extract().ok();
@@ -79,48 +333,51 @@ fn check_kind(dict: &Bound<'_, PyDict>, expected: &str) -> PyResult<()> {
     Ok(())
 }
 
-/// A state with a flat form of `W` numbers.
-trait Flat<const W: usize>: Sized {
-    fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self>;
-    fn write(&self, out: &mut [f64]);
+/// The number of joints of constructor arguments: the length of the first per-joint array
+/// given (`joints` when given must agree), else 2 (the paper's arm).
+fn joints_of_args(joints: Option<usize>, args: &[(&str, Option<&Bound<'_, PyAny>>)]) -> PyResult<usize> {
+    let mut found: Option<(usize, &str)> = joints.map(|n| (n, "joints"));
+    for (name, value) in args {
+        let Some(value) = value else { continue };
+        let len = crate::convert::vector(name, value)?.len();
+        match found {
+            None => found = Some((len, name)),
+            Some((n, from)) if n != len => {
+                return Err(PyValueError::new_err(format!(
+                    "`{name}` has {len} values, but `{from}` gives the arm {n} joints: give one value per joint"
+                )))
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(found.map_or(2, |(n, _)| n))
 }
 
-impl Flat<8> for ElasticState<2> {
-    fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self> {
-        ElasticState::from_flat(&read_flat::<8>(name, obj)?).or_py()
-    }
-    fn write(&self, out: &mut [f64]) {
-        self.write_flat(out).expect("length 8");
-    }
+/// A per-joint parameter of an arm of `N` joints, or its default.
+fn param<const N: usize>(
+    name: &str,
+    obj: Option<&Bound<'_, PyAny>>,
+    default: SVector<f64, N>,
+) -> PyResult<SVector<f64, N>> {
+    obj.map_or(Ok(default), |o| joint_vector::<N>(name, o))
 }
 
-impl Flat<4> for RigidState<2> {
-    fn read(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Self> {
-        RigidState::from_flat(&read_flat::<4>(name, obj)?).or_py()
-    }
-    fn write(&self, out: &mut [f64]) {
-        self.write_flat(out).expect("length 4");
-    }
-}
+sized!(
+    /// An elastic arm of one of the seven sizes.
+    #[derive(Clone)]
+    ElasticArms,
+    ElasticArm
+);
 
-fn flat<'py, S: Flat<W>, const W: usize>(py: Python<'py>, x: &S, what: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let mut v = [0.0; W];
-    x.write(&mut v);
-    finite_result(what, &v)?;
-    Ok(array1(py, &v))
-}
-
-/// Never a silent NaN: a result that overflowed is an error naming the call.
-fn finite_result(what: &str, v: &[f64]) -> PyResult<()> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!("{what} is not finite: the inputs are out of the model's range")))
-    }
-}
+sized!(
+    /// A rigid arm of one of the seven sizes.
+    #[derive(Clone)]
+    RigidArms,
+    RigidArm
+);
 
 macro_rules! arm_methods {
-    ($ty:ident, $state:ident, $width:literal, { $($extra:tt)* }) => {
+    ($ty:ident, $sized:ident, { $($extra:tt)* }) => {
         #[pymethods]
         impl $ty {
             $($extra)*
@@ -144,9 +401,7 @@ macro_rules! arm_methods {
                 state: &Bound<'py, PyAny>,
                 torque: &Bound<'py, PyAny>,
             ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                let x = <$state<2> as Flat<$width>>::read("state", state)?;
-                let u = svector::<2>("torque", torque)?;
-                flat(py, &self.inner.derivative(&x, &u), "derivative")
+                each_size!(&self.inner, $sized, arm => derivative_n(py, arm, state, torque))
             }
 
             /// One step of the arm's RK4 integrator with the torque held over it (zero-order hold).
@@ -173,10 +428,7 @@ macro_rules! arm_methods {
                 h: f64,
                 substeps: i128,
             ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                let mut x = <$state<2> as Flat<$width>>::read("state", state)?;
-                let u = svector::<2>("torque", torque)?;
-                rk4_hold(&self.inner, &mut x, &u, positive("h", h)?, substeps_checked(substeps)?);
-                flat(py, &x, "the stepped state")
+                each_size!(&self.inner, $sized, arm => step_n(py, arm, state, torque, h, substeps))
             }
 
             /// Simulate from `state0` under a sequence of torques, each held for `h`.
@@ -205,30 +457,7 @@ macro_rules! arm_methods {
                 h: f64,
                 substeps: i128,
             ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-                let x0 = <$state<2> as Flat<$width>>::read("state0", state0)?;
-                let (u, rows) = matrix("torques", torques, 2)?;
-                let (h, substeps) = (positive("h", h)?, substeps_checked(substeps)?);
-                let what = || format!("{rows} torque rows × {substeps} substeps");
-                budget::check_work("substeps", what, rows as f64 * substeps as f64)
-                    .and_then(|()| budget::check_memory("torques", || format!("{rows} states"), budget::bytes(&[(rows + 1, 8 * $width)])))
-                    .map_err(|e| ConfigError::new_err(e.to_string()))?;
-                let arm = self.inner;
-                let buffer = crate::convert::zeros("torques", rows + 1, $width)?;
-                let (out, stopped) = detach_interruptible(py, None, move |hook| {
-                    simulate_flat::<_, $width>(&arm, x0, &u, h, substeps, hook, buffer)
-                });
-                let out = match (out, stopped) {
-                    (Some(out), None) => out,
-                    (_, Some(Stopped::Raised(e))) => return Err(e),
-                    _ => return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("simulation interrupted")),
-                };
-                if let Some(k) = out.iter().position(|v| !v.is_finite()) {
-                    return Err(PyValueError::new_err(format!(
-                        "the simulation became non-finite at step {}: the inputs are out of the model's range",
-                        k / $width
-                    )));
-                }
-                array2(py, out, $width)
+                each_size!(&self.inner, $sized, arm => simulate_n(py, arm, state0, torques, h, substeps))
             }
 
             /// The links' mass matrix `M(θ)`.
@@ -242,9 +471,7 @@ macro_rules! arm_methods {
             /// Raises:
             ///     ValueError: A wrong shape or a non-finite number.
             fn mass_matrix<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-                let m = self.mass(&svector::<2>("theta", theta)?);
-                finite_result("the mass matrix", m.as_slice())?;
-                array2(py, m.transpose().as_slice().to_vec(), 2)
+                each_size!(&self.inner, $sized, arm => mass_matrix_n(py, arm, theta))
             }
 
             /// The tip position of the arm at joint angles `theta`.
@@ -258,11 +485,7 @@ macro_rules! arm_methods {
             /// Raises:
             ///     ValueError: A wrong shape or a non-finite number.
             fn tip<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                let chain = self.inner.chain();
-                let tip = chain.tip(&svector::<2>("theta", theta)?);
-                let tip = &tip.as_slice()[..chain.tip_dims()];
-                finite_result("the tip position", tip)?;
-                Ok(array1(py, tip))
+                each_size!(&self.inner, $sized, arm => tip_n(py, arm, theta))
             }
 
             /// The tip Jacobian `∂(x, y)/∂θ` at joint angles `theta`.
@@ -276,11 +499,7 @@ macro_rules! arm_methods {
             /// Raises:
             ///     ValueError: A wrong shape or a non-finite number.
             fn jacobian<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-                let chain = self.inner.chain();
-                let j = chain.jacobian(&svector::<2>("theta", theta)?);
-                finite_result("the Jacobian", j.as_slice())?;
-                let rows: Vec<f64> = (0..chain.tip_dims()).flat_map(|r| (0..2).map(move |c| j[(r, c)])).collect();
-                array2(py, rows, 2)
+                each_size!(&self.inner, $sized, arm => jacobian_n(py, arm, theta))
             }
 
             /// The arm's total energy in `state`: kinetic, spring (elastic arm) and gravity.
@@ -294,9 +513,7 @@ macro_rules! arm_methods {
             /// Raises:
             ///     ValueError: A wrong shape or a non-finite number.
             fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
-                let e = self.inner.energy(&<$state<2> as Flat<$width>>::read("state", state)?);
-                finite_result("the energy", &[e])?;
-                Ok(e)
+                each_size!(&self.inner, $sized, arm => energy_n(arm, state))
             }
 
             /// The arm's parameters, the `[arm]` section of an experiment config.
@@ -305,33 +522,29 @@ macro_rules! arm_methods {
             ///     A dict with `kind` and every parameter; `ElasticArm(**arm.params())` (or `RigidArm`)
             ///     rebuilds the arm, and so does `from_params`.
             fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-                let dict = to_python(py, self.inner.params())?;
-                dict.cast::<PyDict>()?.set_item("kind", self.kind())?;
-                Ok(dict)
+                each_size!(&self.inner, $sized, arm => params_n(py, arm))
+            }
+
+            /// The number of joints.
+            #[getter]
+            fn joints(&self) -> usize {
+                self.inner.joints()
             }
 
             fn __repr__(&self) -> String {
-                let p = self.inner.params();
-                format!(
-                    "{}(link_masses={:?}, tip_masses={:?}, lengths={:?}, motor_inertias={:?}, gravity={})",
-                    stringify!($ty).trim_start_matches("Py"),
-                    p.link_masses.as_slice(),
-                    p.tip_masses.as_slice(),
-                    p.lengths.as_slice(),
-                    p.motor_inertias.as_slice(),
-                    p.gravity
-                )
+                each_size!(&self.inner, $sized, arm => repr_n(stringify!($ty).trim_start_matches("Py"), arm))
             }
         }
     };
 }
 
-/// The planar two-link elastic-joint arm: Spong's model, each joint a spring between motor
-/// and link.
+/// The planar elastic-joint arm of 1 to 7 links (two by default): Spong's model, each joint a
+/// spring between motor and link.
 ///
-/// State `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`: link angles and rates, then motor angles
-/// (after the gear) and rates, rad and rad/s. Every parameter defaults to the paper's arm
-/// (Table I); each is one number per link.
+/// State `(θ, θ̇, φ, φ̇)`: N link angles and N rates, then N motor angles (after the gear) and
+/// N rates, rad and rad/s. Every parameter defaults to the paper's arm (Table I; extra links
+/// copy link 2); each is one number per link, and the number of links is the length of the
+/// arrays given (or `joints`).
 ///
 /// Args:
 ///     link_masses: Rod masses, kg.
@@ -342,28 +555,91 @@ macro_rules! arm_methods {
 ///     damping: Joint damping, N·m·s/rad.
 ///     gravity: Gravity along −y, m/s² (0: the horizontal plane, as in the paper).
 ///     kind: `"elastic"` or absent, so that `ElasticArm(**arm.params())` works.
+///     joints: The number of links, 1 to 7, when no array gives it.
 ///
 /// Raises:
-///     ConfigError: A parameter out of range (a mass or length ≤ 0, …), naming it.
-///     ValueError: A parameter of the wrong shape.
+///     ConfigError: A parameter out of range (a mass or length ≤ 0, …), naming it; more than 7
+///         joints.
+///     ValueError: Arrays of different lengths, naming the field and the joint count.
 #[pyclass(name = "ElasticArm", module = "cram._cram", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct PyElasticArm {
-    pub inner: ElasticArm<2>,
+    pub inner: ElasticArms,
 }
 
-impl PyElasticArm {
-    fn mass(&self, theta: &Vector2<f64>) -> nalgebra::Matrix2<f64> {
-        self.inner.chain().mass_matrix(theta)
+fn elastic_n<const N: usize>(args: [Option<&Bound<'_, PyAny>>; 6], gravity: f64) -> PyResult<ElasticArms>
+where
+    ElasticArms: From<ElasticArm<N>>,
+{
+    let d = ElasticArmConfig::<N>::default();
+    let [link_masses, tip_masses, lengths, motor_inertias, stiffness, damping] = args;
+    let params = ElasticArmConfig {
+        link_masses: param("link_masses", link_masses, d.link_masses)?,
+        tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
+        lengths: param("lengths", lengths, d.lengths)?,
+        gravity,
+        motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
+        stiffness: param("stiffness", stiffness, d.stiffness)?,
+        damping: param("damping", damping, d.damping)?,
+        spatial: None,
+    };
+    Ok(ElasticArm::new(params).or_py()?.into())
+}
+
+fn modes_n<'py, const N: usize>(
+    py: Python<'py>,
+    arm: &ElasticArm<N>,
+    theta: &Bound<'py, PyAny>,
+) -> ArrayPair<'py, f64, f64> {
+    let modes = arm.modes(&joint_vector::<N>("theta", theta)?).or_py()?;
+    let f: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
+    let z: Vec<f64> = modes.iter().map(|m| m.damping_ratio).collect();
+    Ok((array1(py, &f), array1(py, &z)))
+}
+
+/// The arm of a parameter dict (its joint count read from its per-joint arrays).
+fn arm_from_dict<T: From<ElasticArms> + From<RigidArms>>(params: &Bound<'_, PyAny>, kind: &str) -> PyResult<T> {
+    let dict = params.cast::<PyDict>()?.copy()?;
+    check_kind(&dict, kind)?;
+    let mut value = to_json(dict.as_any())?;
+    if let serde_json::Value::Object(map) = &mut value {
+        map.insert("kind".into(), kind.into());
     }
-    fn kind(&self) -> &'static str {
-        "elastic"
+    let joints = cram_core::experiment::joints_of(&serde_json::json!({ "arm": value }))
+        .map_err(|e| ConfigError::new_err(format!("arm: {e}")))?;
+    with_joints!(joints, N => {
+        if kind == "elastic" {
+            let p: ElasticArmConfig<N> = crate::convert::from_python("arm", dict.as_any())?;
+            Ok(T::from(ElasticArms::from(ElasticArm::new(p).or_py()?)))
+        } else {
+            let p: RigidArmConfig<N> = crate::convert::from_python("arm", dict.as_any())?;
+            Ok(T::from(RigidArms::from(RigidArm::new(p).or_py()?)))
+        }
+    })
+}
+
+/// Either arm, for [`arm_from_dict`].
+#[allow(clippy::large_enum_variant)] // transient
+enum EitherArm {
+    Elastic(ElasticArms),
+    Rigid(RigidArms),
+}
+
+impl From<ElasticArms> for EitherArm {
+    fn from(a: ElasticArms) -> Self {
+        Self::Elastic(a)
     }
 }
 
-arm_methods!(PyElasticArm, ElasticState, 8, {
+impl From<RigidArms> for EitherArm {
+    fn from(a: RigidArms) -> Self {
+        Self::Rigid(a)
+    }
+}
+
+arm_methods!(PyElasticArm, ElasticArms, {
     #[new]
-    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, stiffness=None, damping=None, gravity=0.0, kind=None))]
+    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, stiffness=None, damping=None, gravity=0.0, kind=None, joints=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         link_masses: Option<&Bound<'_, PyAny>>,
@@ -374,20 +650,15 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
         damping: Option<&Bound<'_, PyAny>>,
         gravity: f64,
         kind: Option<&str>,
+        joints: Option<usize>,
     ) -> PyResult<Self> {
         check_kind_arg(kind, "elastic")?;
-        let d = ElasticArmConfig::<2>::default();
-        let params = ElasticArmConfig {
-            link_masses: param("link_masses", link_masses, d.link_masses)?,
-            tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
-            lengths: param("lengths", lengths, d.lengths)?,
-            gravity,
-            motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
-            stiffness: param("stiffness", stiffness, d.stiffness)?,
-            damping: param("damping", damping, d.damping)?,
-            spatial: None,
-        };
-        Ok(Self { inner: ElasticArm::new(params).or_py()? })
+        let args = [link_masses, tip_masses, lengths, motor_inertias, stiffness, damping];
+        let names = ["link_masses", "tip_masses", "lengths", "motor_inertias", "stiffness", "damping"];
+        let given: Vec<_> = names.iter().copied().zip(args).collect();
+        let n = joints_of_args(joints, &given)?;
+        let inner = with_joints!(n, N => elastic_n::<N>(args, gravity))?;
+        Ok(Self { inner })
     }
 
     /// The paper's arm (Table I), with the joint damping that gives both elastic modes a damping
@@ -397,31 +668,33 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
     ///     The arm.
     #[staticmethod]
     fn paper() -> Self {
-        Self { inner: ElasticArm::paper() }
+        Self { inner: ElasticArm::paper().into() }
     }
 
     /// The arm of a parameter dict.
     ///
     /// Args:
-    ///     params: A dict as `params()` returns it (its `kind`, if there, must be `"elastic"`).
+    ///     params: A dict as `params()` returns it (its `kind`, if there, must be `"elastic"`);
+    ///         the number of joints is the length of its per-joint arrays (2 if none is given).
     ///
     /// Returns:
     ///     The arm.
     ///
     /// Raises:
-    ///     ConfigError: An unknown or invalid field, naming it.
+    ///     ConfigError: An unknown or invalid field, naming it; per-joint arrays of different
+    ///         lengths, or more than 7 joints.
     #[staticmethod]
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let dict = params.cast::<PyDict>()?.copy()?;
-        check_kind(&dict, "elastic")?;
-        let p: ElasticArmConfig<2> = crate::convert::from_python("arm", dict.as_any())?;
-        Ok(Self { inner: ElasticArm::new(p).or_py()? })
+        match arm_from_dict::<EitherArm>(params, "elastic")? {
+            EitherArm::Elastic(inner) => Ok(Self { inner }),
+            EitherArm::Rigid(_) => unreachable!("an elastic dict builds an elastic arm"),
+        }
     }
 
     /// The elastic modes of the arm linearised about rest at `theta`.
     ///
     /// Args:
-    ///     theta: The joint angles `(θ1, θ2)`, rad, at rest.
+    ///     theta: The joint angles, one per joint, rad, at rest.
     ///
     /// Returns:
     ///     `(frequencies, damping_ratios)`: two arrays, Hz and dimensionless, one entry per elastic
@@ -431,17 +704,16 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
     ///     ValueError: A wrong shape or a non-finite number.
     ///     ConfigError: A configuration where the linearisation is not finite.
     fn modes<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> ArrayPair<'py, f64, f64> {
-        let modes = self.inner.modes(&svector::<2>("theta", theta)?).or_py()?;
-        let f: Vec<f64> = modes.iter().map(|m| m.frequency_hz).collect();
-        let z: Vec<f64> = modes.iter().map(|m| m.damping_ratio).collect();
-        Ok((array1(py, &f), array1(py, &z)))
+        each_size!(&self.inner, ElasticArms, arm => modes_n(py, arm, theta))
     }
 });
 
-/// The planar two-link arm with rigid joints (the paper's Section 2).
+/// The planar arm with rigid joints (the paper's Section 2), of 1 to 7 links (two by default).
 ///
-/// State `(θ1, θ2, θ̇1, θ̇2)`, rad and rad/s; the equations are `(M(θ) + J) θ̈ + f(θ, θ̇) =
-/// u`. Every parameter defaults to the paper's arm; each is one number per link.
+/// State `(θ, θ̇)`: N joint angles, then N rates, rad and rad/s; the equations are
+/// `(M(θ) + J) θ̈ + f(θ, θ̇) = u`. Every parameter defaults to the paper's arm (extra links
+/// copy link 2); each is one number per link, and the number of links is the length of the
+/// arrays given (or `joints`).
 ///
 /// Args:
 ///     link_masses: Rod masses, kg.
@@ -450,28 +722,38 @@ arm_methods!(PyElasticArm, ElasticState, 8, {
 ///     motor_inertias: Motor inertias after the gear, kg·m² (they add to `M`).
 ///     gravity: Gravity along −y, m/s².
 ///     kind: `"rigid"` or absent, so that `RigidArm(**arm.params())` works.
+///     joints: The number of links, 1 to 7, when no array gives it.
 ///
 /// Raises:
-///     ConfigError: A parameter out of range, naming it.
-///     ValueError: A parameter of the wrong shape.
+///     ConfigError: A parameter out of range, naming it; more than 7 joints.
+///     ValueError: Arrays of different lengths, naming the field and the joint count.
 #[pyclass(name = "RigidArm", module = "cram._cram", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct PyRigidArm {
-    pub inner: RigidArm<2>,
+    pub inner: RigidArms,
 }
 
-impl PyRigidArm {
-    fn mass(&self, theta: &Vector2<f64>) -> nalgebra::Matrix2<f64> {
-        self.inner.mass_matrix(theta)
-    }
-    fn kind(&self) -> &'static str {
-        "rigid"
-    }
+fn rigid_n<const N: usize>(args: [Option<&Bound<'_, PyAny>>; 4], gravity: f64) -> PyResult<RigidArms>
+where
+    RigidArms: From<RigidArm<N>>,
+{
+    let d = RigidArmConfig::<N>::default();
+    let [link_masses, tip_masses, lengths, motor_inertias] = args;
+    let params = RigidArmConfig {
+        link_masses: param("link_masses", link_masses, d.link_masses)?,
+        tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
+        lengths: param("lengths", lengths, d.lengths)?,
+        gravity,
+        motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
+        spatial: None,
+    };
+    Ok(RigidArm::new(params).or_py()?.into())
 }
 
-arm_methods!(PyRigidArm, RigidState, 4, {
+arm_methods!(PyRigidArm, RigidArms, {
     #[new]
-    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, gravity=0.0, kind=None))]
+    #[pyo3(signature = (link_masses=None, tip_masses=None, lengths=None, motor_inertias=None, gravity=0.0, kind=None, joints=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         link_masses: Option<&Bound<'_, PyAny>>,
         tip_masses: Option<&Bound<'_, PyAny>>,
@@ -479,18 +761,15 @@ arm_methods!(PyRigidArm, RigidState, 4, {
         motor_inertias: Option<&Bound<'_, PyAny>>,
         gravity: f64,
         kind: Option<&str>,
+        joints: Option<usize>,
     ) -> PyResult<Self> {
         check_kind_arg(kind, "rigid")?;
-        let d = RigidArmConfig::<2>::default();
-        let params = RigidArmConfig {
-            link_masses: param("link_masses", link_masses, d.link_masses)?,
-            tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
-            lengths: param("lengths", lengths, d.lengths)?,
-            gravity,
-            motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
-            spatial: None,
-        };
-        Ok(Self { inner: RigidArm::new(params).or_py()? })
+        let args = [link_masses, tip_masses, lengths, motor_inertias];
+        let names = ["link_masses", "tip_masses", "lengths", "motor_inertias"];
+        let given: Vec<_> = names.iter().copied().zip(args).collect();
+        let n = joints_of_args(joints, &given)?;
+        let inner = with_joints!(n, N => rigid_n::<N>(args, gravity))?;
+        Ok(Self { inner })
     }
 
     /// The paper's arm (Table I) with stiff joints; the motor inertias add to `M`.
@@ -499,24 +778,26 @@ arm_methods!(PyRigidArm, RigidState, 4, {
     ///     The arm.
     #[staticmethod]
     fn paper() -> Self {
-        Self { inner: RigidArm::paper() }
+        Self { inner: RigidArm::paper().into() }
     }
 
     /// The arm of a parameter dict.
     ///
     /// Args:
-    ///     params: A dict as `params()` returns it (its `kind`, if there, must be `"rigid"`).
+    ///     params: A dict as `params()` returns it (its `kind`, if there, must be `"rigid"`);
+    ///         the number of joints is the length of its per-joint arrays (2 if none is given).
     ///
     /// Returns:
     ///     The arm.
     ///
     /// Raises:
-    ///     ConfigError: An unknown or invalid field, naming it.
+    ///     ConfigError: An unknown or invalid field, naming it; per-joint arrays of different
+    ///         lengths, or more than 7 joints.
     #[staticmethod]
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let dict = params.cast::<PyDict>()?.copy()?;
-        check_kind(&dict, "rigid")?;
-        let p: RigidArmConfig<2> = crate::convert::from_python("arm", dict.as_any())?;
-        Ok(Self { inner: RigidArm::new(p).or_py()? })
+        match arm_from_dict::<EitherArm>(params, "rigid")? {
+            EitherArm::Rigid(inner) => Ok(Self { inner }),
+            EitherArm::Elastic(_) => unreachable!("a rigid dict builds a rigid arm"),
+        }
     }
 });

@@ -3,50 +3,40 @@
 
 use std::path::PathBuf;
 
-use cram_core::experiment::{section_error, AnyController, ArmConfig, ControllerConfig, ExperimentConfig};
+use cram_core::experiment::{
+    checkpoint_joints, fit_controller, section_error, AnyController, ArmConfig, ControllerConfig, ExperimentConfig,
+};
 use cram_core::trajectory::Desired;
 use cram_core::trial::TrialConfig;
-use nalgebra::{SVector, Vector2};
+use nalgebra::SVector;
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arm::{PyElasticArm, PyRigidArm};
-use crate::convert::{array1, array2, from_python, positive, read_flat, scalar, to_json, to_python, vector_len};
+use crate::arm::{ElasticArms, PyElasticArm, PyRigidArm, RigidArms, MAX_STATE};
+use crate::convert::{array1, array2, from_python, positive, read_joints, scalar, to_json, to_python};
 use crate::errors::{ConfigError, OrPyErr};
 use crate::experiment::metrics_dict;
 use crate::network::PyCram;
-use crate::trajectory::PyTrajectory;
+use crate::robot::PyUrdfArm;
+use crate::sizes::{each_size, sized, with_joints};
+use crate::trajectory::{PyTrajectory, Trajectories};
 
-/// The desired sample `(θ_d, θ̇_d, θ̈_d)` passed in flat, or none.
-fn read_desired(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Desired<2>>> {
+/// The desired sample `(θ_d, θ̇_d, θ̈_d)` passed in flat (3 N numbers), or none.
+fn read_desired<const N: usize>(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Desired<N>>> {
     let Some(obj) = obj else { return Ok(None) };
-    let v = read_flat::<6>("desired", obj)?;
+    let mut v = [0.0; 3 * cram_core::experiment::MAX_JOINTS];
+    read_joints("desired", obj, &mut v[..3 * N], N)?;
     Ok(Some(Desired {
-        theta: Vector2::new(v[0], v[1]),
-        theta_dot: Vector2::new(v[2], v[3]),
-        theta_ddot: Vector2::new(v[4], v[5]),
+        theta: SVector::from_column_slice(&v[..N]),
+        theta_dot: SVector::from_column_slice(&v[N..2 * N]),
+        theta_ddot: SVector::from_column_slice(&v[2 * N..3 * N]),
     }))
 }
 
-/// The longest state vector of any arm (the elastic arm of seven joints).
-const MAX_STATE: usize = 28;
-
-/// The measured state `x` of `len` entries, read into `buffer` (no allocation for a contiguous
-/// float64 array: the per-period path of a loop driven from Python).
-fn read_state<'b>(x: &Bound<'_, PyAny>, len: usize, buffer: &'b mut [f64; MAX_STATE]) -> PyResult<&'b [f64]> {
-    let out = &mut buffer[..len];
-    match len {
-        8 => out.copy_from_slice(&read_flat::<8>("x", x)?),
-        4 => out.copy_from_slice(&read_flat::<4>("x", x)?),
-        _ => out.copy_from_slice(&vector_len("x", x, len)?),
-    }
-    Ok(out)
-}
-
 /// Never a silent NaN: a torque that is not finite is an error naming the time.
-fn torque_out<'py>(py: Python<'py>, t: f64, u: SVector<f64, 2>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn torque_out<'py, const N: usize>(py: Python<'py>, t: f64, u: SVector<f64, N>) -> PyResult<Bound<'py, PyArray1<f64>>> {
     if !u.iter().all(|v| v.is_finite()) {
         return Err(PyValueError::new_err(format!(
             "the torque at t = {t} s is not finite: the controller diverged (see metrics())"
@@ -55,18 +45,225 @@ fn torque_out<'py>(py: Python<'py>, t: f64, u: SVector<f64, 2>) -> PyResult<Boun
     Ok(array1(py, u.as_slice()))
 }
 
+/// A built controller of `N` joints with the config that built it.
+#[derive(Clone)]
+pub struct Built<const N: usize> {
+    /// The experiment this controller would run on its own arm model.
+    pub config: ExperimentConfig<N>,
+    /// The controller.
+    pub controller: AnyController<N>,
+}
+
+sized!(
+    /// A built controller of one of the seven sizes.
+    #[derive(Clone)]
+    Builts,
+    Built
+);
+
+impl<const N: usize> Built<N> {
+    /// `t` if the trajectory has a sample there: from 0 to its end (one trial). A time past
+    /// the end (or before 0) is an error unless the caller gives the desired sample itself.
+    fn trajectory_time(&self, t: f64, desired_given: bool) -> PyResult<f64> {
+        let period = self.config.trial.period;
+        let end = self.controller.steps() as f64 * period;
+        if !desired_given && !(0.0..=end + 1e-9 * end.max(1.0)).contains(&t) {
+            return Err(PyValueError::new_err(format!(
+                "`t` = {t} s is outside the trajectory, which runs from 0 to {end} s ({} control periods \
+                 of {period} s); begin the next trial with reset(), or pass `desired` to step past its end",
+                self.controller.steps()
+            )));
+        }
+        Ok(t)
+    }
+
+    /// The time, the flat state (in `buffer`) and the desired sample of a call from Python.
+    fn inputs<'b>(
+        &self,
+        t: f64,
+        x: &Bound<'_, PyAny>,
+        desired: Option<&Bound<'_, PyAny>>,
+        buffer: &'b mut [f64; MAX_STATE],
+    ) -> PyResult<(f64, &'b [f64], Option<Desired<N>>)> {
+        let t = self.trajectory_time(scalar("t", t)?, desired.is_some())?;
+        let d = read_desired::<N>(desired)?;
+        let x_flat = &mut buffer[..self.controller.state_len()];
+        read_joints("x", x, x_flat, N)?;
+        Ok((t, x_flat, d))
+    }
+
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+        desired: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut buffer = [0.0; MAX_STATE];
+        let (t, x, d) = self.inputs(t, x, desired, &mut buffer)?;
+        torque_out(py, t, self.controller.step_flat(t, x, d.as_ref()).or_py()?)
+    }
+
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+        desired: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut buffer = [0.0; MAX_STATE];
+        let (t, x, d) = self.inputs(t, x, desired, &mut buffer)?;
+        torque_out(py, t, self.controller.evaluate_flat(t, x, d.as_ref()).or_py()?)
+    }
+}
+
+/// The arm config of a native arm object (`ElasticArm`, `RigidArm` or `robots.UrdfArm`), of
+/// whichever size it has.
+#[allow(clippy::large_enum_variant)] // transient (building)
+pub enum ArmConfigs {
+    /// Of an elastic arm.
+    Elastic(ElasticArms),
+    /// Of a rigid arm.
+    Rigid(RigidArms),
+}
+
+impl ArmConfigs {
+    /// The number of joints.
+    pub fn joints(&self) -> usize {
+        match self {
+            Self::Elastic(a) => a.joints(),
+            Self::Rigid(a) => a.joints(),
+        }
+    }
+
+    /// The arm section at `N` joints (`N` must be [`joints`](Self::joints)).
+    pub fn at<const N: usize>(&self) -> PyResult<ArmConfig<N>> {
+        let value = match self {
+            Self::Elastic(a) => each_size!(a, ElasticArms, arm => serde_json::to_value(arm.params())),
+            Self::Rigid(a) => each_size!(a, RigidArms, arm => serde_json::to_value(arm.params())),
+        }
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let kind = match self {
+            Self::Elastic(_) => "elastic",
+            Self::Rigid(_) => "rigid",
+        };
+        let mut value = value;
+        if let serde_json::Value::Object(map) = &mut value {
+            map.insert("kind".into(), kind.into());
+        }
+        serde_json::from_value(value).map_err(|e| {
+            PyValueError::new_err(format!("`arm` has {} joints, but {N} are needed here ({e})", self.joints()))
+        })
+    }
+}
+
+/// The arm config of a native arm object.
+pub fn arm_config(arm: &Bound<'_, PyAny>) -> PyResult<ArmConfigs> {
+    if let Ok(a) = arm.cast::<PyElasticArm>() {
+        return Ok(ArmConfigs::Elastic(a.get().inner.clone()));
+    }
+    if let Ok(a) = arm.cast::<PyRigidArm>() {
+        return Ok(ArmConfigs::Rigid(a.get().inner.clone()));
+    }
+    if let Ok(a) = arm.cast::<PyUrdfArm>() {
+        return Ok(ArmConfigs::Elastic(a.get().elastic()));
+    }
+    Err(pyo3::exceptions::PyTypeError::new_err(format!(
+        "`arm` must be an ElasticArm, a RigidArm or a robots.UrdfArm, got {}",
+        arm.get_type().name()?
+    )))
+}
+
+/// A controller config of `N` joints from a Python dict (with its `kind`): gains given as one
+/// number or as equal numbers fit the arm ([`fit_controller`]); an error names the field at
+/// fault inside it ([`section_error`]) and the joint count.
+pub fn controller_from_python<const N: usize>(config: &Bound<'_, PyAny>) -> PyResult<ControllerConfig<N>> {
+    let mut value = to_json(config)?;
+    fit_controller(&mut value, N);
+    let py = config.py();
+    let fitted = to_python(py, &value)?;
+    from_python("controller", &fitted).map_err(|err| match section_error::<N>("controller", &value) {
+        Some(mut e) => {
+            e.message = format!("{} (a controller of an arm of {N} joints)", e.message);
+            ConfigError::from_field(&e)
+        }
+        None => err,
+    })
+}
+
+/// The trial section given to a constructor, with the control period given beside it.
+pub fn trial_config(period: Option<f64>, trial: Option<&Bound<'_, PyAny>>) -> PyResult<TrialConfig> {
+    let in_trial = match trial.and_then(|t| t.cast::<PyDict>().ok()) {
+        Some(d) => d.get_item("period")?.map(|p| p.extract::<f64>()).transpose()?,
+        None => None,
+    };
+    let mut config: TrialConfig = match trial {
+        Some(t) => from_python("trial", t)?,
+        None => TrialConfig::default(),
+    };
+    config.period = match (period, in_trial) {
+        (Some(p), Some(q)) if p.to_bits() != q.to_bits() => {
+            return Err(ConfigError::new_err(format!(
+                "`period` = {p} s and `trial.period` = {q} s disagree: give the control period once"
+            )))
+        }
+        (Some(p), _) | (None, Some(p)) => positive("period", p)?,
+        (None, None) => TrialConfig::default().period,
+    };
+    Ok(config)
+}
+
+/// The number of joints of a trajectory and an optional arm, which must agree.
+pub fn joints_of_parts(task: &Trajectories, arm: Option<&ArmConfigs>) -> PyResult<usize> {
+    let n = task.joints();
+    match arm {
+        Some(a) if a.joints() != n => Err(PyValueError::new_err(format!(
+            "the arm has {} joints but the trajectory {n}: give a trajectory of one angle per joint",
+            a.joints()
+        ))),
+        _ => Ok(n),
+    }
+}
+
+/// The experiment of a controller built from parts, at `N` joints.
+#[allow(clippy::too_many_arguments)]
+pub fn experiment_of_parts<const N: usize>(
+    name: Option<String>,
+    arm: Option<&ArmConfigs>,
+    task: &Trajectories,
+    controller: ControllerConfig<N>,
+    trial: TrialConfig,
+) -> PyResult<ExperimentConfig<N>> {
+    let arm = match arm {
+        Some(a) => a.at::<N>()?,
+        None => controller.paper_arm(),
+    };
+    let trajectory = each_size!(task, Trajectories, t => serde_json::to_value(t.config()))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let trajectory = serde_json::from_value(trajectory).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(ExperimentConfig {
+        name: name.unwrap_or_else(|| controller.kind().to_string()),
+        arm,
+        trajectory,
+        controller,
+        trial,
+        ..ExperimentConfig::default()
+    })
+}
+
 /// A controller bound to its trajectory and control period, stepped from any loop that
-/// integrates a plant.
+/// integrates a plant, for an arm of 1 to 7 joints.
 ///
-/// Built by `ControllerConfig.build` (or from a config dict here). State `x`: elastic arm
-/// `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` (links, then motors), rigid arm `(θ1, θ2, θ̇1,
-/// θ̇2)`. `step` learns; `evaluate` changes nothing; `reset` begins a trial and keeps what is
+/// Built by `ControllerConfig.build` (or from a config dict here). State `x` of an arm of N
+/// joints: elastic `(θ, θ̇, φ, φ̇)` (4 N numbers: links, then motors), rigid `(θ, θ̇)` (2 N).
+/// `step` learns; `evaluate` changes nothing; `reset` begins a trial and keeps what is
 /// learned. On the same plant, a loop of `step` and the arm's `step` reproduces `Learner.run`
 /// bit for bit.
 ///
 /// Args:
-///     config: A controller config dict with its `kind` (a `[controller]` section).
-///     task: The trajectory to follow (`Task.native`).
+///     config: A controller config dict with its `kind` (a `[controller]` section); per-joint
+///         gains given as one number, or as equal numbers (the presets'), fit any arm.
+///     task: The trajectory to follow (`Trajectory.native`): its joints are the arm's.
 ///     period: The control period, s: the torque is held that long.
 ///     arm: The controller's model of the plant: the tip kinematics of the metrics, the
 ///         starting state, the model of model-based control (the paper's arm by default).
@@ -76,62 +273,39 @@ fn torque_out<'py>(py: Python<'py>, t: f64, u: SVector<f64, 2>) -> PyResult<Boun
 /// Raises:
 ///     ConfigError: An invalid config, naming the field; a controller for the other kind of
 ///         arm.
+///     ValueError: An arm and a trajectory of different joint counts; a per-joint gain of
+///         another length.
 #[pyclass(name = "Controller", module = "cram._cram")]
 pub struct PyController {
-    config: ExperimentConfig,
-    inner: AnyController,
+    inner: Builts,
 }
 
 impl PyController {
-    /// The experiment this controller would run on its own arm model.
-    pub fn experiment(&self) -> &ExperimentConfig {
-        &self.config
-    }
-
-    /// `t` if the trajectory has a sample there: from 0 to its end (one trial). A time past
-    /// the end (or before 0) is an error unless the caller gives the desired sample itself.
-    fn trajectory_time(&self, t: f64, desired_given: bool) -> PyResult<f64> {
-        let period = self.config.trial.period;
-        let end = self.inner.steps() as f64 * period;
-        if !desired_given && !(0.0..=end + 1e-9 * end.max(1.0)).contains(&t) {
-            return Err(PyValueError::new_err(format!(
-                "`t` = {t} s is outside the trajectory, which runs from 0 to {end} s ({} control periods \
-                 of {period} s); begin the next trial with reset(), or pass `desired` to step past its end",
-                self.inner.steps()
-            )));
-        }
-        Ok(t)
-    }
-
-    /// The built controller.
-    pub fn built(&self) -> &AnyController {
+    /// The built controller with its config.
+    pub fn built(&self) -> &Builts {
         &self.inner
     }
+
+    /// Wrap a built controller.
+    pub fn wrap(inner: Builts) -> Self {
+        Self { inner }
+    }
 }
 
-/// The arm config of a native arm object.
-pub fn arm_config(arm: &Bound<'_, PyAny>) -> PyResult<ArmConfig> {
-    if let Ok(a) = arm.cast::<PyElasticArm>() {
-        return Ok(ArmConfig::Elastic(*a.get().inner.params()));
-    }
-    if let Ok(a) = arm.cast::<PyRigidArm>() {
-        return Ok(ArmConfig::Rigid(*a.get().inner.params()));
-    }
-    Err(pyo3::exceptions::PyTypeError::new_err(format!(
-        "`arm` must be an ElasticArm or a RigidArm, got {}",
-        arm.get_type().name()?
-    )))
-}
-
-/// A controller config from a Python dict (with its `kind`); an error names the field at
-/// fault inside it ([`section_error`]).
-pub fn controller_from_python(config: &Bound<'_, PyAny>) -> PyResult<ControllerConfig> {
-    from_python("controller", config).map_err(|err| {
-        match to_json(config).ok().and_then(|v| section_error("controller", &v)) {
-            Some(e) => ConfigError::from_field(&e),
-            None => err,
-        }
-    })
+fn build_n<const N: usize>(
+    config: &Bound<'_, PyAny>,
+    task: &Trajectories,
+    arm: Option<&ArmConfigs>,
+    trial: TrialConfig,
+    name: Option<String>,
+) -> PyResult<Builts>
+where
+    Builts: From<Built<N>>,
+{
+    let controller = controller_from_python::<N>(config)?;
+    let config = experiment_of_parts::<N>(name, arm, task, controller, trial)?;
+    let controller = config.build_controller().or_py()?;
+    Ok(Built { config, controller }.into())
 }
 
 #[pymethods]
@@ -151,43 +325,16 @@ impl PyController {
         trial: Option<&Bound<'_, PyAny>>,
         name: Option<String>,
     ) -> PyResult<Self> {
-        let controller = controller_from_python(config)?;
-        let arm = match arm {
-            Some(a) => arm_config(a)?,
-            None => controller.paper_arm(),
-        };
-        let in_trial = match trial.and_then(|t| t.cast::<PyDict>().ok()) {
-            Some(d) => d.get_item("period")?.map(|p| p.extract::<f64>()).transpose()?,
-            None => None,
-        };
-        let mut trial: TrialConfig = match trial {
-            Some(t) => from_python("trial", t)?,
-            None => TrialConfig::default(),
-        };
-        trial.period = match (period, in_trial) {
-            (Some(p), Some(q)) if p.to_bits() != q.to_bits() => {
-                return Err(ConfigError::new_err(format!(
-                    "`period` = {p} s and `trial.period` = {q} s disagree: give the control period once"
-                )))
-            }
-            (Some(p), _) | (None, Some(p)) => positive("period", p)?,
-            (None, None) => TrialConfig::default().period,
-        };
-        let config = ExperimentConfig {
-            name: name.unwrap_or_else(|| controller.kind().to_string()),
-            arm,
-            trajectory: task.inner.config(),
-            controller,
-            trial,
-            ..ExperimentConfig::default()
-        };
-        let inner = config.build_controller().or_py()?;
-        Ok(Self { config, inner })
+        let arm = arm.map(arm_config).transpose()?;
+        let trial = trial_config(period, trial)?;
+        let joints = joints_of_parts(&task.inner, arm.as_ref())?;
+        let inner = with_joints!(joints, N => build_n::<N>(config, &task.inner, arm.as_ref(), trial, name))?;
+        Ok(Self { inner })
     }
 
     /// Begin a trial: forget the previous period and restart the metrics; keep what is learned.
     fn reset(&mut self) {
-        self.inner.reset();
+        each_size!(&mut self.inner, Builts, b => b.controller.reset())
     }
 
     /// The torque for the control period starting at `t`, learning from it.
@@ -197,16 +344,17 @@ impl PyController {
     ///
     /// Args:
     ///     t: The time in the trial, s, from 0 to the trajectory's end.
-    ///     x: The measured state (8 numbers elastic, 4 rigid; links first, then motors).
-    ///     desired: `(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)` to use in place of the trajectory's
+    ///     x: The measured state (4 N numbers elastic, 2 N rigid; links first, then motors).
+    ///     desired: `(θ_d, θ̇_d, θ̈_d)` flat (3 N numbers) to use in place of the trajectory's
     ///         sample; with it, `t` may lie past the trajectory's end.
     ///
     /// Returns:
-    ///     The torque `(u1, u2)`, N·m, to hold for one period.
+    ///     The torque, one per joint, N·m, to hold for one period.
     ///
     /// Raises:
-    ///     ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
-    ///         the trajectory without `desired`; a torque that is not finite.
+    ///     ValueError: A wrong shape (naming the argument and the joint count) or a non-finite
+    ///         number; a `t` outside the trajectory without `desired`; a torque that is not
+    ///         finite.
     ///     CapacityError: A network's memory is full.
     #[pyo3(signature = (t, x, desired = None))]
     fn step<'py>(
@@ -216,11 +364,7 @@ impl PyController {
         x: &Bound<'py, PyAny>,
         desired: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = self.trajectory_time(scalar("t", t)?, desired.is_some())?;
-        let d = read_desired(desired)?;
-        let mut buffer = [0.0; MAX_STATE];
-        let x = read_state(x, self.inner.state_len(), &mut buffer)?;
-        torque_out(py, t, self.inner.step_flat(t, x, d.as_ref()).or_py()?)
+        each_size!(&mut self.inner, Builts, b => b.step(py, t, x, desired))
     }
 
     /// The torque `step` would return, changing nothing: no learning, no memory of the period, no
@@ -231,11 +375,11 @@ impl PyController {
     ///
     /// Args:
     ///     t: The time in the trial, s, from 0 to the trajectory's end.
-    ///     x: The measured state (8 numbers elastic, 4 rigid).
+    ///     x: The measured state (4 N numbers elastic, 2 N rigid).
     ///     desired: The desired sample to use in place of the trajectory's, as for `step`.
     ///
     /// Returns:
-    ///     The torque `(u1, u2)`, N·m.
+    ///     The torque, one per joint, N·m.
     ///
     /// Raises:
     ///     ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
@@ -248,20 +392,16 @@ impl PyController {
         x: &Bound<'py, PyAny>,
         desired: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = self.trajectory_time(scalar("t", t)?, desired.is_some())?;
-        let d = read_desired(desired)?;
-        let mut buffer = [0.0; MAX_STATE];
-        let x = read_state(x, self.inner.state_len(), &mut buffer)?;
-        torque_out(py, t, self.inner.evaluate_flat(t, x, d.as_ref()).or_py()?)
+        each_size!(&self.inner, Builts, b => b.evaluate(py, t, x, desired))
     }
 
     /// Where a trial begins: the arm model at rest at the trajectory's first sample (motors at `φ
     /// = θ` with no gravity).
     ///
     /// Returns:
-    ///     The state, 8 numbers (elastic) or 4 (rigid).
+    ///     The state, 4 N numbers (elastic) or 2 N (rigid).
     fn initial_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        array1(py, &self.inner.initial_state_flat())
+        each_size!(&self.inner, Builts, b => array1(py, &b.controller.initial_state_flat()))
     }
 
     /// The metrics of the trial since `reset()`.
@@ -270,49 +410,55 @@ impl PyController {
     ///     A dict with the keys of `Learner.history()` entries: `status`, `message` and every
     ///     metric of `cram.METRICS`.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        metrics_dict(py, &self.inner.metrics())
+        each_size!(&self.inner, Builts, b => metrics_dict(py, &b.controller.metrics()))
     }
 
     /// The control period, s.
     #[getter]
     fn period(&self) -> f64 {
-        self.config.trial.period
+        each_size!(&self.inner, Builts, b => b.config.trial.period)
     }
 
     /// Control periods in one trial of the trajectory.
     #[getter]
     fn steps(&self) -> usize {
-        self.inner.steps()
+        each_size!(&self.inner, Builts, b => b.controller.steps())
     }
 
     /// The controller kind (`kind` of its config).
     #[getter]
     fn kind(&self) -> &'static str {
-        self.inner.kind()
+        each_size!(&self.inner, Builts, b => b.controller.kind())
     }
 
     /// The label given at build time.
     #[getter]
     fn name(&self) -> String {
-        self.config.name.clone()
+        each_size!(&self.inner, Builts, b => b.config.name.clone())
     }
 
-    /// Length of the state vector `x`: 8 for the elastic arm, 4 for the rigid arm.
+    /// The number of joints of the arm it drives.
+    #[getter]
+    fn joints(&self) -> usize {
+        self.inner.joints()
+    }
+
+    /// Length of the state vector `x`: 4 N for the elastic arm, 2 N for the rigid arm.
     #[getter]
     fn state_size(&self) -> usize {
-        self.inner.state_len()
+        each_size!(&self.inner, Builts, b => b.controller.state_len())
     }
 
     /// Cells stored over all networks.
     #[getter]
     fn stored_cells(&self) -> usize {
-        self.inner.stored_cells()
+        each_size!(&self.inner, Builts, b => b.controller.stored_cells())
     }
 
     /// The norm of all weights.
     #[getter]
     fn weight_norm(&self) -> f64 {
-        self.inner.weight_norm()
+        each_size!(&self.inner, Builts, b => b.controller.weight_norm())
     }
 
     /// Copies of the networks, to inspect with `Cram.predict`, `basis` and `stored_cells`.
@@ -320,7 +466,7 @@ impl PyController {
     /// Returns:
     ///     Γ1, Γ2, Γ3 for the elastic schemes; Γ for the rigid one; none for the baselines.
     fn networks(&self) -> Vec<PyCram> {
-        self.inner.networks().iter().map(|n| PyCram::from_network(n.clone())).collect()
+        each_size!(&self.inner, Builts, b => b.controller.networks().iter().map(|n| PyCram::from_network(n.clone())).collect())
     }
 
     /// The weights of each network.
@@ -329,7 +475,7 @@ impl PyController {
     ///     One array per network, shape (stored cells, outputs), cells in the order they were
     ///     created.
     fn weights<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, numpy::PyArray2<f64>>>> {
-        self.inner
+        each_size!(&self.inner, Builts, b => b.controller
             .networks()
             .iter()
             .map(|n| {
@@ -338,7 +484,7 @@ impl PyController {
                 let flat: Vec<f64> = (0..cells).flat_map(|c| n.cell_weights(c).iter().copied()).collect();
                 array2(py, flat, outputs)
             })
-            .collect()
+            .collect())
     }
 
     /// The controller's config.
@@ -346,7 +492,7 @@ impl PyController {
     /// Returns:
     ///     A dict with its `kind`: the `[controller]` section.
     fn controller_config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.config.controller)
+        each_size!(&self.inner, Builts, b => to_python(py, &b.config.controller))
     }
 
     /// The whole experiment config this controller was built from (its arm is the controller's
@@ -355,7 +501,7 @@ impl PyController {
     /// Returns:
     ///     A complete experiment config dict.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.config)
+        each_size!(&self.inner, Builts, b => to_python(py, &b.config))
     }
 
     /// Write the config and everything learned, atomically (the learner's checkpoint format,
@@ -370,7 +516,7 @@ impl PyController {
     ///     OSError: The file cannot be written.
     fn save(slf: PyRef<'_, Self>, path: PathBuf) -> PyResult<()> {
         let py = slf.py();
-        let bytes = slf.inner.checkpoint_bytes(&slf.config);
+        let bytes = each_size!(slf.built(), Builts, b => b.controller.checkpoint_bytes(&b.config));
         drop(slf);
         py.detach(|| cram_core::container::write_atomic(&path, &bytes)).or_py()
     }
@@ -391,17 +537,23 @@ impl PyController {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         crate::convert::existing_file(&path)?;
-        let (config, inner) = py.detach(|| AnyController::load(&path)).or_py()?;
-        Ok(Self { config, inner })
+        let bytes = py.detach(|| cram_core::container::read(&path)).or_py()?;
+        let joints = checkpoint_joints(&bytes).or_py()?;
+        let inner = with_joints!(joints, N => {
+            let (config, controller) = py.detach(|| AnyController::<N>::restore(&bytes)).or_py()?;
+            Ok(Builts::from(Built { config, controller }))
+        })?;
+        Ok(Self { inner })
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Controller(name={:?}, kind={}, period={}, stored_cells={})",
-            self.config.name,
-            self.inner.kind(),
-            self.config.trial.period,
-            self.inner.stored_cells()
-        )
+        each_size!(&self.inner, Builts, b => format!(
+            "Controller(name={:?}, kind={}, joints={}, period={}, stored_cells={})",
+            b.config.name,
+            b.controller.kind(),
+            self.inner.joints(),
+            b.config.trial.period,
+            b.controller.stored_cells()
+        ))
     }
 }

@@ -84,31 +84,48 @@ pub fn vector_len(name: &str, obj: &Bound<'_, PyAny>, len: usize) -> PyResult<Ve
     Ok(v)
 }
 
-/// `W` finite numbers from a 1-D array of exactly that length. A contiguous float64 NumPy
+/// Exactly `out.len()` finite numbers from a 1-D array into `out`. A contiguous float64 NumPy
 /// array is copied straight out (the per-period path of a loop driven from Python); anything
 /// else is converted and checked as [`vector_len`] does.
 #[inline]
-pub fn read_flat<const W: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; W]> {
-    let mut out = [0.0; W];
+pub fn read_into(name: &str, obj: &Bound<'_, PyAny>, out: &mut [f64]) -> PyResult<()> {
     if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
         // SAFETY: the GIL is held and no Python code runs until the copy below is done, so
         // nothing can write to or free the array's memory while the slice lives.
         if let Ok(s) = unsafe { arr.as_slice() } {
-            if s.len() != W {
-                return Err(PyValueError::new_err(format!("`{name}` must have shape ({W},), got ({},)", s.len())));
+            if s.len() != out.len() {
+                return Err(PyValueError::new_err(format!(
+                    "`{name}` must have shape ({},), got ({},)",
+                    out.len(),
+                    s.len()
+                )));
             }
             out.copy_from_slice(s);
-            finite(name, &out)?;
-            return Ok(out);
+            return finite(name, out);
         }
     }
-    out.copy_from_slice(&vector_len(name, obj, W)?);
-    Ok(out)
+    out.copy_from_slice(&vector_len(name, obj, out.len())?);
+    Ok(())
 }
 
-/// A static-size vector.
-pub fn svector<const N: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<SVector<f64, N>> {
-    Ok(SVector::from_column_slice(&read_flat::<N>(name, obj)?))
+/// [`read_into`] for an arm of `joints` joints: a wrong length names the joint count too.
+pub fn read_joints(name: &str, obj: &Bound<'_, PyAny>, out: &mut [f64], joints: usize) -> PyResult<()> {
+    let py = obj.py();
+    read_into(name, obj, out).map_err(|e| {
+        let message = e.value(py).to_string();
+        if e.is_instance_of::<PyValueError>(py) && message.contains("must have shape") {
+            PyValueError::new_err(format!("{message} (an arm of {joints} joints)"))
+        } else {
+            e
+        }
+    })
+}
+
+/// A vector of one value per joint of an arm of `N` joints (a wrong length names `N`).
+pub fn joint_vector<const N: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<SVector<f64, N>> {
+    let mut v = SVector::<f64, N>::zeros();
+    read_joints(name, obj, v.as_mut_slice(), N)?;
+    Ok(v)
 }
 
 /// A 2-D float array with `cols` columns, row-major, and its row count.

@@ -5,36 +5,112 @@
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use cram_core::experiment::{section_error, AnyLearner, ExperimentConfig, ExperimentSet};
+use std::any::Any;
+
+use cram_core::experiment::{
+    checkpoint_joints, fit_experiment, joints_of, joints_of_toml, section_error, AnyLearner, ExperimentConfig,
+    ExperimentSet,
+};
 use cram_core::trial::{MetricValue, TrialConfig, TrialLog, TrialMetrics, TrialStatus};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::controller::{arm_config, controller_from_python, PyController};
+use crate::controller::{
+    arm_config, controller_from_python, experiment_of_parts, joints_of_parts, trial_config, Built, Builts, PyController,
+};
 use crate::convert::{array2, from_python, to_json, to_python};
 use crate::errors::ConfigError;
 use crate::errors::{BusyError, IntoPyErr, OrPyErr};
 use crate::interrupt::{detach_interruptible, Stopped};
+use crate::sizes::{each_size, each_size_pair, sized, with_joints};
 use crate::trajectory::PyTrajectory;
+
+sized!(
+    /// An experiment config of one of the seven sizes.
+    #[derive(Clone, PartialEq)]
+    AnyConfig,
+    ExperimentConfig
+);
+
+sized!(
+    /// A learner of one of the seven sizes.
+    AnyLearners,
+    AnyLearner
+);
+
+impl AnyConfig {
+    /// The config of `N` joints, if it has that size.
+    pub fn at<const N: usize>(&self) -> Option<&ExperimentConfig<N>> {
+        each_size!(self, AnyConfig, c => (c as &dyn Any).downcast_ref::<ExperimentConfig<N>>())
+    }
+
+    /// The config as plain data.
+    pub fn to_value(&self) -> serde_json::Value {
+        each_size!(self, AnyConfig, c => serde_json::to_value(c).expect("configs serialise"))
+    }
+
+    fn to_toml(&self) -> String {
+        each_size!(self, AnyConfig, c => c.to_toml())
+    }
+
+    fn name(&self) -> &str {
+        each_size!(self, AnyConfig, c => &c.name)
+    }
+
+    fn trials(&self) -> usize {
+        each_size!(self, AnyConfig, c => c.trials)
+    }
+
+    fn kind(&self) -> &'static str {
+        each_size!(self, AnyConfig, c => c.controller.kind())
+    }
+
+    fn validate(&self) -> PyResult<()> {
+        each_size!(self, AnyConfig, c => c.validate().or_py())
+    }
+
+    fn build(&self) -> PyResult<AnyLearners> {
+        each_size!(self, AnyConfig, c => Ok(AnyLearners::from(c.build().or_py()?)))
+    }
+}
+
+/// The config error of a joint count that cannot be read.
+fn joints_error(e: cram_core::experiment::JointsError) -> PyErr {
+    ConfigError::new_err(format!("experiment config: {e}"))
+}
+
+/// An experiment config of the size its data describes, from plain data (gains given as one
+/// number or as equal numbers fitted to the arm).
+fn experiment_from_value(mut value: serde_json::Value, py: Python<'_>) -> PyResult<AnyConfig> {
+    let joints = joints_of(&value).map_err(joints_error)?;
+    fit_experiment(&mut value, joints);
+    with_joints!(joints, N => {
+        let obj = to_python(py, &value)?;
+        let config = from_python::<ExperimentConfig<N>>("experiment config", &obj)
+            .map_err(|err| experiment_error::<N>(&value).unwrap_or(err))?;
+        Ok(AnyConfig::from(config))
+    })
+}
 
 /// An experiment config from a native `ExperimentConfig` (taken as it is) or a Python dict;
 /// an error inside a tagged section (`arm`, `trajectory`, `controller`) of a dict names the
 /// field at fault there ([`section_error`]).
-pub fn experiment_from_python(obj: &Bound<'_, PyAny>) -> PyResult<ExperimentConfig> {
+pub fn experiment_from_python(obj: &Bound<'_, PyAny>) -> PyResult<AnyConfig> {
     if let Ok(native) = obj.cast::<PyExperimentConfig>() {
         return Ok(native.get().inner.clone());
     }
-    from_python::<ExperimentConfig>("experiment config", obj).map_err(|err| {
-        let Ok(value) = to_json(obj) else { return err };
-        experiment_error(&value).unwrap_or(err)
-    })
+    if !obj.is_instance_of::<PyDict>() {
+        // Not a dict: the decoder's own error names what is wrong.
+        return from_python::<ExperimentConfig>("experiment config", obj).map(AnyConfig::from);
+    }
+    experiment_from_value(to_json(obj)?, obj.py())
 }
 
 /// The error naming the field at fault inside a tagged section of `value`, if one is.
-fn experiment_error(value: &serde_json::Value) -> Option<PyErr> {
+fn experiment_error<const N: usize>(value: &serde_json::Value) -> Option<PyErr> {
     cram_core::experiment::schema::SECTIONS.into_iter().find_map(|section| {
-        let e = value.get(section).and_then(|v| section_error(section, v))?;
+        let e = value.get(section).and_then(|v| section_error::<N>(section, v))?;
         Some(ConfigError::from_field(&e))
     })
 }
@@ -74,14 +150,26 @@ fn apply(value: &mut serde_json::Value, key: &str, new: serde_json::Value) -> Py
 /// allocates no network; a `Learner` built from it takes it as it is.
 #[pyclass(name = "ExperimentConfig", module = "cram._cram", frozen)]
 pub struct PyExperimentConfig {
-    pub inner: ExperimentConfig,
+    pub inner: AnyConfig,
 }
 
 impl PyExperimentConfig {
-    fn checked(inner: ExperimentConfig) -> PyResult<Self> {
-        inner.validate().or_py()?;
+    fn checked(inner: AnyConfig) -> PyResult<Self> {
+        inner.validate()?;
         Ok(Self { inner })
     }
+}
+
+/// Experiments from TOML text, of the size the text describes.
+fn configs_of_toml(text: &str) -> PyResult<Vec<AnyConfig>> {
+    let joints = joints_of_toml(text).transpose().map_err(joints_error)?.unwrap_or(2);
+    with_joints!(joints, N => Ok(ExperimentSet::<N>::from_toml(text).or_py()?.into_iter().map(AnyConfig::from).collect()))
+}
+
+/// One experiment from TOML text, of the size the text describes.
+fn config_of_toml(text: &str) -> PyResult<AnyConfig> {
+    let joints = joints_of_toml(text).transpose().map_err(joints_error)?.unwrap_or(2);
+    with_joints!(joints, N => Ok(AnyConfig::from(ExperimentConfig::<N>::read_toml(text).or_py()?)))
 }
 
 #[pymethods]
@@ -92,20 +180,20 @@ impl PyExperimentConfig {
     fn new(data: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         match data {
             Some(d) => Self::checked(experiment_from_python(d)?),
-            None => Ok(Self { inner: ExperimentConfig::default() }),
+            None => Ok(Self { inner: ExperimentConfig::<2>::default().into() }),
         }
     }
 
     /// The paper's experiment with a named preset (one of `PRESETS`).
     #[staticmethod]
     fn preset(name: &str) -> PyResult<Self> {
-        Ok(Self { inner: preset_config(name)? })
+        Ok(Self { inner: preset_config(name)?.into() })
     }
 
     /// One experiment from TOML text; errors name the line and the field.
     #[staticmethod]
     fn from_toml(text: &str) -> PyResult<Self> {
-        Self::checked(ExperimentConfig::from_toml(text).or_py()?)
+        Self::checked(config_of_toml(text)?)
     }
 
     /// The TOML that `from_toml` reads back to an equal config.
@@ -113,9 +201,15 @@ impl PyExperimentConfig {
         self.inner.to_toml()
     }
 
+    /// The number of joints of the arm.
+    #[getter]
+    fn joints(&self) -> usize {
+        self.inner.joints()
+    }
+
     /// The config as plain dicts and lists (a copy).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.inner)
+        to_python(py, &self.inner.to_value())
     }
 
     /// A checked copy with fields replaced: keys are sections, fields or dotted paths
@@ -123,17 +217,21 @@ impl PyExperimentConfig {
     /// into the section field by field unless it carries its own `kind`.
     #[pyo3(signature = (**fields))]
     fn replace(&self, fields: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut value = serde_json::to_value(&self.inner).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let mut value = self.inner.to_value();
         if let Some(fields) = fields {
             for (k, v) in fields.iter() {
                 let key: String = k.extract()?;
                 apply(&mut value, &key, to_json(&v)?)?;
             }
         }
-        let inner = serde_path_to_error::deserialize::<_, ExperimentConfig>(value.clone()).map_err(|e| {
-            experiment_error(&value).unwrap_or_else(|| {
-                let loc = cram_core::experiment::schema::keys_of(e.path());
-                ConfigError::from_field(&cram_core::experiment::FieldError::at(loc, e.into_inner().to_string()))
+        let joints = joints_of(&value).map_err(joints_error)?;
+        fit_experiment(&mut value, joints);
+        let inner = with_joints!(joints, N => {
+            serde_path_to_error::deserialize::<_, ExperimentConfig<N>>(value.clone()).map(AnyConfig::from).map_err(|e| {
+                experiment_error::<N>(&value).unwrap_or_else(|| {
+                    let loc = cram_core::experiment::schema::keys_of(e.path());
+                    ConfigError::from_field(&cram_core::experiment::FieldError::at(loc, e.into_inner().to_string()))
+                })
             })
         })?;
         Self::checked(inner)
@@ -141,25 +239,25 @@ impl PyExperimentConfig {
 
     /// Check every section again (as building would, allocating no network).
     fn validate(&self) -> PyResult<()> {
-        self.inner.validate().or_py()
+        self.inner.validate()
     }
 
     /// Label used in plots, tables and result files.
     #[getter]
     fn name(&self) -> String {
-        self.inner.name.clone()
+        self.inner.name().to_string()
     }
 
     /// Number of learning trials.
     #[getter]
     fn trials(&self) -> usize {
-        self.inner.trials
+        self.inner.trials()
     }
 
     /// The controller's kind (`controller.kind`).
     #[getter]
     fn controller_kind(&self) -> &'static str {
-        self.inner.controller.kind()
+        self.inner.kind()
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
@@ -169,9 +267,9 @@ impl PyExperimentConfig {
     fn __repr__(&self) -> String {
         format!(
             "ExperimentConfig(name={:?}, controller={:?}, trials={})",
-            self.inner.name,
-            self.inner.controller.kind(),
-            self.inner.trials
+            self.inner.name(),
+            self.inner.kind(),
+            self.inner.trials()
         )
     }
 }
@@ -189,8 +287,14 @@ pub fn experiments_from_toml(text: &str, file: Option<PathBuf>) -> PyResult<Vec<
         (Some(file), e) => ConfigError::located(format!("{}: {e}", file.display()), &e.loc(), e.line()),
         (None, e) => e.into_py_err(),
     };
-    let configs = ExperimentSet::from_toml(text).map_err(in_file)?;
-    configs.into_iter().map(|inner| inner.validate().map_err(in_file).map(|()| PyExperimentConfig { inner })).collect()
+    let joints = joints_of_toml(text).transpose().map_err(joints_error)?.unwrap_or(2);
+    with_joints!(joints, N => {
+        let configs = ExperimentSet::<N>::from_toml(text).map_err(in_file)?;
+        configs
+            .into_iter()
+            .map(|c| c.validate().map_err(in_file).map(|()| PyExperimentConfig { inner: c.into() }))
+            .collect()
+    })
 }
 
 /// Every section, kind and field of the experiment config with its doc line and unit, as the
@@ -198,7 +302,7 @@ pub fn experiments_from_toml(text: &str, file: Option<PathBuf>) -> PyResult<Vec<
 /// doc, unit]}}, "tagged": {type: {kind: [doc, payload]}}, "choices": {type: [values]}}`.
 #[pyfunction]
 pub fn config_schema(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
-    to_python(py, &ExperimentConfig::schema())
+    to_python(py, &ExperimentConfig::<2>::schema())
 }
 
 /// How many experiments this process has built (networks allocated): for tests that check a
@@ -237,15 +341,14 @@ pub(crate) fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
 /// and the field.
 #[pyfunction]
 pub fn config_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    let c = ExperimentConfig::from_toml(text).or_py()?;
-    to_python(py, &c)
+    to_python(py, &config_of_toml(text)?.to_value())
 }
 
 /// Parse a TOML file holding one experiment or `[[experiment]]` tables: a list of complete
 /// config dicts. Errors name the line and the field.
 #[pyfunction]
 pub fn configs_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    let cs = ExperimentSet::from_toml(text).or_py()?;
+    let cs: Vec<serde_json::Value> = configs_of_toml(text)?.iter().map(AnyConfig::to_value).collect();
     to_python(py, &cs)
 }
 
@@ -253,7 +356,13 @@ pub fn configs_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py
 #[pyfunction]
 pub fn configs_to_toml(configs: &Bound<'_, PyAny>) -> PyResult<String> {
     let cs = configs.try_iter()?.map(|c| experiment_from_python(&c?)).collect::<PyResult<Vec<_>>>()?;
-    Ok(ExperimentSet::to_toml(&cs))
+    let Some(first) = cs.first() else { return Ok(ExperimentSet::<2>::to_toml(&[])) };
+    with_joints!(first.joints(), N => {
+        let same: Option<Vec<ExperimentConfig<N>>> = cs.iter().map(|c| c.at::<N>().cloned()).collect();
+        same.map(|same| ExperimentSet::<N>::to_toml(&same)).ok_or_else(|| {
+            ConfigError::new_err(format!("configs_to_toml: every experiment of one file drives the same number of joints (the first {N})"))
+        })
+    })
 }
 
 /// Write a config dict as TOML.
@@ -267,8 +376,8 @@ pub fn config_to_toml(config: &Bound<'_, PyAny>) -> PyResult<String> {
 #[pyfunction]
 pub fn normalize_config<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let c = experiment_from_python(config)?;
-    c.validate().or_py()?;
-    to_python(py, &c)
+    c.validate()?;
+    to_python(py, &c.to_value())
 }
 
 pub fn metrics_dict<'py>(py: Python<'py>, m: &TrialMetrics) -> PyResult<Bound<'py, PyDict>> {
@@ -307,7 +416,7 @@ struct View {
 }
 
 impl View {
-    fn of(learner: &AnyLearner) -> Self {
+    fn of<const N: usize>(learner: &AnyLearner<N>) -> Self {
         Self {
             trials_run: learner.trials_run(),
             stored_cells: learner.stored_cells(),
@@ -322,19 +431,19 @@ impl View {
 /// another thread; a second trial or a save meanwhile raises `BusyError`.
 #[pyclass(name = "Learner", module = "cram._cram", frozen)]
 pub struct PyLearner {
-    config: ExperimentConfig,
-    inner: Mutex<AnyLearner>,
+    config: AnyConfig,
+    inner: Mutex<AnyLearners>,
     view: Mutex<View>,
 }
 
 impl PyLearner {
-    fn wrap(config: ExperimentConfig, inner: AnyLearner) -> Self {
-        let view = Mutex::new(View::of(&inner));
+    fn wrap(config: AnyConfig, inner: AnyLearners) -> Self {
+        let view = Mutex::new(each_size!(&inner, AnyLearners, l => View::of(l)));
         Self { config, inner: Mutex::new(inner), view }
     }
 
     /// The learner, unless a trial holds it.
-    fn learner(&self, what: &str) -> PyResult<std::sync::MutexGuard<'_, AnyLearner>> {
+    fn learner(&self, what: &str) -> PyResult<std::sync::MutexGuard<'_, AnyLearners>> {
         match self.inner.try_lock() {
             Ok(guard) => Ok(guard),
             // A panic cannot happen while the lock is held (trials report failures as statuses).
@@ -357,7 +466,7 @@ impl PyLearner {
     #[new]
     fn new(config: &Bound<'_, PyAny>) -> PyResult<Self> {
         let config = experiment_from_python(config)?;
-        let inner = config.build().or_py()?;
+        let inner = config.build()?;
         Ok(Self::wrap(config, inner))
     }
 
@@ -375,30 +484,40 @@ impl PyLearner {
         name: Option<String>,
     ) -> PyResult<Self> {
         let native = controller.cast::<PyController>().ok().map(|c| c.borrow());
-        let (controller_config, default_trial, default_name) = match &native {
-            Some(c) => (c.experiment().controller.clone(), c.experiment().trial.clone(), c.experiment().name.clone()),
-            None => {
-                let c = controller_from_python(controller)?;
-                let kind = c.kind().to_string();
-                (c, TrialConfig::default(), kind)
+        let arm = arm_config(arm)?;
+        let joints = joints_of_parts(&task.inner, Some(&arm))?;
+        let given_trial = trial.map(|t| from_python::<TrialConfig>("trial", t)).transpose()?;
+        let _ = trial_config; // the period of a learner is its trial section's
+        with_joints!(joints, N => {
+            let (controller_config, default_trial, default_name, learned) = match &native {
+                Some(c) => {
+                    let Some(built) = built_at::<N>(c.built()) else {
+                        return Err(PyValueError::new_err(format!(
+                            "`controller` drives an arm of {} joints, but the arm has {N}",
+                            c.built().joints()
+                        )));
+                    };
+                    (
+                        built.config.controller.clone(),
+                        built.config.trial.clone(),
+                        built.config.name.clone(),
+                        Some(built.controller.clone()),
+                    )
+                }
+                None => {
+                    let c = controller_from_python::<N>(controller)?;
+                    let kind = c.kind().to_string();
+                    (c, TrialConfig::default(), kind, None)
+                }
+            };
+            let trial = given_trial.unwrap_or(default_trial);
+            let config = experiment_of_parts::<N>(Some(name.unwrap_or(default_name)), Some(&arm), &task.inner, controller_config, trial)?;
+            let mut inner = config.build().or_py()?;
+            if let Some(learned) = &learned {
+                inner.adopt(learned).or_py()?;
             }
-        };
-        let config = ExperimentConfig {
-            name: name.unwrap_or(default_name),
-            arm: arm_config(arm)?,
-            trajectory: task.inner.config(),
-            controller: controller_config,
-            trial: match trial {
-                Some(t) => from_python("trial", t)?,
-                None => default_trial,
-            },
-            ..ExperimentConfig::default()
-        };
-        let mut inner = config.build().or_py()?;
-        if let Some(c) = &native {
-            inner.adopt(c.built()).or_py()?;
-        }
-        Ok(Self::wrap(config, inner))
+            Ok(Self::wrap(config.into(), inner.into()))
+        })
     }
 
     /// Run one whole trial in Rust with the GIL released. Returns the trial's metrics and,
@@ -415,11 +534,13 @@ impl PyLearner {
         stop: Option<Py<PyAny>>,
     ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
         let mut guard = self.learner("run a trial")?;
-        let inner: &mut AnyLearner = &mut guard;
-        let mut buffer = log.then(|| inner.new_log());
-        let (metrics, stopped) =
-            detach_interruptible(py, stop, |hook| inner.run_trial_interruptible(buffer.as_mut(), hook));
-        *self.view() = View::of(inner);
+        let (metrics, stopped, buffer) = each_size!(&mut *guard, AnyLearners, inner => {
+            let mut buffer = log.then(|| inner.new_log());
+            let (metrics, stopped) =
+                detach_interruptible(py, stop, |hook| inner.run_trial_interruptible(buffer.as_mut(), hook));
+            *self.view() = View::of(inner);
+            (metrics, stopped, buffer)
+        });
         drop(guard);
         if let Some(Stopped::Raised(e)) = stopped {
             return Err(e);
@@ -438,7 +559,13 @@ impl PyLearner {
 
     /// The complete experiment config.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.config)
+        to_python(py, &self.config.to_value())
+    }
+
+    /// The number of joints of the arm.
+    #[getter]
+    fn joints(&self) -> usize {
+        self.config.joints()
     }
 
     /// The experiment config as TOML.
@@ -473,7 +600,10 @@ impl PyLearner {
 
     /// Save a checkpoint (config, networks, controller memory, history) atomically.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        let bytes = self.learner("save")?.checkpoint_bytes(&self.config);
+        let guard = self.learner("save")?;
+        let bytes = each_size_pair!(&*guard, AnyLearners, &self.config, AnyConfig, l, c => l.checkpoint_bytes(c),
+            unreachable!("a learner and its config have one size"));
+        drop(guard);
         py.detach(|| cram_core::container::write_atomic(&path, &bytes)).or_py()
     }
 
@@ -481,18 +611,27 @@ impl PyLearner {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
         crate::convert::existing_file(&path)?;
-        let (config, inner) = py.detach(|| AnyLearner::load(&path)).or_py()?;
-        Ok(Self::wrap(config, inner))
+        let bytes = py.detach(|| cram_core::container::read(&path)).or_py()?;
+        let joints = checkpoint_joints(&bytes).or_py()?;
+        with_joints!(joints, N => {
+            let (config, inner) = py.detach(|| AnyLearner::<N>::restore(&bytes)).or_py()?;
+            Ok(Self::wrap(config.into(), inner.into()))
+        })
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Learner(name={:?}, controller={}, trials_run={})",
-            self.config.name,
-            self.config.controller.kind(),
+            self.config.name(),
+            self.config.kind(),
             self.view().trials_run
         )
     }
+}
+
+/// The built controller of `N` joints, if `b` has that size.
+fn built_at<const N: usize>(b: &Builts) -> Option<&Built<N>> {
+    each_size!(b, Builts, x => (x as &dyn Any).downcast_ref::<Built<N>>())
 }
 
 /// Write `data` to `path` atomically (a short temporary name beside it, created with the

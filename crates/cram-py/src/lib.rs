@@ -13,6 +13,7 @@ mod experiment;
 mod interrupt;
 mod network;
 mod robot;
+mod sizes;
 mod trajectory;
 
 #[pymodule]

@@ -113,6 +113,11 @@ pub struct PyUrdfArm {
 }
 
 impl PyUrdfArm {
+    /// The arm as an `ElasticArm` of its size (for controllers and learners).
+    pub fn elastic(&self) -> crate::arm::ElasticArms {
+        with_arm!(&self.inner, arm => crate::arm::ElasticArms::from(*arm))
+    }
+
     fn make(
         chain: UrdfChain,
         stiffness: &Bound<'_, PyAny>,

@@ -22,16 +22,16 @@ pub fn builds() -> usize {
     BUILDS.load(Ordering::Relaxed)
 }
 
-impl ExperimentConfig {
+impl<const N: usize> ExperimentConfig<N> {
     /// Build the learner this experiment describes: its controller
     /// ([`build_controller`](Self::build_controller)), with the arm as the plant.
-    pub fn build(&self) -> Result<AnyLearner, ExperimentError> {
+    pub fn build(&self) -> Result<AnyLearner<N>, ExperimentError> {
         Ok(AnyLearner::around(self.build_controller()?, Vec::new()))
     }
 
     /// Build the controller alone, bound to this experiment's trajectory and period, for a
     /// loop that drives its own plant; the arm serves as its model (tip kinematics, start).
-    pub fn build_controller(&self) -> Result<AnyController, ExperimentError> {
+    pub fn build_controller(&self) -> Result<AnyController<N>, ExperimentError> {
         let (trajectory, pair) = self.parts()?;
         BUILDS.fetch_add(1, Ordering::Relaxed);
         Ok(match pair {
@@ -63,7 +63,7 @@ impl ExperimentConfig {
     }
 
     /// The trajectory, checked with the trial settings against it and the budget.
-    fn checked_trajectory(&self) -> Result<AnyTrajectory, ExperimentError> {
+    fn checked_trajectory(&self) -> Result<AnyTrajectory<N>, ExperimentError> {
         // Names key result files and tables: a control character (NUL above all) would corrupt them.
         if let Some((i, c)) = self.name.char_indices().find(|(_, c)| c.is_control()) {
             return Err(ExperimentError::Name(format!(
@@ -71,7 +71,7 @@ impl ExperimentConfig {
                 c, self.name
             )));
         }
-        self.trial.validate(2)?;
+        self.trial.validate(N)?;
         if !(1..=MAX_REALIZATIONS).contains(&self.realizations) {
             return Err(ExperimentError::Realizations(self.realizations));
         }
@@ -94,7 +94,7 @@ impl ExperimentConfig {
     }
 
     /// The trajectory, the arm and the controller, each built and checked.
-    fn parts(&self) -> Result<(AnyTrajectory, ArmAndController), ExperimentError> {
+    fn parts(&self) -> Result<(AnyTrajectory<N>, ArmAndController<N>), ExperimentError> {
         let trajectory = self.checked_trajectory()?;
         let pair = match &self.arm {
             ArmConfig::Elastic(params) => {
@@ -134,12 +134,12 @@ impl ExperimentConfig {
 
 /// A built arm with a controller of its kind.
 #[allow(clippy::large_enum_variant)] // transient (building)
-enum ArmAndController {
-    Elastic(ElasticArm<2>, ElasticLaw),
-    Rigid(RigidArm<2>, RigidLaw),
+enum ArmAndController<const N: usize> {
+    Elastic(ElasticArm<N>, ElasticLaw<N>),
+    Rigid(RigidArm<N>, RigidLaw<N>),
 }
 
-impl ExperimentConfig {
+impl<const N: usize> ExperimentConfig<N> {
     /// The memory and work one learner of this experiment may need, all sizes together:
     /// its networks at their `max_cells`, the tabulated trajectory and a trial's log
     /// (`steps` control periods); and a trial's RK4 steps.
@@ -152,9 +152,9 @@ impl ExperimentConfig {
         )?;
         let networks: Vec<CramConfig> = match &self.controller {
             ControllerConfig::Neuroadaptive(c) => {
-                c.networks.iter().enumerate().map(|(i, p)| p.cram_config(2, (i + 2) * 2)).collect()
+                c.networks.iter().enumerate().map(|(i, p)| p.cram_config(N, (i + 2) * N)).collect()
             }
-            ControllerConfig::RigidNeuroadaptive(c) => vec![c.network.cram_config(2, 4)],
+            ControllerConfig::RigidNeuroadaptive(c) => vec![c.network.cram_config(N, 2 * N)],
             _ => Vec::new(),
         };
         let nets = networks.iter().fold(0u128, |sum, c| sum.saturating_add(c.footprint()));
@@ -163,8 +163,8 @@ impl ExperimentConfig {
             ArmConfig::Rigid(p) if p.spatial.is_some() => 3,
             _ => 2,
         };
-        let log = TrialLog::bytes(2, tip_dims, steps);
-        let table = budget::bytes(&[(steps.min(MAX_TABLE_STEPS), 8 * (3 * 2 + 4))]);
+        let log = TrialLog::bytes(N, tip_dims, steps);
+        let table = budget::bytes(&[(steps.min(MAX_TABLE_STEPS), 8 * (3 * N + 4))]);
         budget::check_memory(
             "controller.networks",
             || format!("{} networks at their max_cells, a trial log of {steps} periods and its table", networks.len()),
@@ -173,7 +173,11 @@ impl ExperimentConfig {
     }
 }
 
-pub(super) fn mismatch(c: &ControllerConfig, needs: &'static str, arm: &'static str) -> ExperimentError {
+pub(super) fn mismatch<const N: usize>(
+    c: &ControllerConfig<N>,
+    needs: &'static str,
+    arm: &'static str,
+) -> ExperimentError {
     mismatch_kind(c.kind(), needs, arm)
 }
 

@@ -12,19 +12,19 @@ use crate::trial::TrialMetrics;
 /// What a checkpoint holds besides the config: everything the learner changed.
 #[derive(Serialize, Deserialize)]
 #[allow(clippy::large_enum_variant)] // transient (checkpoint encoding)
-enum LearnedState {
-    Elastic(ElasticLaw),
-    Rigid(RigidLaw),
+enum LearnedState<const N: usize> {
+    Elastic(ElasticLaw<N>),
+    Rigid(RigidLaw<N>),
 }
 
 #[derive(Serialize, Deserialize)]
-struct Checkpoint {
-    config: ExperimentConfig,
-    state: LearnedState,
+struct Checkpoint<const N: usize> {
+    config: ExperimentConfig<N>,
+    state: LearnedState<N>,
     history: Vec<TrialMetrics>,
 }
 
-impl Checkpoint {
+impl<const N: usize> Checkpoint<N> {
     fn encode(&self) -> Vec<u8> {
         // JSON (exact floats, non-finite ones too: `serial`): the config's tagged enums need a
         // self-describing format.
@@ -40,8 +40,8 @@ impl Checkpoint {
 }
 
 /// A checkpoint as read: the state still as data, to be checked against the config.
-struct StoredCheckpoint {
-    config: ExperimentConfig,
+struct StoredCheckpoint<const N: usize> {
+    config: ExperimentConfig<N>,
     state: serde_json::Value,
     history: Vec<TrialMetrics>,
 }
@@ -191,10 +191,23 @@ fn rebuild(
     }
 }
 
-impl StoredCheckpoint {
+/// The payload of a checkpoint as JSON.
+fn payload(bytes: &[u8]) -> Result<serde_json::Value, ExperimentError> {
+    let (_, payload) = container::unframe("learner checkpoint", CHECKPOINT_MAGIC, CHECKPOINT_VERSION, bytes)?;
+    serde_json::from_slice(payload).map_err(|e| decode_error(e.to_string()))
+}
+
+/// The number of joints of the experiment a checkpoint holds (see [`joints_of`](super::joints_of)),
+/// to restore it at its size.
+pub fn checkpoint_joints(bytes: &[u8]) -> Result<usize, ExperimentError> {
+    let value = payload(bytes)?;
+    let config = value.get("config").ok_or_else(|| decode_error("missing field `config`".into()))?;
+    Ok(super::joints_of(config)?)
+}
+
+impl<const N: usize> StoredCheckpoint<N> {
     fn decode(bytes: &[u8]) -> Result<Self, ExperimentError> {
-        let (_, payload) = container::unframe("learner checkpoint", CHECKPOINT_MAGIC, CHECKPOINT_VERSION, bytes)?;
-        let value: serde_json::Value = serde_json::from_slice(payload).map_err(|e| decode_error(e.to_string()))?;
+        let value = payload(bytes)?;
         let serde_json::Value::Object(mut parts) = value else {
             return Err(decode_error("the payload is not a JSON object".into()));
         };
@@ -212,7 +225,7 @@ impl StoredCheckpoint {
 
     /// The stored state, checked field by field against `fresh` (what the checkpoint's config
     /// builds) and rebuilt: the one way a checkpoint's state is restored.
-    fn state(&self, fresh: LearnedState) -> Result<LearnedState, ExperimentError> {
+    fn state(&self, fresh: LearnedState<N>) -> Result<LearnedState<N>, ExperimentError> {
         let fresh = crate::serial::to_json(&fresh).map_err(decode_error)?;
         let merged = rebuild(&fresh, &self.state, &mut String::from("state"), Role::Config).map_err(decode_error)?;
         crate::serial::from_json(merged).map_err(|e| decode_error(format!("state: {e}")))
@@ -230,7 +243,11 @@ const CHECKPOINT_VERSION: u32 = 2;
 
 /// The checkpoint of `controller`, built from `config`, after the trials of `history`: the one
 /// writer of the format (a learner's and a controller's checkpoints differ only in history).
-fn encode(config: &ExperimentConfig, controller: &AnyController, history: &[TrialMetrics]) -> Vec<u8> {
+fn encode<const N: usize>(
+    config: &ExperimentConfig<N>,
+    controller: &AnyController<N>,
+    history: &[TrialMetrics],
+) -> Vec<u8> {
     let state = match controller {
         AnyController::Elastic(c) => LearnedState::Elastic(c.law.clone()),
         AnyController::Rigid(c) => LearnedState::Rigid(c.law.clone()),
@@ -246,8 +263,11 @@ fn encode(config: &ExperimentConfig, controller: &AnyController, history: &[Tria
 /// weights and centres and the controller's memory of the last period — after every other
 /// stored value (gains, network layouts, the model) has been checked equal to what the config
 /// builds. The evaluation sites are derived, so taken from the new build.
-fn decode(bytes: &[u8]) -> Result<(ExperimentConfig, AnyController, Vec<TrialMetrics>), ExperimentError> {
-    let cp = StoredCheckpoint::decode(bytes)?;
+#[allow(clippy::type_complexity)]
+fn decode<const N: usize>(
+    bytes: &[u8],
+) -> Result<(ExperimentConfig<N>, AnyController<N>, Vec<TrialMetrics>), ExperimentError> {
+    let cp = StoredCheckpoint::<N>::decode(bytes)?;
     let mut built = cp.config.build_controller()?;
     let state = cp.state(match &built {
         AnyController::Elastic(t) => LearnedState::Elastic(t.law.clone()),
@@ -256,28 +276,38 @@ fn decode(bytes: &[u8]) -> Result<(ExperimentConfig, AnyController, Vec<TrialMet
     match (&mut built, state) {
         (AnyController::Elastic(t), LearnedState::Elastic(c)) => t.law = c,
         (AnyController::Rigid(t), LearnedState::Rigid(c)) => t.law = c,
-        _ => return Err(Checkpoint::disagree()),
+        _ => return Err(Checkpoint::<N>::disagree()),
     }
     built.reset();
     Ok((cp.config, built, cp.history))
 }
 
-impl AnyLearner {
+impl<const N: usize> AnyLearner<N> {
     /// Serialise config, learned state and history into a checkpoint.
-    pub fn checkpoint_bytes(&self, config: &ExperimentConfig) -> Vec<u8> {
+    pub fn checkpoint_bytes(&self, config: &ExperimentConfig<N>) -> Vec<u8> {
         encode(config, &self.controller, &self.history)
     }
 
-    /// Restore a learner (and its config) from [`checkpoint_bytes`](Self::checkpoint_bytes)
-    /// or a controller's checkpoint (no history); see [`AnyController::from_checkpoint_bytes`].
-    pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
+    /// Restore a learner of `N` joints (and its config) from
+    /// [`checkpoint_bytes`](Self::checkpoint_bytes) or a controller's checkpoint (no history);
+    /// [`checkpoint_joints`] tells `N`.
+    pub fn restore(bytes: &[u8]) -> Result<(ExperimentConfig<N>, Self), ExperimentError> {
         let (config, controller, history) = decode(bytes)?;
         Ok((config, Self::around(controller, history)))
     }
 
     /// Save a checkpoint atomically.
-    pub fn save(&self, config: &ExperimentConfig, path: &std::path::Path) -> Result<(), ExperimentError> {
+    pub fn save(&self, config: &ExperimentConfig<N>, path: &std::path::Path) -> Result<(), ExperimentError> {
         Ok(container::write_atomic(path, &self.checkpoint_bytes(config))?)
+    }
+}
+
+impl AnyLearner {
+    /// Restore a two-joint learner (and its config) from
+    /// [`checkpoint_bytes`](Self::checkpoint_bytes) or a controller's checkpoint (no history);
+    /// see [`AnyController::from_checkpoint_bytes`] and, for any size, [`restore`](Self::restore).
+    pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
+        Self::restore(bytes)
     }
 
     /// Load a checkpoint.
@@ -286,13 +316,22 @@ impl AnyLearner {
     }
 }
 
-impl AnyController {
+impl<const N: usize> AnyController<N> {
     /// Serialise `config` (which built it) and the learned state into the learner's
     /// checkpoint format, with no history.
-    pub fn checkpoint_bytes(&self, config: &ExperimentConfig) -> Vec<u8> {
+    pub fn checkpoint_bytes(&self, config: &ExperimentConfig<N>) -> Vec<u8> {
         encode(config, self, &[])
     }
 
+    /// Restore a controller of `N` joints (and its config) from a controller's or a learner's
+    /// checkpoint, as [`from_checkpoint_bytes`](AnyController::from_checkpoint_bytes) does;
+    /// [`checkpoint_joints`] tells `N`.
+    pub fn restore(bytes: &[u8]) -> Result<(ExperimentConfig<N>, Self), ExperimentError> {
+        decode(bytes).map(|(config, controller, _)| (config, controller))
+    }
+}
+
+impl AnyController {
     /// Restore a controller (and its config) from a controller's or a learner's checkpoint.
     ///
     /// The config is the one source of truth: the controller is built from it (within the
@@ -302,7 +341,7 @@ impl AnyController {
     /// what the config builds. The evaluation sites are derived, so taken from the new build.
     /// The controller begins a trial.
     pub fn from_checkpoint_bytes(bytes: &[u8]) -> Result<(ExperimentConfig, Self), ExperimentError> {
-        decode(bytes).map(|(config, controller, _)| (config, controller))
+        Self::restore(bytes)
     }
 
     /// Load a checkpoint.

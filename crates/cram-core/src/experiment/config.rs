@@ -15,14 +15,14 @@ use crate::trial::TrialConfig;
 /// The plant.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-pub enum ArmConfig {
+pub enum ArmConfig<const N: usize = 2> {
     /// The elastic-joint arm (Section 3).
-    Elastic(ElasticArmConfig<2>),
+    Elastic(ElasticArmConfig<N>),
     /// The rigid arm (Section 2).
-    Rigid(RigidArmConfig<2>),
+    Rigid(RigidArmConfig<N>),
 }
 
-impl Default for ArmConfig {
+impl<const N: usize> Default for ArmConfig<N> {
     fn default() -> Self {
         Self::Elastic(ElasticArmConfig::default())
     }
@@ -31,17 +31,17 @@ impl Default for ArmConfig {
 /// The controller: the neuroadaptive schemes for either arm, and the baselines.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-pub enum ControllerConfig {
+pub enum ControllerConfig<const N: usize = 2> {
     /// Neuroadaptive backstepping (85)–(88) on the elastic arm; schemes A–E are presets.
-    Neuroadaptive(NeuroadaptiveConfig<2>),
+    Neuroadaptive(NeuroadaptiveConfig<N>),
     /// Model-based backstepping on the elastic arm, with the plant itself as the model.
-    ModelBased(ModelBasedConfig<2>),
+    ModelBased(ModelBasedConfig<N>),
     /// PD on the motor angles of the elastic arm.
-    MotorPd(MotorPdConfig<2>),
+    MotorPd(MotorPdConfig<N>),
     /// Neuroadaptive control of the rigid arm (Section 2).
-    RigidNeuroadaptive(RigidNeuroadaptiveConfig<2>),
+    RigidNeuroadaptive(RigidNeuroadaptiveConfig<N>),
     /// PD on the joint angles of the rigid arm.
-    JointPd(JointPdConfig<2>),
+    JointPd(JointPdConfig<N>),
 }
 
 /// One controller kind, described: a row of [`ControllerConfig::KINDS`].
@@ -55,7 +55,7 @@ pub struct ControllerKind {
     pub label: &'static str,
 }
 
-impl Default for ControllerConfig {
+impl<const N: usize> Default for ControllerConfig<N> {
     fn default() -> Self {
         Self::Neuroadaptive(NeuroadaptiveConfig::default())
     }
@@ -81,26 +81,29 @@ impl ControllerConfig {
         ControllerKind { kind: Self::RIGID_NEUROADAPTIVE, arm: "rigid", label: "rigid neuroadaptive" },
         ControllerKind { kind: Self::JOINT_PD, arm: "rigid", label: "rigid PD" },
     ];
+}
 
-    /// This controller's row of [`KINDS`](Self::KINDS).
+impl<const N: usize> ControllerConfig<N> {
+    /// This controller's row of [`KINDS`](ControllerConfig::KINDS).
     pub fn kind_info(&self) -> &'static ControllerKind {
         let kind = self.kind();
-        Self::KINDS.iter().find(|k| k.kind == kind).expect("every kind is in KINDS")
+        ControllerConfig::KINDS.iter().find(|k| k.kind == kind).expect("every kind is in KINDS")
     }
 
-    /// The arm this controller drives: `"elastic"` or `"rigid"` (from [`KINDS`](Self::KINDS)).
+    /// The arm this controller drives: `"elastic"` or `"rigid"` (from [`KINDS`](ControllerConfig::KINDS)).
     pub fn arm_kind(&self) -> &'static str {
         self.kind_info().arm
     }
 
     /// The label of this controller's kind in plots and tables ("PD", "model-based", …), from
-    /// [`KINDS`](Self::KINDS).
+    /// [`KINDS`](ControllerConfig::KINDS).
     pub fn label(&self) -> &'static str {
         self.kind_info().label
     }
 
-    /// The paper's arm of the kind this controller drives.
-    pub fn paper_arm(&self) -> ArmConfig {
+    /// The paper's arm of the kind this controller drives (for `N ≠ 2`, extra links copy
+    /// link 2).
+    pub fn paper_arm(&self) -> ArmConfig<N> {
         match self.arm_kind() {
             "rigid" => ArmConfig::Rigid(Default::default()),
             _ => ArmConfig::Elastic(Default::default()),
@@ -110,50 +113,84 @@ impl ControllerConfig {
     /// Short name of the kind, as in the TOML `kind` key.
     pub fn kind(&self) -> &'static str {
         match self {
-            Self::Neuroadaptive(_) => Self::NEUROADAPTIVE,
-            Self::ModelBased(_) => Self::MODEL_BASED,
-            Self::MotorPd(_) => Self::MOTOR_PD,
-            Self::RigidNeuroadaptive(_) => Self::RIGID_NEUROADAPTIVE,
-            Self::JointPd(_) => Self::JOINT_PD,
+            Self::Neuroadaptive(_) => ControllerConfig::NEUROADAPTIVE,
+            Self::ModelBased(_) => ControllerConfig::MODEL_BASED,
+            Self::MotorPd(_) => ControllerConfig::MOTOR_PD,
+            Self::RigidNeuroadaptive(_) => ControllerConfig::RIGID_NEUROADAPTIVE,
+            Self::JointPd(_) => ControllerConfig::JOINT_PD,
         }
     }
 }
 
-/// A whole experiment. Every section is optional in TOML and defaults to the paper's setup
-/// (elastic arm of Table I, catching task, scheme E, h = 1 ms, 100 trials).
+/// A whole experiment of an arm of `N` joints. Every section is optional in TOML and defaults
+/// to the paper's setup (elastic arm of Table I, catching task, scheme E, h = 1 ms, 100 trials;
+/// for `N ≠ 2` extra links copy link 2 and a joint-space trajectory must be given).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields, default)]
-pub struct ExperimentConfig {
+// Per-field defaults: serde derives no container default for const generics.
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig<const N: usize = 2> {
     /// Label used in plots and tables.
+    #[serde(default = "experiment_config_defaults::name")]
     pub name: String,
     /// Number of learning trials.
+    #[serde(default = "experiment_config_defaults::trials")]
     pub trials: usize,
     /// Independent realizations to run, 1 to 1000: realization k repeats the experiment with
     /// `trial.realization.index = k`, a perturbation of the initial states far below any
     /// sensor, so the results of a chaotic scheme come as a median and a band (1: one run).
+    #[serde(default = "experiment_config_defaults::realizations")]
     pub realizations: usize,
     /// The plant.
-    pub arm: ArmConfig,
+    #[serde(default = "experiment_config_defaults::arm::<N>")]
+    pub arm: ArmConfig<N>,
     /// The desired trajectory of every trial.
-    pub trajectory: TrajectoryConfig,
+    #[serde(default = "experiment_config_defaults::trajectory::<N>")]
+    pub trajectory: TrajectoryConfig<N>,
     /// The controller.
-    pub controller: ControllerConfig,
+    #[serde(default = "experiment_config_defaults::controller::<N>")]
+    pub controller: ControllerConfig<N>,
     /// Control period, RK4 substeps and divergence bounds.
+    #[serde(default = "experiment_config_defaults::trial")]
     pub trial: TrialConfig,
 }
 
-impl Default for ExperimentConfig {
+crate::field_defaults!(experiment_config_defaults, ExperimentConfig { arm: ArmConfig<N>, trajectory: TrajectoryConfig<N>, controller: ControllerConfig<N> } { name: String, trials: usize, realizations: usize, trial: TrialConfig });
+
+impl<const N: usize> Default for ExperimentConfig<N> {
     fn default() -> Self {
-        Self::scheme(Scheme::E)
+        Self::with_scheme(Scheme::E)
     }
 }
 
 impl ExperimentConfig {
-    /// Parse TOML; errors give the line and the field ([`ExperimentError::Field`]).
+    /// Parse TOML of a two-joint experiment (see [`read_toml`](ExperimentConfig::read_toml)
+    /// for `N` joints); errors give the line and the field.
     pub fn from_toml(text: &str) -> Result<Self, ExperimentError> {
-        let config: Self = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
+        Self::read_toml(text)
+    }
+}
+
+impl<const N: usize> ExperimentConfig<N> {
+    /// The paper's experiment with neuroadaptive scheme `scheme`, on an arm of `N` joints
+    /// (extra links copy link 2; for `N ≠ 2` the catching task must be replaced by a
+    /// joint-space trajectory).
+    pub fn with_scheme(scheme: Scheme) -> Self {
+        Self {
+            name: scheme.label().to_string(),
+            trials: 100,
+            realizations: 1,
+            arm: ArmConfig::default(),
+            trajectory: TrajectoryConfig::default(),
+            controller: ControllerConfig::Neuroadaptive(NeuroadaptiveConfig::paper(scheme)),
+            trial: TrialConfig::default(),
+        }
+    }
+
+    /// Parse TOML of an experiment of `N` joints; errors give the line and the field.
+    pub fn read_toml(text: &str) -> Result<Self, ExperimentError> {
+        let config: Self = toml::from_str(text).map_err(|e| toml_error::<N>(text, &e))?;
         // `nan` and `inf` parse as floats; no field takes them.
-        match refine(text) {
+        match refine::<N>(text) {
             Some(e) => Err(ExperimentError::Field(e)),
             None => Ok(config),
         }
@@ -174,40 +211,40 @@ impl ExperimentConfig {
 /// Several experiments in one file: `[[experiment]]` tables, each an [`ExperimentConfig`].
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-pub struct ExperimentSet {
+pub struct ExperimentSet<const N: usize = 2> {
     /// The experiments, run in order.
-    pub experiment: Vec<ExperimentConfig>,
+    pub experiment: Vec<ExperimentConfig<N>>,
 }
 
-impl ExperimentSet {
+impl<const N: usize> ExperimentSet<N> {
     /// Parse either one experiment or a set of `[[experiment]]` tables; errors give the line
     /// and the field.
-    pub fn from_toml(text: &str) -> Result<Vec<ExperimentConfig>, ExperimentError> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
+    pub fn from_toml(text: &str) -> Result<Vec<ExperimentConfig<N>>, ExperimentError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| toml_error::<N>(text, &e))?;
         if table.contains_key("experiment") {
-            let set: ExperimentSet = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
-            if let Some(e) = refine(text) {
+            let set: ExperimentSet<N> = toml::from_str(text).map_err(|e| toml_error::<N>(text, &e))?;
+            if let Some(e) = refine::<N>(text) {
                 return Err(ExperimentError::Field(e));
             }
             Ok(set.experiment)
         } else {
-            Ok(vec![ExperimentConfig::from_toml(text)?])
+            Ok(vec![ExperimentConfig::read_toml(text)?])
         }
     }
 
     /// Write a set as `[[experiment]]` tables.
-    pub fn to_toml(experiments: &[ExperimentConfig]) -> String {
+    pub fn to_toml(experiments: &[ExperimentConfig<N>]) -> String {
         toml::to_string_pretty(&ExperimentSet { experiment: experiments.to_vec() }).expect("configs always serialise")
     }
 }
 
 /// A TOML decoding error, with the line and the field's keys when the parser's own error
 /// points only at a section.
-fn toml_error(text: &str, e: &toml::de::Error) -> ExperimentError {
-    ExperimentError::Field(toml_errors::toml_error::<ExperimentConfig, ExperimentSet>(text, e))
+fn toml_error<const N: usize>(text: &str, e: &toml::de::Error) -> ExperimentError {
+    ExperimentError::Field(toml_errors::toml_error::<N, ExperimentConfig<N>, ExperimentSet<N>>(text, e))
 }
 
 /// [`toml_errors::refine`] for the experiment files' two shapes.
-fn refine(text: &str) -> Option<toml_errors::FieldError> {
-    toml_errors::refine::<ExperimentConfig, ExperimentSet>(text)
+fn refine<const N: usize>(text: &str) -> Option<toml_errors::FieldError> {
+    toml_errors::refine::<N, ExperimentConfig<N>, ExperimentSet<N>>(text)
 }

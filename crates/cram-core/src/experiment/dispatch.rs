@@ -100,7 +100,7 @@ dispatch_controller!(
 /// on the arm's kind. Everything else (the learner, checkpoints, the bindings) goes through it.
 #[allow(clippy::large_enum_variant)] // one per controller; inline keeps the step direct
 #[derive(Debug, Clone)]
-pub enum AnyController<const N: usize = 2, T = AnyTrajectory> {
+pub enum AnyController<const N: usize = 2, T = AnyTrajectory<N>> {
     /// Of the elastic arm; state `(θ, θ̇, φ, φ̇)`.
     Elastic(Controller<N, ElasticArm<N>, ElasticLaw<N>, T>),
     /// Of the rigid arm; state `(θ, θ̇)`.
@@ -229,7 +229,7 @@ impl<const N: usize, T: Trajectory<N> + Clone + PartialEq> AnyController<N, T> {
 /// payload of its trial settings) and the metrics of every trial run. It forwards to the
 /// controller; nothing here matches on the arm.
 #[derive(Debug, Clone)]
-pub struct AnyLearner<const N: usize = 2, T = AnyTrajectory> {
+pub struct AnyLearner<const N: usize = 2, T = AnyTrajectory<N>> {
     /// The controller with everything it has learned, its trajectory, arm and trial settings.
     pub controller: AnyController<N, T>,
     /// Metrics of every trial so far, in order.

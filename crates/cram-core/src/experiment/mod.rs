@@ -1,27 +1,30 @@
 //! The composition root: an experiment as plain data (arm, trajectory, controller, trial
 //! settings and the number of trials, read from and written to TOML so a file reproduces a
 //! run), the named presets, and what it builds: a learner, or a controller bound to its task
-//! for a loop that drives its own plant. Concrete for the paper's two-link arm; the generic
-//! pieces of [`plant`](crate::plant), [`controller`](crate::controller) and
-//! [`trial`](crate::trial) serve any number of joints.
+//! for a loop that drives its own plant. Generic over the number of joints `N` (the paper's
+//! two-link arm is `N = 2`, the default); [`joints_of`] reads `N` from a config's data.
 //!
 //! One file per job: `config` (the plain data), `presets`
 //! (the named experiments), `build` (config → built parts, checked and within
 //! the budget), `dispatch` (the built learner and controller of either arm),
-//! `checkpoint` (saving and restoring what was learned) and
-//! `toml_errors` (config-file errors that name the line and the field).
+//! `checkpoint` (saving and restoring what was learned),
+//! `toml_errors` (config-file errors that name the line and the field) and `joints` (the
+//! number of joints a config describes, so a front end picks the size to build).
 
 mod build;
 mod checkpoint;
 mod config;
 mod dispatch;
+mod joints;
 mod presets;
 pub mod schema;
 mod toml_errors;
 
 pub use build::builds;
+pub use checkpoint::checkpoint_joints;
 pub use config::{ArmConfig, ControllerConfig, ControllerKind, ExperimentConfig, ExperimentSet};
 pub use dispatch::{AnyController, AnyLearner, ElasticLaw, RigidLaw, StepError};
+pub use joints::{fit_controller, fit_experiment, joints_of, joints_of_toml, JointsError, MAX_JOINTS};
 pub use schema::Key;
 pub use toml_errors::{section_error, FieldError};
 
@@ -77,6 +80,9 @@ pub enum ExperimentError {
     /// The number of realizations is out of range.
     #[error("realizations = {0}: expected 1 to {MAX_REALIZATIONS}")]
     Realizations(usize),
+    /// The number of joints cannot be read, or per-joint fields disagree about it.
+    #[error("{0}")]
+    Joints(#[from] JointsError),
     /// A checkpoint could not be read or written.
     #[error("checkpoint: {0}")]
     Checkpoint(#[from] ContainerError),

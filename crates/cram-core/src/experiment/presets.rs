@@ -1,22 +1,12 @@
 //! The named experiments: the paper's setup with each scheme, and the baselines.
 
 use super::config::{ArmConfig, ControllerConfig, ExperimentConfig};
-use crate::controller::{NeuroadaptiveConfig, Scheme};
-use crate::trajectory::TrajectoryConfig;
-use crate::trial::TrialConfig;
+use crate::controller::Scheme;
 
 impl ExperimentConfig {
     /// The paper's experiment with neuroadaptive scheme `scheme`.
     pub fn scheme(scheme: Scheme) -> Self {
-        Self {
-            name: scheme.label().to_string(),
-            trials: 100,
-            realizations: 1,
-            arm: ArmConfig::default(),
-            trajectory: TrajectoryConfig::default(),
-            controller: ControllerConfig::Neuroadaptive(NeuroadaptiveConfig::paper(scheme)),
-            trial: TrialConfig::default(),
-        }
+        Self::with_scheme(scheme)
     }
 
     /// The named presets besides the schemes' labels ([`Scheme::ALL`]): each is the kind of

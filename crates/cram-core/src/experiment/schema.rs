@@ -1,5 +1,5 @@
 //! The one schema of the experiment config: every tagged section's kinds with the type each
-//! decodes to ([`KINDS`]), and every field's type, doc line and unit ([`describe`], from the
+//! decodes to ([`kinds`]), and every field's type, doc line and unit ([`describe`], from the
 //! types' `schemars` derive, whose descriptions are the fields' `///` doc comments).
 //!
 //! It feeds the TOML decoding's errors (a tagged section is decoded again as the type its kind
@@ -23,7 +23,7 @@ use crate::controller::{
     JointPdConfig, ModelBasedConfig, MotorPdConfig, NeuroadaptiveConfig, RigidNeuroadaptiveConfig,
 };
 use crate::plant::{ElasticArmConfig, RigidArmConfig};
-use crate::trajectory::{CatchingTaskConfig, PointToPointConfig, SampledTrajectoryConfig};
+use crate::trajectory::{CatchingTaskConfig, PeriodicConfig, PointToPointConfig, SampledTrajectoryConfig};
 
 /// One key of a location in a config: a field's name or an index into a list.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -122,6 +122,7 @@ fn check<T: DeserializeOwned>(probe: Probe<'_>) -> Option<Fault> {
 }
 
 /// One kind of a tagged section of the experiment config.
+#[derive(Clone, Copy)]
 pub struct Kind {
     /// The section: `"arm"`, `"trajectory"` or `"controller"`.
     pub section: &'static str,
@@ -131,27 +132,30 @@ pub struct Kind {
     pub(super) check: fn(Probe<'_>) -> Option<Fault>,
 }
 
-/// The tagged sections of the experiment config: `kind` → the type a section of that kind
-/// decodes to. A test checks it against the config enums' own variants.
-pub const KINDS: [Kind; 10] = [
-    Kind { section: "arm", kind: "elastic", check: check::<ElasticArmConfig<2>> },
-    Kind { section: "arm", kind: "rigid", check: check::<RigidArmConfig<2>> },
-    Kind { section: "trajectory", kind: "catching", check: check::<CatchingTaskConfig> },
-    Kind { section: "trajectory", kind: "point_to_point", check: check::<PointToPointConfig<2>> },
-    Kind { section: "trajectory", kind: "sampled", check: check::<SampledTrajectoryConfig<2>> },
-    Kind { section: "controller", kind: "neuroadaptive", check: check::<NeuroadaptiveConfig<2>> },
-    Kind { section: "controller", kind: "model_based", check: check::<ModelBasedConfig<2>> },
-    Kind { section: "controller", kind: "motor_pd", check: check::<MotorPdConfig<2>> },
-    Kind { section: "controller", kind: "rigid_neuroadaptive", check: check::<RigidNeuroadaptiveConfig<2>> },
-    Kind { section: "controller", kind: "joint_pd", check: check::<JointPdConfig<2>> },
-];
+/// The tagged sections of the experiment config of an arm of `N` joints: `kind` → the type a
+/// section of that kind decodes to. A test checks it against the config enums' own variants.
+pub fn kinds<const N: usize>() -> [Kind; 11] {
+    [
+        Kind { section: "arm", kind: "elastic", check: check::<ElasticArmConfig<N>> },
+        Kind { section: "arm", kind: "rigid", check: check::<RigidArmConfig<N>> },
+        Kind { section: "trajectory", kind: "catching", check: check::<CatchingTaskConfig> },
+        Kind { section: "trajectory", kind: "point_to_point", check: check::<PointToPointConfig<N>> },
+        Kind { section: "trajectory", kind: "sampled", check: check::<SampledTrajectoryConfig<N>> },
+        Kind { section: "trajectory", kind: "periodic", check: check::<PeriodicConfig<N>> },
+        Kind { section: "controller", kind: "neuroadaptive", check: check::<NeuroadaptiveConfig<N>> },
+        Kind { section: "controller", kind: "model_based", check: check::<ModelBasedConfig<N>> },
+        Kind { section: "controller", kind: "motor_pd", check: check::<MotorPdConfig<N>> },
+        Kind { section: "controller", kind: "rigid_neuroadaptive", check: check::<RigidNeuroadaptiveConfig<N>> },
+        Kind { section: "controller", kind: "joint_pd", check: check::<JointPdConfig<N>> },
+    ]
+}
 
-/// The sections that [`KINDS`] describes, in the config's order.
+/// The sections that [`kinds`] describes, in the config's order.
 pub const SECTIONS: [&str; 3] = ["arm", "trajectory", "controller"];
 
-/// The row of [`KINDS`] for `kind` of `section`.
-pub fn kind(section: &str, kind: &str) -> Option<&'static Kind> {
-    KINDS.iter().find(|k| k.section == section && k.kind == kind)
+/// The row of [`kinds`] for `kind` of `section`, at `N` joints.
+pub fn kind<const N: usize>(section: &str, kind: &str) -> Option<Kind> {
+    kinds::<N>().into_iter().find(|k| k.section == section && k.kind == kind)
 }
 
 /// Units as doc lines write them, longest first (so `N·m/rad` is not read as `N·m`).
@@ -332,22 +336,22 @@ mod tests {
         {
             let from_serde: Vec<&str> =
                 tagged[enum_name].as_array().unwrap().iter().map(|k| k[0].as_str().unwrap()).collect();
-            let from_table: Vec<&str> = KINDS.iter().filter(|k| k.section == section).map(|k| k.kind).collect();
+            let from_table: Vec<&str> = kinds::<2>().iter().filter(|k| k.section == section).map(|k| k.kind).collect();
             assert_eq!(from_serde, from_table, "{section}");
         }
         let controllers: Vec<&str> = ControllerConfig::KINDS.iter().map(|k| k.kind).collect();
-        let table: Vec<&str> = KINDS.iter().filter(|k| k.section == "controller").map(|k| k.kind).collect();
+        let table: Vec<&str> = kinds::<2>().iter().filter(|k| k.section == "controller").map(|k| k.kind).collect();
         assert_eq!(controllers, table);
         // Each row's type decodes what the enum's default of that kind writes.
         let samples = [
-            ("arm", serde_json::to_value(ArmConfig::default()).unwrap()),
-            ("trajectory", serde_json::to_value(TrajectoryConfig::default()).unwrap()),
-            ("controller", serde_json::to_value(ControllerConfig::default()).unwrap()),
+            ("arm", serde_json::to_value(ArmConfig::<2>::default()).unwrap()),
+            ("trajectory", serde_json::to_value(TrajectoryConfig::<2>::default()).unwrap()),
+            ("controller", serde_json::to_value(ControllerConfig::<2>::default()).unwrap()),
         ];
         for (section, mut value) in samples {
             let kind_name = value["kind"].as_str().unwrap().to_string();
             value.as_object_mut().unwrap().remove("kind");
-            let row = kind(section, &kind_name).unwrap();
+            let row = kind::<2>(section, &kind_name).unwrap();
             assert_eq!((row.check)(Probe::Json(value)), None, "{section}.{kind_name}");
         }
     }

@@ -2,7 +2,7 @@
 //! the tagged sections (`arm`, `trajectory`, `controller`: a `kind` picks the type) from a
 //! buffered copy that has lost its positions, so an error inside one is reported at the
 //! section's header; such a section is decoded again here as the type its `kind` names (the
-//! schema's [`KINDS`](super::schema::KINDS)), from the spanned document, to find the line and
+//! schema's [`kinds`](super::schema::kinds)), from the spanned document, to find the line and
 //! the field. Non-finite numbers (`nan`, `inf`) are refused the same way: no config field
 //! takes them.
 
@@ -134,7 +134,7 @@ fn decode_as<T: DeserializeOwned>(text: &str, span: std::ops::Range<usize>, tabl
 /// The located error of decoding `text` (as `One` experiment, or as a `Set` of
 /// `[[experiment]]` tables if it has them), if one can be found: a non-finite number, or an
 /// error inside a tagged section, or where the parser says.
-pub(super) fn refine<One: DeserializeOwned, Set: DeserializeOwned>(text: &str) -> Option<FieldError> {
+pub(super) fn refine<const N: usize, One: DeserializeOwned, Set: DeserializeOwned>(text: &str) -> Option<FieldError> {
     let root = DeTable::parse(text).ok()?;
     let whole = Spanned::new(root.span(), DeValue::Table(root.get_ref().clone()));
     if let Some(found) = non_finite(text, &whole, &mut Vec::new()) {
@@ -145,7 +145,7 @@ pub(super) fn refine<One: DeserializeOwned, Set: DeserializeOwned>(text: &str) -
             let Some(value) = table.get(section) else { continue };
             let DeValue::Table(inner) = value.get_ref() else { continue };
             let Some(kind) = inner.get("kind").and_then(|k| k.get_ref().as_str()) else { continue };
-            let Some(row) = schema::kind(section, kind) else { continue };
+            let Some(row) = schema::kind::<N>(section, kind) else { continue };
             let mut inner = inner.clone();
             inner.remove("kind");
             let mut loc = prefix.clone();
@@ -165,8 +165,11 @@ pub(super) fn refine<One: DeserializeOwned, Set: DeserializeOwned>(text: &str) -
 
 /// The error of a TOML text that does not parse or decode: located by [`refine`] when it can
 /// be, else where the parser says (its message without the source excerpt).
-pub(super) fn toml_error<One: DeserializeOwned, Set: DeserializeOwned>(text: &str, e: &toml::de::Error) -> FieldError {
-    refine::<One, Set>(text).unwrap_or_else(|| FieldError {
+pub(super) fn toml_error<const N: usize, One: DeserializeOwned, Set: DeserializeOwned>(
+    text: &str,
+    e: &toml::de::Error,
+) -> FieldError {
+    refine::<N, One, Set>(text).unwrap_or_else(|| FieldError {
         loc: Vec::new(),
         position: e.span().map(|s| position(text, s.start)),
         file: None,
@@ -177,12 +180,12 @@ pub(super) fn toml_error<One: DeserializeOwned, Set: DeserializeOwned>(text: &st
 /// Why `value`, one tagged section of an experiment config (`arm`, `trajectory` or
 /// `controller`, with its `kind`), does not decode, naming the field at fault inside it:
 /// serde cannot follow a field path into an internally tagged enum, so the section is decoded
-/// again as its kind's own type ([`KINDS`](super::schema::KINDS)). `None` if it decodes, or
+/// again as its kind's own type ([`kinds`](super::schema::kinds)). `None` if it decodes, or
 /// its section or kind is unknown.
-pub fn section_error(section: &str, value: &serde_json::Value) -> Option<FieldError> {
+pub fn section_error<const N: usize>(section: &str, value: &serde_json::Value) -> Option<FieldError> {
     let mut fields = value.as_object()?.clone();
     let kind = fields.remove("kind")?;
-    let row = schema::kind(section, kind.as_str()?)?;
+    let row = schema::kind::<N>(section, kind.as_str()?)?;
     let fault = (row.check)(Probe::Json(serde_json::Value::Object(fields)))?;
     let mut loc = vec![Key::from(section)];
     loc.extend(fault.loc);
@@ -195,7 +198,7 @@ mod tests {
     use crate::experiment::{ExperimentConfig, ExperimentError, ExperimentSet};
 
     fn field_error(text: &str) -> FieldError {
-        match ExperimentSet::from_toml(text) {
+        match ExperimentSet::<2>::from_toml(text) {
             Err(ExperimentError::Field(e)) => e,
             other => panic!("expected a field error, got {other:?}"),
         }
@@ -229,10 +232,13 @@ mod tests {
     #[test]
     fn a_data_section_error_names_the_field() {
         let value = serde_json::json!({"kind": "motor_pd", "kp": "x"});
-        let e = section_error("controller", &value).unwrap();
+        let e = section_error::<2>("controller", &value).unwrap();
         assert_eq!(e.loc, vec![Key::from("controller"), Key::from("kp")]);
         assert_eq!(e.line(), None);
-        assert!(section_error("controller", &serde_json::to_value(ExperimentConfig::default().controller).unwrap())
-            .is_none());
+        assert!(section_error::<2>(
+            "controller",
+            &serde_json::to_value(ExperimentConfig::<2>::default().controller).unwrap()
+        )
+        .is_none());
     }
 }

@@ -5,17 +5,21 @@
 //!   `docs/experiment.md`; two joints.
 //! - [`PointToPoint`]: a joint-space rest-to-rest move and hold, any number of joints.
 //! - [`SampledTrajectory`]: a user-supplied trajectory sampled at a fixed period, any number of joints.
-//! - [`TrajectoryConfig`]: the serialisable choice among them for two-joint config files, and
+//! - [`Periodic`]: a periodic excitation (a finite Fourier series per joint, faded in from
+//!   rest), any number of joints.
+//! - [`TrajectoryConfig`]: the serialisable choice among them for config files, and
 //!   [`AnyTrajectory`], its built form, which dispatches by `match` (no `dyn` in the loop).
 //!
 //! Every [`Trajectory::sample`] is allocation-free and defined for every real `t`.
 
 mod catching;
+mod periodic;
 mod point_to_point;
 mod poly;
 mod sampled;
 
 pub use catching::{CatchingTask, CatchingTaskConfig};
+pub use periodic::{Periodic, PeriodicConfig, MAX_HARMONICS};
 pub use point_to_point::{Blend, PointToPoint, PointToPointConfig};
 pub use sampled::{SampledTrajectory, SampledTrajectoryConfig};
 
@@ -132,6 +136,16 @@ pub enum TrajectoryError {
         /// Tip height at the end of the ramp, `start.y + speed·ramp_time/2`, m.
         ramp_end_y: f64,
     },
+    /// A trajectory of a fixed number of joints on an arm of another.
+    #[error("the {kind} trajectory drives {needs} joints, but the arm has {joints}: give a joint-space trajectory (point_to_point, periodic, sampled)")]
+    Joints {
+        /// The trajectory's kind.
+        kind: &'static str,
+        /// Joints it drives.
+        needs: usize,
+        /// Joints of the arm.
+        joints: usize,
+    },
     /// An array has the wrong length.
     #[error("`{field}` must have length {expected}, got {actual}")]
     Length {
@@ -188,7 +202,7 @@ pub enum TrajectoryError {
     },
 }
 
-/// A two-joint desired trajectory as written in a config file, tagged by `kind`:
+/// A desired trajectory of `N` joints as written in a config file, tagged by `kind`:
 ///
 /// ```toml
 /// [trajectory]
@@ -196,115 +210,166 @@ pub enum TrajectoryError {
 /// stop_y = 0.75
 /// ```
 ///
-/// `kind = "point_to_point"` takes a [`PointToPointConfig`]; `kind = "sampled"` a
-/// [`SampledTrajectoryConfig`] with its arrays written out (`theta = [[θ1, θ2], …]`, likewise
-/// `theta_dot`, `theta_ddot`), so a run's log can record exactly what was tracked. SampledTrajectory
-/// trajectories normally come from the Python boundary ([`SampledTrajectory::from_flat`]) rather than a
-/// hand-written file.
+/// `kind = "point_to_point"` takes a [`PointToPointConfig`]; `kind = "periodic"` a
+/// [`PeriodicConfig`]; `kind = "sampled"` a [`SampledTrajectoryConfig`] with its arrays
+/// written out (`theta = [[θ1, θ2], …]`, likewise `theta_dot`, `theta_ddot`), so a run's log
+/// can record exactly what was tracked. Sampled trajectories normally come from the Python
+/// boundary ([`SampledTrajectory::from_flat`]) rather than a hand-written file. The catching
+/// task is a two-link task: for any other `N` it is refused when built.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-pub enum TrajectoryConfig {
-    /// The paper's catching task (`docs/experiment.md`).
+pub enum TrajectoryConfig<const N: usize = 2> {
+    /// The paper's catching task (`docs/experiment.md`); two joints only.
     Catching(CatchingTaskConfig),
     /// A joint-space rest-to-rest move and hold.
-    PointToPoint(PointToPointConfig<2>),
+    PointToPoint(PointToPointConfig<N>),
     /// A user-supplied sampled trajectory, arrays inline.
-    Sampled(SampledTrajectoryConfig<2>),
+    Sampled(SampledTrajectoryConfig<N>),
+    /// A periodic excitation: a finite Fourier series per joint, faded in from rest.
+    Periodic(PeriodicConfig<N>),
 }
 
-impl Default for TrajectoryConfig {
+impl<const N: usize> Default for TrajectoryConfig<N> {
     /// The paper's catching task.
     fn default() -> Self {
         Self::Catching(CatchingTaskConfig::default())
     }
 }
 
-impl TrajectoryConfig {
+impl<const N: usize> TrajectoryConfig<N> {
+    /// The `kind` key.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Catching(_) => "catching",
+            Self::PointToPoint(_) => "point_to_point",
+            Self::Sampled(_) => "sampled",
+            Self::Periodic(_) => "periodic",
+        }
+    }
+
     /// Validate and build the trajectory.
-    pub fn build(&self) -> Result<AnyTrajectory, TrajectoryError> {
+    pub fn build(&self) -> Result<AnyTrajectory<N>, TrajectoryError> {
         Ok(match self {
-            Self::Catching(p) => AnyTrajectory::Catching(CatchingTask::new(*p)?),
+            Self::Catching(p) => {
+                if N != 2 {
+                    return Err(TrajectoryError::Joints { kind: "catching", needs: 2, joints: N });
+                }
+                AnyTrajectory::Catching(TwoJoints(CatchingTask::new(*p)?))
+            }
             Self::PointToPoint(p) => AnyTrajectory::PointToPoint(PointToPoint::new(*p)?),
             Self::Sampled(p) => AnyTrajectory::Sampled(SampledTrajectory::from_params(p.clone())?),
+            Self::Periodic(p) => AnyTrajectory::Periodic(Periodic::new(p.clone())?),
         })
     }
 }
 
-/// A built two-joint trajectory of any kind; implements [`Trajectory<2>`] by `match`, so the
-/// control loop needs no dynamic dispatch.
+/// A two-joint trajectory inside a trajectory of `N` joints: made only for `N = 2` (by
+/// [`TrajectoryConfig::build`] or `From<CatchingTask>`), so its samples always fit.
 #[derive(Debug, Clone, PartialEq)]
-pub enum AnyTrajectory {
-    /// The paper's catching task.
-    Catching(CatchingTask),
-    /// A joint-space rest-to-rest move and hold.
-    PointToPoint(PointToPoint<2>),
-    /// A user-supplied sampled trajectory.
-    Sampled(SampledTrajectory<2>),
+pub struct TwoJoints<T>(T);
+
+impl<T> TwoJoints<T> {
+    /// The two-joint trajectory.
+    pub fn get(&self) -> &T {
+        &self.0
+    }
 }
 
-impl AnyTrajectory {
+/// `d` as a sample of `N` joints (`N = 2` wherever this is called: see [`TwoJoints`]).
+#[inline]
+fn widen<const N: usize>(d: Desired<2>) -> Desired<N> {
+    let fit = |v: SVector<f64, 2>| SVector::<f64, N>::from_fn(|i, _| if i < 2 { v[i] } else { 0.0 });
+    Desired { theta: fit(d.theta), theta_dot: fit(d.theta_dot), theta_ddot: fit(d.theta_ddot) }
+}
+
+/// A built trajectory of `N` joints of any kind; implements [`Trajectory<N>`] by `match`, so
+/// the control loop needs no dynamic dispatch.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyTrajectory<const N: usize = 2> {
+    /// The paper's catching task (two joints).
+    Catching(TwoJoints<CatchingTask>),
+    /// A joint-space rest-to-rest move and hold.
+    PointToPoint(PointToPoint<N>),
+    /// A user-supplied sampled trajectory.
+    Sampled(SampledTrajectory<N>),
+    /// A periodic excitation.
+    Periodic(Periodic<N>),
+}
+
+impl<const N: usize> AnyTrajectory<N> {
     /// The config that rebuilds this trajectory.
-    pub fn config(&self) -> TrajectoryConfig {
+    pub fn config(&self) -> TrajectoryConfig<N> {
         match self {
-            Self::Catching(t) => TrajectoryConfig::Catching(*t.params()),
+            Self::Catching(t) => TrajectoryConfig::Catching(*t.0.params()),
             Self::PointToPoint(t) => TrajectoryConfig::PointToPoint(*t.params()),
             Self::Sampled(t) => TrajectoryConfig::Sampled(t.params().clone()),
+            Self::Periodic(t) => TrajectoryConfig::Periodic(t.params().clone()),
         }
     }
 }
 
-impl Trajectory<2> for AnyTrajectory {
+impl<const N: usize> Trajectory<N> for AnyTrajectory<N> {
     #[inline]
     fn duration(&self) -> f64 {
         match self {
-            Self::Catching(t) => t.duration(),
+            Self::Catching(t) => t.0.duration(),
             Self::PointToPoint(t) => t.duration(),
             Self::Sampled(t) => t.duration(),
+            Self::Periodic(t) => t.duration(),
         }
     }
 
     #[inline]
-    fn sample(&self, time: f64) -> Desired<2> {
+    fn sample(&self, time: f64) -> Desired<N> {
         match self {
-            Self::Catching(t) => t.sample(time),
+            Self::Catching(t) => widen(t.0.sample(time)),
             Self::PointToPoint(t) => t.sample(time),
             Self::Sampled(t) => t.sample(time),
+            Self::Periodic(t) => t.sample(time),
         }
     }
 
     #[inline]
     fn hold_start(&self) -> Option<f64> {
         match self {
-            Self::Catching(t) => t.hold_start(),
+            Self::Catching(t) => t.0.hold_start(),
             Self::PointToPoint(t) => t.hold_start(),
             Self::Sampled(t) => t.hold_start(),
+            Self::Periodic(t) => t.hold_start(),
         }
     }
 
     #[inline]
     fn stop_command(&self) -> Option<f64> {
         match self {
-            Self::Catching(t) => t.stop_command(),
+            Self::Catching(t) => t.0.stop_command(),
             Self::PointToPoint(t) => t.stop_command(),
             Self::Sampled(t) => t.stop_command(),
+            Self::Periodic(t) => t.stop_command(),
         }
     }
 }
 
-impl From<CatchingTask> for AnyTrajectory {
+impl From<CatchingTask> for AnyTrajectory<2> {
     fn from(t: CatchingTask) -> Self {
-        Self::Catching(t)
+        Self::Catching(TwoJoints(t))
     }
 }
 
-impl From<PointToPoint<2>> for AnyTrajectory {
-    fn from(t: PointToPoint<2>) -> Self {
+impl<const N: usize> From<PointToPoint<N>> for AnyTrajectory<N> {
+    fn from(t: PointToPoint<N>) -> Self {
         Self::PointToPoint(t)
     }
 }
 
-impl From<SampledTrajectory<2>> for AnyTrajectory {
-    fn from(t: SampledTrajectory<2>) -> Self {
+impl<const N: usize> From<SampledTrajectory<N>> for AnyTrajectory<N> {
+    fn from(t: SampledTrajectory<N>) -> Self {
         Self::Sampled(t)
+    }
+}
+
+impl<const N: usize> From<Periodic<N>> for AnyTrajectory<N> {
+    fn from(t: Periodic<N>) -> Self {
+        Self::Periodic(t)
     }
 }

@@ -1,7 +1,7 @@
 //! A joint-space rest-to-rest move: `θ_d(t) = start + (goal − start)·s(t/T)` over the move time
 //! `T`, then a hold at `goal`. Before `t = 0` it holds `start`.
 
-use nalgebra::{SVector, Vector2};
+use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 use super::poly::{eval3, QUINTIC, SEPTIC};
@@ -38,8 +38,8 @@ fn default_hold_time() -> f64 {
     2.0
 }
 
-/// Parameters of a [`PointToPoint`] move. `Default` (two joints) moves from the straight arm
-/// θ = (0, 0), where `docs/model.md` gives the modal frequencies, to (0.5, 0.5) rad in 3 s and
+/// Parameters of a [`PointToPoint`] move. `Default` moves from the straight arm θ = 0 (where
+/// `docs/model.md` gives the paper arm's modal frequencies) to 0.5 rad on every joint in 3 s and
 /// holds 2 s: peak rate ≈ 0.36 rad/s and acceleration ≈ 0.42 rad/s² per joint.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -60,11 +60,11 @@ pub struct PointToPointConfig<const N: usize> {
     pub blend: Blend,
 }
 
-impl Default for PointToPointConfig<2> {
+impl<const N: usize> Default for PointToPointConfig<N> {
     fn default() -> Self {
         Self {
-            start: Vector2::zeros(),
-            goal: Vector2::new(0.5, 0.5),
+            start: SVector::zeros(),
+            goal: SVector::repeat(0.5),
             move_time: 3.0,
             hold_time: default_hold_time(),
             blend: Blend::Septic,
