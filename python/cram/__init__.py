@@ -46,7 +46,7 @@ from .experiment import (
 from .learner import Learner
 from .results import METRICS, Results, TrialLog
 from .sweeps import SweepResults, read_sweep, sweep
-from .trajectories import CatchingTask, PointToPoint, SampledTrajectory, Trajectory
+from .trajectories import CatchingTask, Periodic, PointToPoint, SampledTrajectory, Trajectory
 
 __all__ = [
     "__version__",
@@ -56,6 +56,7 @@ __all__ = [
     "Trajectory",
     "CatchingTask",
     "PointToPoint",
+    "Periodic",
     "SampledTrajectory",
     "Controller",
     "ControllerConfig",

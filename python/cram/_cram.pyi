@@ -34,12 +34,13 @@ _Path = Union[str, "PathLike[str]"]
 
 @final
 class ElasticArm:
-    """The planar two-link elastic-joint arm: Spong's model, each joint a spring between motor
-    and link.
+    """The planar elastic-joint arm of 1 to 7 links (two by default): Spong's model, each joint a
+    spring between motor and link.
 
-    State `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`: link angles and rates, then motor angles
-    (after the gear) and rates, rad and rad/s. Every parameter defaults to the paper's arm
-    (Table I); each is one number per link.
+    State `(θ, θ̇, φ, φ̇)`: N link angles and N rates, then N motor angles (after the gear) and
+    N rates, rad and rad/s. Every parameter defaults to the paper's arm (Table I; extra links
+    copy link 2); each is one number per link, and the number of links is the length of the
+    arrays given (or `joints`).
 
     Args:
         link_masses: Rod masses, kg.
@@ -50,10 +51,12 @@ class ElasticArm:
         damping: Joint damping, N·m·s/rad.
         gravity: Gravity along −y, m/s² (0: the horizontal plane, as in the paper).
         kind: `"elastic"` or absent, so that `ElasticArm(**arm.params())` works.
+        joints: The number of links, 1 to 7, when no array gives it.
 
     Raises:
-        ConfigError: A parameter out of range (a mass or length ≤ 0, …), naming it.
-        ValueError: A parameter of the wrong shape.
+        ConfigError: A parameter out of range (a mass or length ≤ 0, …), naming it; more than 7
+            joints.
+        ValueError: Arrays of different lengths, naming the field and the joint count.
     """
     def __new__(
         cls,
@@ -65,6 +68,7 @@ class ElasticArm:
         damping: _Vec | None = None,
         gravity: float = 0.0,
         kind: str | None = None,
+        joints: int | None = None,
     ) -> Self: ...
     def __init__(
         self,
@@ -76,6 +80,7 @@ class ElasticArm:
         damping: _Vec | None = None,
         gravity: float = 0.0,
         kind: str | None = None,
+        joints: int | None = None,
     ) -> None: ...
     @staticmethod
     def paper() -> ElasticArm:
@@ -218,13 +223,18 @@ class ElasticArm:
             A dict with `kind` and every parameter; `ElasticArm(**arm.params())` (or `RigidArm`)
             rebuilds the arm, and so does `from_params`.
         """
+    @property
+    def joints(self) -> int:
+        """The number of joints."""
 
 @final
 class RigidArm:
-    """The planar two-link arm with rigid joints (the paper's Section 2).
+    """The planar arm with rigid joints (the paper's Section 2), of 1 to 7 links (two by default).
 
-    State `(θ1, θ2, θ̇1, θ̇2)`, rad and rad/s; the equations are `(M(θ) + J) θ̈ + f(θ, θ̇) =
-    u`. Every parameter defaults to the paper's arm; each is one number per link.
+    State `(θ, θ̇)`: N joint angles, then N rates, rad and rad/s; the equations are
+    `(M(θ) + J) θ̈ + f(θ, θ̇) = u`. Every parameter defaults to the paper's arm (extra links
+    copy link 2); each is one number per link, and the number of links is the length of the
+    arrays given (or `joints`).
 
     Args:
         link_masses: Rod masses, kg.
@@ -233,10 +243,11 @@ class RigidArm:
         motor_inertias: Motor inertias after the gear, kg·m² (they add to `M`).
         gravity: Gravity along −y, m/s².
         kind: `"rigid"` or absent, so that `RigidArm(**arm.params())` works.
+        joints: The number of links, 1 to 7, when no array gives it.
 
     Raises:
-        ConfigError: A parameter out of range, naming it.
-        ValueError: A parameter of the wrong shape.
+        ConfigError: A parameter out of range, naming it; more than 7 joints.
+        ValueError: Arrays of different lengths, naming the field and the joint count.
     """
     def __new__(
         cls,
@@ -246,6 +257,7 @@ class RigidArm:
         motor_inertias: _Vec | None = None,
         gravity: float = 0.0,
         kind: str | None = None,
+        joints: int | None = None,
     ) -> Self: ...
     def __init__(
         self,
@@ -255,6 +267,7 @@ class RigidArm:
         motor_inertias: _Vec | None = None,
         gravity: float = 0.0,
         kind: str | None = None,
+        joints: int | None = None,
     ) -> None: ...
     @staticmethod
     def paper() -> RigidArm:
@@ -382,6 +395,9 @@ class RigidArm:
             A dict with `kind` and every parameter; `ElasticArm(**arm.params())` (or `RigidArm`)
             rebuilds the arm, and so does `from_params`.
         """
+    @property
+    def joints(self) -> int:
+        """The number of joints."""
 
 @final
 class UrdfArm:
@@ -588,6 +604,8 @@ class Trajectory:
     def duration(self) -> float: ...
     @property
     def hold_start(self) -> float | None: ...
+    @property
+    def joints(self) -> int: ...
     def config(self) -> dict[str, Any]: ...
     def sample(self, times: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
@@ -597,7 +615,7 @@ class Learner:
     def __init__(self, config: ExperimentConfig | dict[str, Any]) -> None: ...
     @staticmethod
     def from_parts(
-        arm: ElasticArm | RigidArm,
+        arm: ElasticArm | RigidArm | UrdfArm,
         task: Trajectory,
         controller: dict[str, Any] | Controller,
         trial: dict[str, Any] | None = None,
@@ -608,6 +626,8 @@ class Learner:
     ) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]: ...
     def config(self) -> dict[str, Any]: ...
     def config_toml(self) -> str: ...
+    @property
+    def joints(self) -> int: ...
     @property
     def trials_run(self) -> int: ...
     @property
@@ -622,17 +642,19 @@ class Learner:
 @final
 class Controller:
     """A controller bound to its trajectory and control period, stepped from any loop that
-    integrates a plant.
+    integrates a plant, for an arm of 1 to 7 joints.
 
-    Built by `ControllerConfig.build` (or from a config dict here). State `x`: elastic arm
-    `(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)` (links, then motors), rigid arm `(θ1, θ2, θ̇1,
-    θ̇2)`. `step` learns; `evaluate` changes nothing; `reset` begins a trial and keeps what is
+    Built by `ControllerConfig.build` (or from a config dict here). State `x` of an arm of N
+    joints: elastic `(θ, θ̇, φ, φ̇)` (4 N numbers: links, then motors), rigid `(θ, θ̇)` (2 N).
+    `step` learns; `evaluate` changes nothing; `reset` begins a trial and keeps what is
     learned. On the same plant, a loop of `step` and the arm's `step` reproduces `Learner.run`
     bit for bit.
 
     Args:
-        config: A controller config dict with its `kind` (a `[controller]` section).
-        task: The trajectory to follow (`Task.native`).
+        config: A controller config dict with its `kind` (a `[controller]` section); per-joint
+            gains given as one number, as equal numbers (the presets') or left at their
+            two-joint defaults fit any arm.
+        task: The trajectory to follow (`Trajectory.native`): its joints are the arm's.
         period: The control period, s: the torque is held that long.
         arm: The controller's model of the plant: the tip kinematics of the metrics, the
             starting state, the model of model-based control (the paper's arm by default).
@@ -642,6 +664,8 @@ class Controller:
     Raises:
         ConfigError: An invalid config, naming the field; a controller for the other kind of
             arm.
+        ValueError: An arm and a trajectory of different joint counts; a per-joint gain of
+            another length.
     """
 
     def __new__(
@@ -649,7 +673,7 @@ class Controller:
         config: dict[str, Any],
         task: Trajectory,
         period: float | None = None,
-        arm: ElasticArm | RigidArm | None = None,
+        arm: ElasticArm | RigidArm | UrdfArm | None = None,
         trial: dict[str, Any] | None = None,
         name: str | None = None,
     ) -> Self: ...
@@ -658,7 +682,7 @@ class Controller:
         config: dict[str, Any],
         task: Trajectory,
         period: float | None = None,
-        arm: ElasticArm | RigidArm | None = None,
+        arm: ElasticArm | RigidArm | UrdfArm | None = None,
         trial: dict[str, Any] | None = None,
         name: str | None = None,
     ) -> None: ...
@@ -730,8 +754,11 @@ class Controller:
     def name(self) -> str:
         """The label given at build time."""
     @property
+    def joints(self) -> int:
+        """The number of joints of the arm it drives."""
+    @property
     def state_size(self) -> int:
-        """Length of the state vector `x`: 8 for the elastic arm, 4 for the rigid arm."""
+        """Length of the state vector `x`: 4 N for the elastic arm, 2 N for the rigid arm."""
     @property
     def stored_cells(self) -> int:
         """Cells stored over all networks."""
@@ -798,10 +825,18 @@ def config_from_toml(text: str) -> dict[str, Any]: ...
 def config_to_toml(config: dict[str, Any]) -> str: ...
 def configs_from_toml(text: str) -> list[dict[str, Any]]: ...
 def configs_to_toml(configs: Sequence[ExperimentConfig | dict[str, Any]]) -> str: ...
+def check_controller(config: dict[str, Any]) -> None:
+    """Check a controller section (with its `kind`) as building would, on the paper's arm of
+    its kind with as many joints as its per-joint gains give, allocating no network.
+
+    Raises:
+        ConfigError: An unknown kind, or an unknown or invalid field, naming it.
+    """
+
 def normalize_config(config: dict[str, Any]) -> dict[str, Any]: ...
 def write_atomic(path: str, data: bytes, durable: bool = True) -> None: ...
 def trial_steps(duration: float, period: float) -> int: ...
-def experiments_from_toml(text: str, file: str | PathLike[str] | None = None) -> list[ExperimentConfig]: ...
+def experiments_from_toml(text: str, file: _Path | None = None) -> list[ExperimentConfig]: ...
 def config_schema() -> dict[str, Any]: ...
 def builds() -> int: ...
 
@@ -814,7 +849,7 @@ class ExperimentConfig:
     @staticmethod
     def preset(name: str) -> ExperimentConfig: ...
     @staticmethod
-    def from_toml(text: str) -> ExperimentConfig: ...
+    def from_toml(text: str, base_dir: _Path | None = None) -> ExperimentConfig: ...
     def to_toml(self) -> str: ...
     def to_dict(self) -> dict[str, Any]: ...
     def replace(self, **fields: Any) -> ExperimentConfig: ...
@@ -825,4 +860,6 @@ class ExperimentConfig:
     def trials(self) -> int: ...
     @property
     def controller_kind(self) -> str: ...
+    @property
+    def joints(self) -> int: ...
     def __eq__(self, value: object, /) -> bool: ...

@@ -46,7 +46,7 @@ def _check(config: dict[str, Any]) -> None:
         kinds = ", ".join(CONTROLLER_KINDS)
         got = config.get("kind") if isinstance(config, dict) else config
         raise ConfigError(f"controller: `kind` must be one of {kinds}, got {got!r}")
-    _cram.normalize_config({"arm": {"kind": arm}, "controller": config})
+    _cram.check_controller(config)
 
 
 class ControllerConfig:

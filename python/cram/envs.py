@@ -1,11 +1,13 @@
 """Gymnasium environments (the ``gym`` extra: ``pip install 'cram-control[gym]'``).
 
 ``cram/ElasticArmCatch-v0`` ([`ElasticArmCatchEnv`][cram.envs.ElasticArmCatchEnv]): the paper's
-elastic two-link arm on the catching task, one control period per step.
+elastic two-link arm on the catching task, one control period per step; or any elastic arm of
+N = 1 to 7 joints (``arm=``) on a joint-space trajectory of N joints (``trajectory=``).
 
-- **Observation** (14,): the measured state ``(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)`` and the
-  desired sample ``(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)`` at the current time.
-- **Action** (2,) in [−1, 1]: the motor torques as fractions of ``torque_limit``, held for one
+- **Observation** (7N,): the measured state ``(θ, θ̇, φ, φ̇)`` (4N numbers; for the paper's arm
+  ``(θ1, θ2, θ̇1, θ̇2, φ1, φ2, φ̇1, φ̇2)``) and the desired sample ``(θ_d, θ̇_d, θ̈_d)`` (3N) at
+  the current time.
+- **Action** (N,) in [−1, 1]: the motor torques as fractions of ``torque_limit``, held for one
   period (values outside are clipped). The default, 128 N·m, is above the peaks of schemes
   A–E on the paper's catching task (about 100 N·m) and a power of two, so that ``u / limit`` scales
   back to ``u`` exactly.
@@ -14,7 +16,7 @@ elastic two-link arm on the catching task, one control period per step.
 - **terminated** when the arm diverges (a joint error beyond ``max_joint_error``, a rate
   beyond ``max_rate``, or a state that overflowed); **truncated** at the end of the trajectory.
   Either way the episode is over: ``step`` then raises until ``reset``. An action that is
-  not two finite numbers is a ``ValueError`` and changes nothing.
+  not N finite numbers is a ``ValueError`` and changes nothing.
 - An episode has at most `MAX_STEPS` periods (the limit of the core's trials); the
   desired motion is sampled period by period, so nothing is allocated per episode.
 - ``reset(seed=…)`` starts at rest at the trajectory's start with the link and motor angles
@@ -138,16 +140,22 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         #: Control periods in one episode: the trajectory's duration over the period, counted as
         #: the core counts a trial's periods (halves round up, not to even).
         self.steps = _cram.trial_steps(self.trajectory.duration, self.period)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(14,), dtype=np.float64)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self._x = np.zeros(8)
-        self._u = np.zeros(2)
+        n = self.joints = self.arm.joints
+        if self.trajectory.joints != n:
+            raise ValueError(
+                f"the arm has {n} joints but the trajectory {self.trajectory.joints}: "
+                "give a trajectory of one angle per joint"
+            )
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(7 * n,), dtype=np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self._x = np.zeros(4 * n)
+        self._u = np.zeros(n)
         self._k = 0
         self._over = True  # until reset
         self._desired_k = self._sample(0)
 
     def _sample(self, k: int) -> np.ndarray:
-        """The desired sample (θ_d, θ̇_d, θ̈_d) at period ``k`` (6,)."""
+        """The desired sample (θ_d, θ̇_d, θ̈_d) at period ``k`` (3N,)."""
         theta, theta_dot, theta_ddot = self.trajectory.sample(np.array([k * self.period]))
         return np.concatenate([theta[0], theta_dot[0], theta_ddot[0]])
 
@@ -173,12 +181,15 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self._desired_k = self._sample(0)
-        theta0 = self._desired_k[:2]
+        n = self.joints
+        theta0 = self._desired_k[:n]
         noise = (
-            self.np_random.normal(0.0, self.initial_noise, size=4) if self.initial_noise > 0 else np.zeros(4)
+            self.np_random.normal(0.0, self.initial_noise, size=2 * n)
+            if self.initial_noise > 0
+            else np.zeros(2 * n)
         )
-        self._x = np.concatenate([theta0 + noise[:2], np.zeros(2), theta0 + noise[2:], np.zeros(2)])
-        self._u = np.zeros(2)
+        self._x = np.concatenate([theta0 + noise[:n], np.zeros(n), theta0 + noise[n:], np.zeros(n)])
+        self._u = np.zeros(n)
         self._k = 0
         self._over = False
         return self._observation(), self._info()
@@ -186,10 +197,11 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._over:
             raise RuntimeError("the episode has ended (or not started): call reset()")
+        n = self.joints
         try:
-            a = np.asarray(action, dtype=np.float64).reshape(2)
+            a = np.asarray(action, dtype=np.float64).reshape(n)
         except (TypeError, ValueError):
-            raise ValueError(f"the action must be 2 numbers, got {action!r}") from None
+            raise ValueError(f"the action must be {n} numbers (one per joint), got {action!r}") from None
         if not np.all(np.isfinite(a)):
             raise ValueError(f"the action must be finite, got {a}")
         u = np.clip(a, -1.0, 1.0) * self.torque_limit
@@ -202,10 +214,10 @@ class ElasticArmCatchEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._desired_k = self._sample(self._k)
         increment = u - self._u
         self._x, self._u = x, u
-        tip_error = self.arm.tip(x[:2]) - self.arm.tip(self._desired_k[:2])
+        tip_error = self.arm.tip(x[:n]) - self.arm.tip(self._desired_k[:n])
         reward = -float(tip_error @ tip_error + self.increment_weight * (increment @ increment))
-        joint_error = np.max(np.abs(x[:2] - self._desired_k[:2]))
-        rate = max(np.max(np.abs(x[2:4])), np.max(np.abs(x[6:8])))
+        joint_error = np.max(np.abs(x[:n] - self._desired_k[:n]))
+        rate = max(np.max(np.abs(x[n : 2 * n])), np.max(np.abs(x[3 * n : 4 * n])))
         terminated = bool(overflowed or joint_error > self.max_joint_error or rate > self.max_rate)
         truncated = bool(self._k >= self.steps and not terminated)
         self._over = terminated or truncated

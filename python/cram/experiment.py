@@ -112,6 +112,11 @@ class ExperimentConfig:
             raise ConfigError(f"expected one experiment, found {len(configs)} [[experiment]] tables")
         return configs[0]
 
+    @property
+    def joints(self) -> int:
+        """The number of joints of the arm (1 to 7), read from the per-joint arrays."""
+        return self._native.joints
+
     def to_toml(self) -> str:
         return self._native.to_toml()
 
@@ -228,7 +233,8 @@ def load_configs(source: str | Path) -> list[ExperimentConfig]:
         text = read_text(path, "config file")
     else:
         text = str(source)
-    # The core names the file in the message, with the line and the field (`.loc`, `.line`).
+    # The core names the file in the message, with the line and the field (`.loc`, `.line`);
+    # a URDF arm's file (`arm.urdf`) is relative to the config file's folder.
     natives = _cram.experiments_from_toml(text, path)
     return [ExperimentConfig(n) for n in natives]
 

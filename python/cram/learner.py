@@ -14,7 +14,7 @@ from typing import Any
 
 from . import _cram
 from ._deprecated import renamed_argument
-from .controllers import ControllerConfig, Neuroadaptive
+from .controllers import CONTROLLER_KINDS, ControllerConfig, Neuroadaptive
 from .progress import Progress
 from .results import Results, TrialLog, keep_set
 from .trajectories import CatchingTask, Trajectory
@@ -58,8 +58,10 @@ class Learner:
         Arm, trajectory and controller reach the core as they are, with no config round-trip.
 
         Args:
-            arm: The plant: an [`ElasticArm`][cram.ElasticArm] or [`RigidArm`][cram.RigidArm]
-                (the paper's arm of the controller's kind by default).
+            arm: The plant: an [`ElasticArm`][cram.ElasticArm], a [`RigidArm`][cram.RigidArm]
+                or a [`robots.UrdfArm`][cram.robots.UrdfArm], of 1 to 7 joints (the paper's arm
+                of the controller's kind by default, with one link per joint of the
+                trajectory).
             trajectory: The trajectory of every trial (the paper's catching task by default).
             controller: A controller config ([`Neuroadaptive`][cram.Neuroadaptive] …;
                 scheme E by default) or a built [`Controller`][cram.Controller], whose learned
@@ -72,20 +74,24 @@ class Learner:
 
         Raises:
             ConfigError: An invalid config, naming the field; an arm of the other kind.
+            ValueError: An arm and a trajectory of different joint counts; a per-joint gain
+                of another length.
         """
         controller = controller if controller is not None else Neuroadaptive.paper("E")
         if isinstance(controller, _cram.Controller):
-            rigid = controller.state_size == 4
+            rigid = CONTROLLER_KINDS.get(controller.kind) == "rigid"
             native: dict[str, Any] | _cram.Controller = controller
             label = name or controller.name
         else:
             rigid = controller.arm_kind == "rigid"
             native = controller.config
             label = name or controller.name
-        if arm is None:
-            arm = _cram.RigidArm.paper() if rigid else _cram.ElasticArm.paper()
         trajectory = renamed_argument("Learner", "task", task, "trajectory", trajectory)
         trajectory = trajectory if trajectory is not None else CatchingTask.paper()
+        if arm is None:
+            # The paper's arm of the controller's kind, with as many links as the trajectory has
+            # joints (extra links copy link 2).
+            arm = (_cram.RigidArm if rigid else _cram.ElasticArm)(joints=trajectory.joints)
         self._native = _cram.Learner.from_parts(arm, trajectory.native, native, trial, label)
 
     @classmethod

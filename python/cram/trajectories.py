@@ -1,4 +1,5 @@
-"""Desired trajectories: the paper's catching task, point-to-point moves, sampled arrays.
+"""Desired trajectories: the paper's catching task, point-to-point moves, periodic excitations,
+sampled arrays; for arms of 1 to 7 joints (the catching task is the two-link arm's).
 
 Each is a thin, immutable wrapper over the native `cram._cram.Trajectory` that also
 knows its config section, so a learner built from it is a reproducible experiment file.
@@ -14,18 +15,28 @@ import numpy as np
 from . import _cram
 from ._deprecated import TRAJECTORY_RENAMES, module_getattr, renamed_argument
 
+MAX_JOINTS = 7
+"""Most joints of an arm cram drives."""
 
-def _joint_vector(name: str, value: Any) -> list[float]:
-    """``value`` as one number per joint of the two-link arm; a ``ValueError`` naming
-    ``name`` and the shape it needs otherwise."""
+
+def _joint_vector(name: str, value: Any, joints: int | None = None) -> list[float]:
+    """``value`` as one number per joint (1 to 7 joints, or exactly ``joints``); a
+    ``ValueError`` naming ``name`` and the shape it needs otherwise."""
     array = np.asarray(value, dtype=float)
-    if array.shape != (2,):
-        raise ValueError(f"`{name}` must have shape (2,) (one angle per joint, rad), got {array.shape}")
+    if array.ndim != 1 or not 1 <= array.shape[0] <= MAX_JOINTS:
+        raise ValueError(
+            f"`{name}` must have shape (N,) with N from 1 to {MAX_JOINTS} joints (one angle per joint, rad), "
+            f"got {array.shape}"
+        )
+    if joints is not None and array.shape[0] != joints:
+        raise ValueError(
+            f"`{name}` must have shape ({joints},) (one angle per joint of {joints}), got {array.shape}"
+        )
     return [float(v) for v in array]
 
 
 class Trajectory:
-    """A desired joint trajectory of the two-link arm (the base of the trajectory classes).
+    """A desired joint trajectory of an arm of N joints (the base of the trajectory classes).
 
     Args:
         native: The native trajectory it wraps.
@@ -55,6 +66,11 @@ class Trajectory:
         return self._native
 
     @property
+    def joints(self) -> int:
+        """The number of joints N."""
+        return self._native.joints
+
+    @property
     def duration(self) -> float:
         """Length of one trial, s."""
         return self._native.duration
@@ -75,7 +91,7 @@ class Trajectory:
             times: Times in the trial, s (any shape; read flat).
 
         Returns:
-            `(θ_d, θ̇_d, θ̈_d)`, each of shape (len(times), 2): rad, rad/s, rad/s².
+            `(θ_d, θ̇_d, θ̈_d)`, each of shape (len(times), N): rad, rad/s, rad/s².
         """
         return self._native.sample(np.asarray(times, dtype=float).ravel())
 
@@ -119,15 +135,16 @@ class PointToPoint(Trajectory):
     trial starts the arm at rest at `start`.
 
     Args:
-        start: The joint angles `(θ1, θ2)` at t = 0, rad (θ2 relative to link 1).
-        goal: The joint angles at the end of the move, rad.
+        start: The joint angles at t = 0, one per joint (1 to 7), rad (θ_i relative to link
+            i − 1).
+        goal: The joint angles at the end of the move, as many as `start`, rad.
         move_time: The length of the move, s (> 0).
         hold_time: The length of the hold after it, s (≥ 0).
         blend: The blend's polynomial: `"septic"` (rest to rest with zero acceleration and
             jerk at both ends, the default) or `"quintic"`.
 
     Raises:
-        ValueError: `start` or `goal` not of shape (2,).
+        ValueError: `start` not of shape (N,) with N from 1 to 7, or `goal` not of its shape.
         ConfigError: A time out of range or an unknown blend, naming it.
 
     Examples:
@@ -146,8 +163,8 @@ class PointToPoint(Trajectory):
     ):
         config = {
             "kind": "point_to_point",
-            "start": _joint_vector("start", start),
-            "goal": _joint_vector("goal", goal),
+            "start": (first := _joint_vector("start", start)),
+            "goal": _joint_vector("goal", goal, len(first)),
             "move_time": float(move_time),
             "hold_time": float(hold_time),
             "blend": blend,
@@ -165,13 +182,13 @@ class SampledTrajectory(Trajectory):
     Args:
         sample_period: The spacing of the samples, s (> 0): sample k is at
             t = k·sample_period.
-        theta: The desired joint angles, shape (T, 2), rad.
-        theta_dot: The desired joint rates, shape (T, 2), rad/s.
-        theta_ddot: The desired joint accelerations, shape (T, 2), rad/s².
+        theta: The desired joint angles, shape (T, N) for N joints (1 to 7), rad.
+        theta_dot: The desired joint rates, shape (T, N), rad/s.
+        theta_ddot: The desired joint accelerations, shape (T, N), rad/s².
         hold_start: The start of the final hold, s, for the hold metrics (none by default).
 
     Raises:
-        ValueError: An array not of shape (T, 2), or arrays of different lengths, naming it.
+        ValueError: An array not of shape (T, N), or arrays of different shapes, naming it.
         ConfigError: Too few samples, a non-finite sample or a `hold_start` past the end.
     """
 
@@ -193,6 +210,68 @@ class SampledTrajectory(Trajectory):
             raise TypeError(f"SampledTrajectory: missing {missing}")
         native = _cram.Trajectory.sampled(sample_period, theta, theta_dot, theta_ddot, hold_start)
         super().__init__(native)
+
+
+class Periodic(Trajectory):
+    """A periodic excitation: a finite Fourier series per joint, faded in from rest.
+
+    `θ_d(t) = center + w(t) Σ_l (a_l sin(l ω t) + b_l cos(l ω t))` with `ω = 2π/base_period`,
+    the standard excitation of identification; the fade-in `w` rises from 0 to 1 over
+    `ramp_time` along the septic blend, so the trajectory starts at rest at `center` and is C³
+    (the smoothness backstepping needs). It runs `cycles` base periods after the fade-in.
+
+    Args:
+        center: The joint angles it oscillates about and starts from, one per joint (1 to 7),
+            rad.
+        sine: The sine amplitudes `a_l`, shape (L, N): one row per harmonic `l = 1 … L`, rad.
+        cosine: The cosine amplitudes `b_l`, shape (L, N), rad (none: all zero).
+        base_period: The period of the first harmonic, s.
+        ramp_time: The length of the fade-in, s (0: none).
+        cycles: The number of base periods after the fade-in.
+
+    Raises:
+        ValueError: `center` not of shape (N,), or `sine`/`cosine` not of shape (L, N).
+        ConfigError: A time out of range or a non-finite amplitude, naming it.
+
+    Examples:
+        >>> p = Periodic([0.0, 0.5, 0.0], sine=[[0.2, 0.1, 0.1]], base_period=4.0, ramp_time=1.0)
+        >>> p.joints, p.duration
+        (3, 5.0)
+    """
+
+    def __init__(
+        self,
+        center: Sequence[float],
+        sine: Sequence[Sequence[float]] | np.ndarray,
+        cosine: Sequence[Sequence[float]] | np.ndarray | None = None,
+        base_period: float = 5.0,
+        ramp_time: float = 1.0,
+        cycles: float = 1.0,
+    ):
+        joints = len(_joint_vector("center", center))
+        rows: dict[str, list[Any]] = {}
+        for name, value in (("sine", sine), ("cosine", cosine)):
+            if value is None:
+                rows[name] = []
+                continue
+            array = np.asarray(value, dtype=float)
+            if array.ndim == 1:
+                array = array[None, :]
+            if array.ndim != 2 or array.shape[1] != joints:
+                raise ValueError(
+                    f"`{name}` must have shape (L, {joints}) (one row per harmonic), got {array.shape}"
+                )
+            rows[name] = array.tolist()
+        config = {
+            "kind": "periodic",
+            "center": _joint_vector("center", center),
+            "base_period": float(base_period),
+            "sine": rows["sine"],
+            "cosine": rows["cosine"],
+            "ramp_time": float(ramp_time),
+            "cycles": float(cycles),
+        }
+        super().__init__(_cram.Trajectory.from_config(config))
 
 
 #: The old spellings, kept one release (they warn).

@@ -180,3 +180,82 @@ fn a_spatial_arm_trial_allocates_nothing() {
     assert_eq!(status.unwrap().label(), "completed");
     assert_eq!(n, 0, "model-based on a spatial arm: {n} allocations in a trial");
 }
+
+/// An experiment of `N` joints on the paper's arm of `arm`'s kind (extra links copy link 2):
+/// a slow point-to-point move, or a periodic excitation.
+fn joint_space<const N: usize>(
+    arm: cram_core::experiment::ArmConfig<N>,
+    controller: ControllerConfig<N>,
+    periodic: bool,
+) -> ExperimentConfig<N> {
+    use cram_core::trajectory::{PeriodicConfig, PointToPointConfig, TrajectoryConfig};
+    use nalgebra::SVector;
+    let start = SVector::<f64, N>::from_fn(|i, _| if N == 1 { -0.3 } else { -0.3 + 0.6 * i as f64 / (N - 1) as f64 });
+    let trajectory = if periodic {
+        TrajectoryConfig::Periodic(PeriodicConfig {
+            center: start,
+            base_period: 2.0,
+            sine: vec![SVector::repeat(0.01)],
+            cosine: vec![SVector::repeat(0.005)],
+            ramp_time: 0.5,
+            cycles: 0.5,
+        })
+    } else {
+        TrajectoryConfig::PointToPoint(PointToPointConfig {
+            start,
+            goal: start.add_scalar(0.02),
+            move_time: 2.0,
+            hold_time: 0.1,
+            blend: Default::default(),
+        })
+    };
+    ExperimentConfig { name: format!("{N} joints"), arm, trajectory, controller, ..ExperimentConfig::default() }
+}
+
+fn allocations_of_a_trial<const N: usize>(config: ExperimentConfig<N>) {
+    let mut learner = config.build().unwrap();
+    learner.run_trial(None);
+    let mut log = learner.new_log();
+    let mut status = None;
+    let n = match &mut learner.controller {
+        AnyController::Elastic(l) => allocations_in(|| {
+            status = Some(run_trial(&l.arm, &mut l.law, &l.trajectory, &l.config, Some(&mut log)).status)
+        }),
+        AnyController::Rigid(l) => allocations_in(|| {
+            status = Some(run_trial(&l.arm, &mut l.law, &l.trajectory, &l.config, Some(&mut log)).status)
+        }),
+    };
+    let status = status.unwrap();
+    assert_eq!(status.label(), "completed", "{} {}: {:?}", config.name, config.controller.kind(), status.message());
+    assert_eq!(n, 0, "{} {}: {n} allocations in a logged trial", config.name, config.controller.kind());
+    assert_eq!(log.joints, N);
+}
+
+#[test]
+fn trials_of_other_joint_counts_allocate_nothing() {
+    use cram_core::controller::NeuroadaptiveConfig;
+    use cram_core::experiment::ArmConfig;
+    fn elastic<const N: usize>() -> ArmConfig<N> {
+        ArmConfig::Elastic(Default::default())
+    }
+    fn rigid<const N: usize>() -> ArmConfig<N> {
+        ArmConfig::Rigid(Default::default())
+    }
+    for periodic in [false, true] {
+        let e = ControllerConfig::Neuroadaptive(NeuroadaptiveConfig::<3>::paper(Scheme::E));
+        allocations_of_a_trial::<3>(joint_space(elastic(), e, periodic));
+        allocations_of_a_trial::<3>(joint_space(elastic(), ControllerConfig::ModelBased(Default::default()), periodic));
+        allocations_of_a_trial::<7>(joint_space(elastic(), ControllerConfig::MotorPd(Default::default()), periodic));
+        allocations_of_a_trial::<1>(joint_space(
+            elastic(),
+            ControllerConfig::Neuroadaptive(NeuroadaptiveConfig::paper(Scheme::F)),
+            periodic,
+        ));
+        allocations_of_a_trial::<7>(joint_space(
+            rigid(),
+            ControllerConfig::RigidNeuroadaptive(Default::default()),
+            periodic,
+        ));
+        allocations_of_a_trial::<3>(joint_space(rigid(), ControllerConfig::JointPd(Default::default()), periodic));
+    }
+}

@@ -175,11 +175,12 @@ pub fn arm_config(arm: &Bound<'_, PyAny>) -> PyResult<ArmConfigs> {
 }
 
 /// A controller config of `N` joints from a Python dict (with its `kind`): gains given as one
-/// number or as equal numbers fit the arm ([`fit_controller`]); an error names the field at
+/// number, as equal numbers or left at their two-joint defaults fit the arm
+/// ([`fit_controller`]); an error names the field at
 /// fault inside it ([`section_error`]) and the joint count.
 pub fn controller_from_python<const N: usize>(config: &Bound<'_, PyAny>) -> PyResult<ControllerConfig<N>> {
     let mut value = to_json(config)?;
-    fit_controller(&mut value, N);
+    fit_controller::<N>(&mut value);
     let py = config.py();
     let fitted = to_python(py, &value)?;
     from_python("controller", &fitted).map_err(|err| match section_error::<N>("controller", &value) {

@@ -2,14 +2,14 @@
 //! learner owns its controller, runs one whole trial per call with the GIL released, and saves
 //! or restores checkpoints.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use std::any::Any;
 
 use cram_core::experiment::{
-    checkpoint_joints, fit_experiment, joints_of, joints_of_toml, section_error, AnyLearner, ExperimentConfig,
-    ExperimentSet,
+    checkpoint_joints, experiments_with_urdf, fit_experiment, joints_of, joints_of_toml, section_error, AnyLearner,
+    ExperimentConfig, ExperimentError, ExperimentSet,
 };
 use cram_core::trial::{MetricValue, TrialConfig, TrialLog, TrialMetrics, TrialStatus};
 use pyo3::exceptions::PyValueError;
@@ -83,9 +83,11 @@ fn joints_error(e: cram_core::experiment::JointsError) -> PyErr {
 /// An experiment config of the size its data describes, from plain data (gains given as one
 /// number or as equal numbers fitted to the arm).
 fn experiment_from_value(mut value: serde_json::Value, py: Python<'_>) -> PyResult<AnyConfig> {
+    cram_core::experiment::expand_urdf(&mut value, std::path::Path::new(".")).or_py()?;
     let joints = joints_of(&value).map_err(joints_error)?;
-    fit_experiment(&mut value, joints);
     with_joints!(joints, N => {
+        let mut value = value.clone();
+        fit_experiment::<N>(&mut value);
         let obj = to_python(py, &value)?;
         let config = from_python::<ExperimentConfig<N>>("experiment config", &obj)
             .map_err(|err| experiment_error::<N>(&value).unwrap_or(err))?;
@@ -160,16 +162,38 @@ impl PyExperimentConfig {
     }
 }
 
-/// Experiments from TOML text, of the size the text describes.
-fn configs_of_toml(text: &str) -> PyResult<Vec<AnyConfig>> {
-    let joints = joints_of_toml(text).transpose().map_err(joints_error)?.unwrap_or(2);
-    with_joints!(joints, N => Ok(ExperimentSet::<N>::from_toml(text).or_py()?.into_iter().map(AnyConfig::from).collect()))
+/// The core's error of a TOML text read from `file` (if any): the file's name goes into the
+/// message once, before the line and the field.
+fn in_file(file: Option<&Path>, e: ExperimentError) -> PyErr {
+    match (file, e) {
+        (Some(file), ExperimentError::Field(f)) => ConfigError::from_field(&f.in_file(file.display().to_string())),
+        (Some(file), e) => ConfigError::located(format!("{}: {e}", file.display()), &e.loc(), e.line()),
+        (None, e) => e.into_py_err(),
+    }
 }
 
-/// One experiment from TOML text, of the size the text describes.
-fn config_of_toml(text: &str) -> PyResult<AnyConfig> {
+/// Experiments from TOML text read from `file` (if any, for messages), of the size the text
+/// describes; a URDF arm's path (`arm.urdf`) is relative to `folder` (else the working folder).
+fn configs_of_toml(text: &str, file: Option<&Path>, folder: Option<&Path>, py: Python<'_>) -> PyResult<Vec<AnyConfig>> {
+    let folder = folder.unwrap_or(Path::new("."));
+    if let Some(values) = experiments_with_urdf(text, folder).map_err(|e| in_file(file, e))? {
+        return values.into_iter().map(|v| experiment_from_value(v, py)).collect();
+    }
     let joints = joints_of_toml(text).transpose().map_err(joints_error)?.unwrap_or(2);
-    with_joints!(joints, N => Ok(AnyConfig::from(ExperimentConfig::<N>::read_toml(text).or_py()?)))
+    with_joints!(joints, N => Ok(ExperimentSet::<N>::from_toml(text).map_err(|e| in_file(file, e))?.into_iter().map(AnyConfig::from).collect()))
+}
+
+/// One experiment from TOML text, of the size the text describes; a URDF arm's path is
+/// relative to `folder`.
+fn config_of_toml(text: &str, folder: Option<&Path>, py: Python<'_>) -> PyResult<AnyConfig> {
+    let mut configs = configs_of_toml(text, None, folder, py)?;
+    if configs.len() != 1 {
+        return Err(ConfigError::new_err(format!(
+            "expected one experiment, got {} `[[experiment]]` tables: read them with `configs_from_toml`",
+            configs.len()
+        )));
+    }
+    Ok(configs.remove(0))
 }
 
 #[pymethods]
@@ -190,10 +214,12 @@ impl PyExperimentConfig {
         Ok(Self { inner: preset_config(name)?.into() })
     }
 
-    /// One experiment from TOML text; errors name the line and the field.
+    /// One experiment from TOML text; errors name the line and the field. A URDF arm's file
+    /// (`arm.urdf`) is read relative to `base_dir` (the working directory by default).
     #[staticmethod]
-    fn from_toml(text: &str) -> PyResult<Self> {
-        Self::checked(config_of_toml(text)?)
+    #[pyo3(signature = (text, base_dir = None))]
+    fn from_toml(py: Python<'_>, text: &str, base_dir: Option<PathBuf>) -> PyResult<Self> {
+        Self::checked(config_of_toml(text, base_dir.as_deref(), py)?)
     }
 
     /// The TOML that `from_toml` reads back to an equal config.
@@ -225,8 +251,8 @@ impl PyExperimentConfig {
             }
         }
         let joints = joints_of(&value).map_err(joints_error)?;
-        fit_experiment(&mut value, joints);
         let inner = with_joints!(joints, N => {
+            fit_experiment::<N>(&mut value);
             serde_path_to_error::deserialize::<_, ExperimentConfig<N>>(value.clone()).map(AnyConfig::from).map_err(|e| {
                 experiment_error::<N>(&value).unwrap_or_else(|| {
                     let loc = cram_core::experiment::schema::keys_of(e.path());
@@ -275,26 +301,20 @@ impl PyExperimentConfig {
 }
 
 /// One or more experiments from TOML text (one experiment, or `[[experiment]]` tables), each
-/// checked; errors name the line and the field.
+/// checked; errors name the file, the line and the field. A URDF arm's file (`arm.urdf`) is read
+/// relative to the config file's folder (the working directory without a file).
 #[pyfunction]
 #[pyo3(signature = (text, file = None))]
-pub fn experiments_from_toml(text: &str, file: Option<PathBuf>) -> PyResult<Vec<PyExperimentConfig>> {
-    // The file's name goes into the message once, before the line and the field.
-    let in_file = |e: cram_core::experiment::ExperimentError| match (&file, e) {
-        (Some(file), cram_core::experiment::ExperimentError::Field(f)) => {
-            ConfigError::from_field(&f.in_file(file.display().to_string()))
-        }
-        (Some(file), e) => ConfigError::located(format!("{}: {e}", file.display()), &e.loc(), e.line()),
-        (None, e) => e.into_py_err(),
-    };
-    let joints = joints_of_toml(text).transpose().map_err(joints_error)?.unwrap_or(2);
-    with_joints!(joints, N => {
-        let configs = ExperimentSet::<N>::from_toml(text).map_err(in_file)?;
-        configs
-            .into_iter()
-            .map(|c| c.validate().map_err(in_file).map(|()| PyExperimentConfig { inner: c.into() }))
-            .collect()
-    })
+pub fn experiments_from_toml(py: Python<'_>, text: &str, file: Option<PathBuf>) -> PyResult<Vec<PyExperimentConfig>> {
+    let folder = file.as_deref().and_then(Path::parent);
+    let configs = configs_of_toml(text, file.as_deref(), folder, py)?;
+    configs
+        .into_iter()
+        .map(|inner| {
+            each_size!(&inner, AnyConfig, c => c.validate()).map_err(|e| in_file(file.as_deref(), e))?;
+            Ok(PyExperimentConfig { inner })
+        })
+        .collect()
 }
 
 /// Every section, kind and field of the experiment config with its doc line and unit, as the
@@ -341,14 +361,14 @@ pub(crate) fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
 /// and the field.
 #[pyfunction]
 pub fn config_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    to_python(py, &config_of_toml(text)?.to_value())
+    to_python(py, &config_of_toml(text, None, py)?.to_value())
 }
 
 /// Parse a TOML file holding one experiment or `[[experiment]]` tables: a list of complete
 /// config dicts. Errors name the line and the field.
 #[pyfunction]
 pub fn configs_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    let cs: Vec<serde_json::Value> = configs_of_toml(text)?.iter().map(AnyConfig::to_value).collect();
+    let cs: Vec<serde_json::Value> = configs_of_toml(text, None, None, py)?.iter().map(AnyConfig::to_value).collect();
     to_python(py, &cs)
 }
 
@@ -397,7 +417,8 @@ pub fn metrics_dict<'py>(py: Python<'py>, m: &TrialMetrics) -> PyResult<Bound<'p
 fn log_dict(py: Python<'_>, log: TrialLog) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     for (name, values, width) in log.into_columns() {
-        if width == 1 {
+        // `t` is one column; every other series is 2-D, also with one joint: (T, 1).
+        if name == "t" {
             d.set_item(name, numpy::PyArray1::from_vec(py, values))?;
         } else {
             d.set_item(name, array2(py, values, width)?)?;
@@ -632,6 +653,25 @@ impl PyLearner {
 /// The built controller of `N` joints, if `b` has that size.
 fn built_at<const N: usize>(b: &Builts) -> Option<&Built<N>> {
     each_size!(b, Builts, x => (x as &dyn Any).downcast_ref::<Built<N>>())
+}
+
+/// Check a controller section (with its `kind`) as building would, on the paper's arm of its
+/// kind with as many joints as its per-joint gains give (two when they fit any arm), allocating
+/// no network; raises `ConfigError` naming the field.
+#[pyfunction]
+pub fn check_controller(config: &Bound<'_, PyAny>) -> PyResult<()> {
+    let value = to_json(config)?;
+    let joints = joints_of(&serde_json::json!({ "controller": value })).map_err(joints_error)?;
+    with_joints!(joints, N => {
+        let controller = controller_from_python::<N>(config)?;
+        let config = ExperimentConfig::<N> {
+            arm: controller.paper_arm(),
+            trajectory: cram_core::trajectory::TrajectoryConfig::PointToPoint(Default::default()),
+            controller,
+            ..ExperimentConfig::default()
+        };
+        config.validate().or_py()
+    })
 }
 
 /// Write `data` to `path` atomically (a short temporary name beside it, created with the

@@ -54,6 +54,7 @@ fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experiment::trial_steps, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::experiments_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::builds, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::check_controller, m)?)?;
     m.add_class::<experiment::PyExperimentConfig>()?;
     Ok(())
 }

@@ -6,13 +6,15 @@
 //! The rule: the length of the arm's per-joint arrays (`lengths`, `stiffness`, …, or
 //! `spatial.masses`); failing those, that of the trajectory's joint vectors (`start`, `goal`,
 //! `center`, or a row of `theta`, `sine`); failing those, that of the controller's per-joint
-//! gains that are not all equal; failing all, the paper's two joints. Gains given as one
-//! number, or as equal numbers (the presets'), fit any arm ([`fit_controller`]). Which fields are per-joint is not listed by
+//! gains that do not fit any arm; failing all, the paper's two joints. Gains given as one
+//! number, as equal numbers (the presets'), or left at their two-joint default fit any arm
+//! ([`fit_controller`]). Which fields are per-joint is not listed by
 //! hand: a field is per-joint when its default is an array whose length follows `N`.
 
 use serde::Serialize;
 use serde_json::Value;
 
+use super::config::ControllerConfig;
 use crate::controller::{
     JointPdConfig, ModelBasedConfig, MotorPdConfig, NeuroadaptiveConfig, RigidNeuroadaptiveConfig,
 };
@@ -94,45 +96,66 @@ fn uniform(v: &Value) -> bool {
     }
 }
 
-/// Fit a controller section (plain data, with its `kind`) to an arm of `joints` joints: a
-/// per-joint gain given as one number, or as an array of equal numbers (the presets' gains,
-/// written for two joints), becomes that number on every joint. Other arrays stay as they are
-/// (a wrong length is then an error naming the field).
-pub fn fit_controller(section: &mut Value, joints: usize) {
+/// The default of a controller kind at `N` joints, as plain data (`None` for an unknown kind).
+fn kind_default<const N: usize>(kind: &Value) -> Option<Value> {
+    let config: ControllerConfig<N> = serde_json::from_value(serde_json::json!({ "kind": kind })).ok()?;
+    serde_json::to_value(config).ok()
+}
+
+/// A per-joint gain that fits any arm: one number, equal numbers, or the two-joint default of
+/// its field (`two`: the kind's default at two joints).
+fn fits_any_arm(key: &str, v: &Value, two: Option<&Value>) -> bool {
+    v.is_number() || uniform(v) || two.and_then(|t| t.get(key)) == Some(v)
+}
+
+/// Fit a controller section (plain data, with its `kind`) to an arm of `N` joints: a per-joint
+/// gain left at the two-joint default of its kind becomes the `N`-joint default (extra joints
+/// copy joint 2), and one given as one number or as equal numbers (the presets' gains) becomes
+/// that number on every joint. Other arrays stay as they are (a wrong length is then an error
+/// naming the field).
+pub fn fit_controller<const N: usize>(section: &mut Value) {
+    let Some(kind) = section.get("kind").cloned() else { return };
+    let (two, here) = (kind_default::<2>(&kind), kind_default::<N>(&kind));
     let Value::Object(fields) = section else { return };
     for key in controller_keys() {
-        if let Some(v) = fields.get_mut(&key) {
-            let one = match &*v {
-                Value::Number(_) => Some(v.clone()),
-                Value::Array(items) if !items.is_empty() && uniform(v) => Some(items[0].clone()),
-                _ => None,
-            };
-            if let Some(one) = one {
-                *v = Value::Array(vec![one; joints]);
+        let Some(v) = fields.get_mut(&key) else { continue };
+        if two.as_ref().and_then(|t| t.get(&key)) == Some(&*v) {
+            if let Some(default) = here.as_ref().and_then(|h| h.get(&key)) {
+                *v = default.clone();
             }
+            continue;
+        }
+        let one = match &*v {
+            Value::Number(_) => Some(v.clone()),
+            Value::Array(items) if !items.is_empty() && uniform(v) => Some(items[0].clone()),
+            _ => None,
+        };
+        if let Some(one) = one {
+            *v = Value::Array(vec![one; N]);
         }
     }
 }
 
 /// [`fit_controller`] on the `controller` section of an experiment config.
-pub fn fit_experiment(config: &mut Value, joints: usize) {
+pub fn fit_experiment<const N: usize>(config: &mut Value) {
     if let Some(section) = config.get_mut("controller") {
-        fit_controller(section, joints);
+        fit_controller::<N>(section);
     }
 }
 
 /// Every per-joint length in the config, with its dotted field, in the order of the rule.
 fn lengths(config: &Value) -> Vec<(String, usize)> {
     let mut found = Vec::new();
-    let mut section = |name: &str, keys: &[String], rows: &[&str], skip_uniform: bool| {
+    let mut section = |name: &str, keys: &[String], rows: &[&str], fitted: bool| {
         let Some(Value::Object(fields)) = config.get(name) else { return };
+        let two = if fitted { fields.get("kind").and_then(kind_default::<2>) } else { None };
         // The catching task's vectors are the tip's, in the plane: not per joint.
         if fields.get("kind").and_then(Value::as_str) == Some("catching") {
             return;
         }
         for (k, v) in fields {
             if keys.iter().any(|key| key == k) {
-                if skip_uniform && uniform(v) {
+                if fitted && fits_any_arm(k, v, two.as_ref()) {
                     continue; // fitted to the arm (see `fit_controller`)
                 }
                 if let Some(n) = numbers(v) {
@@ -254,11 +277,18 @@ mod tests {
     #[test]
     fn equal_gains_and_single_numbers_fit_the_arm() {
         let mut c = json!({"kind": "neuroadaptive", "lambda": [2.0, 2.0], "g1": 3.0, "g2": [1.0, 2.0], "gamma": [1.0, 1.0, 1.0]});
-        fit_controller(&mut c, 3);
+        fit_controller::<3>(&mut c);
         assert_eq!(c["lambda"], json!([2.0, 2.0, 2.0]));
         assert_eq!(c["g1"], json!([3.0, 3.0, 3.0]));
         assert_eq!(c["g2"], json!([1.0, 2.0]), "unequal gains are the user's: left to fail by name");
         assert_eq!(c["gamma"], json!([1.0, 1.0, 1.0]), "per stage, not per joint");
+        // The PD defaults differ per joint: left at the two-joint default they take the N-joint one.
+        let mut pd = json!({"kind": "motor_pd", "kp": [45.0, 20.0], "kd": [6.0, 3.0]});
+        fit_controller::<3>(&mut pd);
+        assert_eq!(pd["kp"], json!([45.0, 20.0, 20.0]));
+        assert_eq!(pd["kd"], json!([6.0, 3.0]), "changed by the user: not a default");
+        let arm3 = json!({"kind": "elastic", "lengths": [1.0, 1.0, 1.0]});
+        assert_eq!(joints_of(&json!({"arm": arm3, "controller": {"kind": "motor_pd", "kp": [45.0, 20.0]}})), Ok(3));
     }
 
     #[test]

@@ -19,6 +19,8 @@ mod joints;
 mod presets;
 pub mod schema;
 mod toml_errors;
+#[cfg(feature = "urdf")]
+mod urdf_arm;
 
 pub use build::builds;
 pub use checkpoint::checkpoint_joints;
@@ -27,6 +29,8 @@ pub use dispatch::{AnyController, AnyLearner, ElasticLaw, RigidLaw, StepError};
 pub use joints::{fit_controller, fit_experiment, joints_of, joints_of_toml, JointsError, MAX_JOINTS};
 pub use schema::Key;
 pub use toml_errors::{section_error, FieldError};
+#[cfg(feature = "urdf")]
+pub use urdf_arm::{expand_urdf, experiments_with_urdf};
 
 use crate::budget::BudgetError;
 use crate::container::ContainerError;
