@@ -234,7 +234,7 @@ _BAD_PARAMS = [
     (cram.ElasticArm, "link_masses", [math.nan, 1.0]),
     (cram.ElasticArm, "stiffness", [math.inf, 1.0]),
     (cram.ElasticArm, "gravity", math.nan),
-    (cram.ElasticArm, "link_masses", [1.0, 1.0, 1.0]),
+    (cram.ElasticArm, "link_masses", [[1.0, 1.0]]),
     (cram.RigidArm, "link_masses", [0.0, 1.0]),
     (cram.RigidArm, "lengths", [1.0, -2.0]),
     (cram.RigidArm, "motor_inertias", [-0.4, 0.2]),
