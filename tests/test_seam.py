@@ -58,7 +58,8 @@ def test_the_exceptions_are_the_bindings_own_and_re_exported():
         cram.Neuroadaptive.paper("E", beta="fast").build()
     assert info.value.loc == ("controller", "beta")
     with pytest.raises(cram.ConfigError, match="`controller.g`"):
-        cram.Learner(controller=cram.RigidNeuroadaptive(g=[1.0]))
+        # Three different gains on the paper's two-link arm (one value would fit any arm).
+        cram.Learner(controller=cram.RigidNeuroadaptive(g=[1.0, 2.0, 3.0]))
 
 
 def test_a_learner_takes_over_a_native_controllers_memory():

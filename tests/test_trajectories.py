@@ -151,8 +151,11 @@ def test_tiny_move_time_gives_finite_samples_or_an_error():
         assert_finite_arrays(samples)
 
 
-@pytest.mark.parametrize("argument", ["start", "goal"])
-def test_point_to_point_names_the_argument_and_its_shape(argument):
-    values = {"start": [0.3, 0.5], "goal": [0.4, 0.6], argument: [0.0]}
-    with pytest.raises(ValueError, match=rf"`{argument}` must have shape \(2,\).*got \(1,\)"):
-        cram.PointToPoint(values["start"], values["goal"], move_time=1.0)
+def test_point_to_point_names_the_argument_and_its_shape():
+    # Any joint count from 1 to 7; `goal` must match `start`.
+    with pytest.raises(ValueError, match=r"`goal` must have shape \(2,\).*got \(1,\)"):
+        cram.PointToPoint([0.3, 0.5], [0.0], move_time=1.0)
+    with pytest.raises(ValueError, match=r"`start` must have shape \(N,\) with N from 1 to 7.*got \(8,\)"):
+        cram.PointToPoint([0.0] * 8, [0.0] * 8, move_time=1.0)
+    with pytest.raises(ValueError, match=r"`start` must have shape \(N,\).*got \(1, 2\)"):
+        cram.PointToPoint([[0.3, 0.5]], [0.4, 0.6], move_time=1.0)

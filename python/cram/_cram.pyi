@@ -95,19 +95,21 @@ class ElasticArm:
         """The arm of a parameter dict.
 
         Args:
-            params: A dict as `params()` returns it (its `kind`, if there, must be `"elastic"`).
+            params: A dict as `params()` returns it (its `kind`, if there, must be `"elastic"`);
+                the number of joints is the length of its per-joint arrays (2 if none is given).
 
         Returns:
             The arm.
 
         Raises:
-            ConfigError: An unknown or invalid field, naming it.
+            ConfigError: An unknown or invalid field, naming it; per-joint arrays of different
+                lengths, or more than 7 joints.
         """
     def modes(self, theta: _Vec) -> tuple[np.ndarray, np.ndarray]:
         """The elastic modes of the arm linearised about rest at `theta`.
 
         Args:
-            theta: The joint angles `(θ1, θ2)`, rad, at rest.
+            theta: The joint angles, one per joint, rad, at rest.
 
         Returns:
             `(frequencies, damping_ratios)`: two arrays, Hz and dimensionless, one entry per elastic
@@ -281,13 +283,15 @@ class RigidArm:
         """The arm of a parameter dict.
 
         Args:
-            params: A dict as `params()` returns it (its `kind`, if there, must be `"rigid"`).
+            params: A dict as `params()` returns it (its `kind`, if there, must be `"rigid"`);
+                the number of joints is the length of its per-joint arrays (2 if none is given).
 
         Returns:
             The arm.
 
         Raises:
-            ConfigError: An unknown or invalid field, naming it.
+            ConfigError: An unknown or invalid field, naming it; per-joint arrays of different
+                lengths, or more than 7 joints.
         """
     def derivative(self, state: _Vec, torque: _Vec) -> np.ndarray:
         """The state derivative `ẋ = f(x, u)` of the arm's equations of motion.
@@ -652,8 +656,7 @@ class Controller:
 
     Args:
         config: A controller config dict with its `kind` (a `[controller]` section); per-joint
-            gains given as one number, as equal numbers (the presets') or left at their
-            two-joint defaults fit any arm.
+            gains given as one number, or as equal numbers (the presets'), fit any arm.
         task: The trajectory to follow (`Trajectory.native`): its joints are the arm's.
         period: The control period, s: the torque is held that long.
         arm: The controller's model of the plant: the tip kinematics of the metrics, the
@@ -696,16 +699,17 @@ class Controller:
 
         Args:
             t: The time in the trial, s, from 0 to the trajectory's end.
-            x: The measured state (8 numbers elastic, 4 rigid; links first, then motors).
-            desired: `(θ_d1, θ_d2, θ̇_d1, θ̇_d2, θ̈_d1, θ̈_d2)` to use in place of the trajectory's
+            x: The measured state (4 N numbers elastic, 2 N rigid; links first, then motors).
+            desired: `(θ_d, θ̇_d, θ̈_d)` flat (3 N numbers) to use in place of the trajectory's
                 sample; with it, `t` may lie past the trajectory's end.
 
         Returns:
-            The torque `(u1, u2)`, N·m, to hold for one period.
+            The torque, one per joint, N·m, to hold for one period.
 
         Raises:
-            ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
-                the trajectory without `desired`; a torque that is not finite.
+            ValueError: A wrong shape (naming the argument and the joint count) or a non-finite
+                number; a `t` outside the trajectory without `desired`; a torque that is not
+                finite.
             CapacityError: A network's memory is full.
         """
     def evaluate(self, t: float, x: _Vec, desired: _Vec | None = None) -> np.ndarray:
@@ -717,11 +721,11 @@ class Controller:
 
         Args:
             t: The time in the trial, s, from 0 to the trajectory's end.
-            x: The measured state (8 numbers elastic, 4 rigid).
+            x: The measured state (4 N numbers elastic, 2 N rigid).
             desired: The desired sample to use in place of the trajectory's, as for `step`.
 
         Returns:
-            The torque `(u1, u2)`, N·m.
+            The torque, one per joint, N·m.
 
         Raises:
             ValueError: A wrong shape or a non-finite number, naming the argument; a `t` outside
@@ -732,7 +736,7 @@ class Controller:
         = θ` with no gravity).
 
         Returns:
-            The state, 8 numbers (elastic) or 4 (rigid).
+            The state, 4 N numbers (elastic) or 2 N (rigid).
         """
     def metrics(self) -> dict[str, Any]:
         """The metrics of the trial since `reset()`.

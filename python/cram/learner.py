@@ -59,7 +59,7 @@ class Learner:
 
         Args:
             arm: The plant: an [`ElasticArm`][cram.ElasticArm], a [`RigidArm`][cram.RigidArm]
-                or a [`robots.UrdfArm`][cram.robots.UrdfArm], of 1 to 7 joints (the paper's arm
+                or a `cram.robots.UrdfArm`, of 1 to 7 joints (the paper's arm
                 of the controller's kind by default, with one link per joint of the
                 trajectory).
             trajectory: The trajectory of every trial (the paper's catching task by default).

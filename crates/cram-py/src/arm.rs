@@ -51,6 +51,8 @@ where
     fn energy_of(&self, x: &Self::State) -> f64;
     /// The parameters, as plain data.
     fn params_value(&self) -> serde_json::Value;
+    /// The parameters as a Python dict, in their fields' order.
+    fn params_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>>;
 }
 
 impl<const N: usize> Arm<N> for ElasticArm<N> {
@@ -74,6 +76,9 @@ impl<const N: usize> Arm<N> for ElasticArm<N> {
     fn params_value(&self) -> serde_json::Value {
         serde_json::to_value(self.params()).expect("arm parameters serialise")
     }
+    fn params_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, self.params())
+    }
 }
 
 impl<const N: usize> Arm<N> for RigidArm<N> {
@@ -96,6 +101,9 @@ impl<const N: usize> Arm<N> for RigidArm<N> {
     }
     fn params_value(&self) -> serde_json::Value {
         serde_json::to_value(self.params()).expect("arm parameters serialise")
+    }
+    fn params_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, self.params())
     }
 }
 
@@ -288,7 +296,7 @@ fn params_n<'py, const N: usize, A: Arm<N>>(py: Python<'py>, arm: &A) -> PyResul
 where
     A::State: Send,
 {
-    let dict = to_python(py, &arm.params_value())?;
+    let dict = arm.params_py(py)?;
     dict.cast::<PyDict>()?.set_item("kind", A::KIND)?;
     Ok(dict)
 }

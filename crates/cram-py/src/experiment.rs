@@ -172,6 +172,17 @@ fn in_file(file: Option<&Path>, e: ExperimentError) -> PyErr {
     }
 }
 
+/// The joint count of TOML text: on per-joint fields that disagree, the count of the first, so
+/// that decoding names the line and the field at fault.
+fn toml_joints(text: &str) -> PyResult<usize> {
+    match joints_of_toml(text) {
+        None => Ok(2),
+        Some(Ok(n)) => Ok(n),
+        Some(Err(cram_core::experiment::JointsError::Mismatch { joints, .. })) => Ok(joints),
+        Some(Err(e)) => Err(joints_error(e)),
+    }
+}
+
 /// Experiments from TOML text read from `file` (if any, for messages), of the size the text
 /// describes; a URDF arm's path (`arm.urdf`) is relative to `folder` (else the working folder).
 fn configs_of_toml(text: &str, file: Option<&Path>, folder: Option<&Path>, py: Python<'_>) -> PyResult<Vec<AnyConfig>> {
@@ -179,7 +190,7 @@ fn configs_of_toml(text: &str, file: Option<&Path>, folder: Option<&Path>, py: P
     if let Some(values) = experiments_with_urdf(text, folder).map_err(|e| in_file(file, e))? {
         return values.into_iter().map(|v| experiment_from_value(v, py)).collect();
     }
-    let joints = joints_of_toml(text).transpose().map_err(joints_error)?.unwrap_or(2);
+    let joints = toml_joints(text)?;
     with_joints!(joints, N => Ok(ExperimentSet::<N>::from_toml(text).map_err(|e| in_file(file, e))?.into_iter().map(AnyConfig::from).collect()))
 }
 
@@ -235,7 +246,7 @@ impl PyExperimentConfig {
 
     /// The config as plain dicts and lists (a copy).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.inner.to_value())
+        each_size!(&self.inner, AnyConfig, c => to_python(py, c))
     }
 
     /// A checked copy with fields replaced: keys are sections, fields or dotted paths
@@ -361,15 +372,16 @@ pub(crate) fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
 /// and the field.
 #[pyfunction]
 pub fn config_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    to_python(py, &config_of_toml(text, None, py)?.to_value())
+    each_size!(&config_of_toml(text, None, py)?, AnyConfig, c => to_python(py, c))
 }
 
 /// Parse a TOML file holding one experiment or `[[experiment]]` tables: a list of complete
 /// config dicts. Errors name the line and the field.
 #[pyfunction]
 pub fn configs_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    let cs: Vec<serde_json::Value> = configs_of_toml(text, None, None, py)?.iter().map(AnyConfig::to_value).collect();
-    to_python(py, &cs)
+    let cs = configs_of_toml(text, None, None, py)?;
+    let items = cs.iter().map(|c| each_size!(c, AnyConfig, c => to_python(py, c))).collect::<PyResult<Vec<_>>>()?;
+    Ok(PyList::new(py, items)?.into_any())
 }
 
 /// Write several config dicts as `[[experiment]]` tables.
@@ -397,7 +409,7 @@ pub fn config_to_toml(config: &Bound<'_, PyAny>) -> PyResult<String> {
 pub fn normalize_config<'py>(py: Python<'py>, config: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let c = experiment_from_python(config)?;
     c.validate()?;
-    to_python(py, &c.to_value())
+    each_size!(&c, AnyConfig, c => to_python(py, c))
 }
 
 pub fn metrics_dict<'py>(py: Python<'py>, m: &TrialMetrics) -> PyResult<Bound<'py, PyDict>> {
@@ -580,7 +592,7 @@ impl PyLearner {
 
     /// The complete experiment config.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_python(py, &self.config.to_value())
+        each_size!(&self.config, AnyConfig, c => to_python(py, c))
     }
 
     /// The number of joints of the arm.
