@@ -214,7 +214,8 @@ def test_toml_of_n_joints_and_cram_run(tmp_path, capsys):
     path.write_text(bad)
     code = cli.main(["run", str(path), "--out", str(tmp_path / "bad"), "--quiet"])
     err = capsys.readouterr().err
-    assert code == 2 and "center" in err and "3" in err, err
+    # The arm's two lengths decide the count: the error names the line and the field at fault.
+    assert code == 2 and "`trajectory.center`" in err and "line 10" in err, err
 
 
 @pytest.mark.parametrize("n", SIZES)
