@@ -78,10 +78,16 @@ def test_stop_event_interrupts_a_run():
     learner = paper_learner("E")
     stop = threading.Event()
     box: dict[str, cram.Results] = {}
-    worker = threading.Thread(target=lambda: box.update(result=learner.run(trials=1000, stop=stop, keep=[1])))
+    # A silent board tells when the first trial has finished, however loaded the machine.
+    board = Progress({learner.name: 1000}, enabled=False)
+    run = lambda: box.update(result=learner.run(trials=1000, stop=stop, keep=[1], progress=board))  # noqa: E731
+    worker = threading.Thread(target=run)
     worker.daemon = True
     worker.start()
-    threading.Event().wait(0.3)
+    deadline = time.monotonic() + 60.0
+    while board.done[learner.name] < 1 and time.monotonic() < deadline:
+        threading.Event().wait(0.01)
+    assert board.done[learner.name] >= 1, "no trial finished within 60 s"
     stop.set()
     # the run ends after the trial in progress (20–70 ms); a second leaves a wide margin
     worker.join(timeout=1.0)
