@@ -136,6 +136,43 @@ fn version_1_checkpoints_still_load_and_resume_bitwise() {
     assert_eq!(config.controller, e);
 }
 
+/// Checkpoints of an elastic and a rigid arm with every link parameter off its default,
+/// written before the link parameters were one struct held flattened in each arm's config:
+/// they load to those values, resume as a run that never stopped, and save the same bytes
+/// (the config's shape in files did not change).
+#[test]
+fn checkpoints_written_before_the_link_fields_were_folded_still_load() {
+    use cram_core::plant::LinkConfig;
+    use nalgebra::Vector2;
+    let links = LinkConfig {
+        link_masses: Vector2::new(1.2, 0.9),
+        tip_masses: Vector2::new(1.5, 0.5),
+        lengths: Vector2::new(0.9, 0.8),
+        gravity: 0.5,
+    };
+    for file in ["links_elastic.ckpt", "links_rigid.ckpt"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(file);
+        let bytes = std::fs::read(&path).unwrap();
+        let (config, mut resumed) = AnyLearner::load(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
+        match &config.arm {
+            ArmConfig::Elastic(a) => {
+                assert_eq!(a.links, links, "{file}");
+                assert_eq!(a.stiffness, Vector2::new(30.0, 20.0), "{file}");
+            }
+            ArmConfig::Rigid(a) => {
+                assert_eq!(a.links, links, "{file}");
+                assert_eq!(a.motor_inertias, Vector2::new(0.3, 0.1), "{file}");
+            }
+        }
+        assert_eq!(resumed.checkpoint_bytes(&config), bytes, "{file}");
+        assert_eq!(resumed.trials_run(), 1, "{file}");
+        let mut straight = config.build().unwrap();
+        straight.run_trial(None);
+        assert_eq!(resumed.history(), straight.history(), "{file}");
+        assert_eq!(straight.run_trial(None), resumed.run_trial(None), "{file}");
+    }
+}
+
 #[test]
 fn checkpoints_are_written_as_version_2_closed_by_crc32c() {
     let config = ExperimentConfig::scheme(Scheme::E);

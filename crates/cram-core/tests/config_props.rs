@@ -4,7 +4,7 @@
 
 use cram_core::controller::{NeuroadaptiveConfig, Scheme};
 use cram_core::experiment::{ArmConfig, ControllerConfig, ExperimentConfig};
-use cram_core::plant::ElasticArmConfig;
+use cram_core::plant::{ElasticArmConfig, LinkConfig};
 use cram_core::trajectory::{CatchingTaskConfig, TrajectoryConfig};
 use nalgebra::Vector2;
 use proptest::prelude::*;
@@ -35,7 +35,7 @@ proptest! {
         cell in any_float(),
     ) {
         let arm = ElasticArmConfig::<2> {
-            link_masses: Vector2::new(mass, 1.0),
+            links: LinkConfig { link_masses: Vector2::new(mass, 1.0), ..Default::default() },
             stiffness: Vector2::new(10.0, stiffness),
             damping: Vector2::new(damping, 0.0),
             motor_inertias: Vector2::new(inertia, 0.2),

@@ -1,8 +1,13 @@
 //! The plant of `docs/model.md`: energy conservation, modes, RK4 order, mass matrix, determinism.
 
 use cram_core::integrator::{rk4_step, Dynamics};
-use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, PlantError, RigidArm, RigidState};
+use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, LinkConfig, PlantError, RigidArm, RigidState};
 use nalgebra::{Matrix2, Vector2};
+
+/// The paper's links under gravity `g` along −y.
+fn links_with_gravity(g: f64) -> LinkConfig<2> {
+    LinkConfig { gravity: g, ..Default::default() }
+}
 
 fn undamped() -> ElasticArm<2> {
     ElasticArm::new(ElasticArmConfig { damping: Vector2::zeros(), ..Default::default() }).unwrap()
@@ -33,8 +38,12 @@ fn energy_is_conserved_without_damping_or_torque() {
 
 #[test]
 fn energy_is_conserved_with_gravity() {
-    let arm =
-        ElasticArm::new(ElasticArmConfig { damping: Vector2::zeros(), gravity: 9.81, ..Default::default() }).unwrap();
+    let arm = ElasticArm::new(ElasticArmConfig {
+        damping: Vector2::zeros(),
+        links: links_with_gravity(9.81),
+        ..Default::default()
+    })
+    .unwrap();
     let mut x = excited();
     let e0 = arm.energy(&x);
     for _ in 0..20_000 {
@@ -250,7 +259,7 @@ fn step_keeps_non_finite_states_non_finite() {
 #[test]
 fn step_without_the_closed_form_is_the_generic_rk4() {
     // With gravity the arm takes the generic path, bitwise.
-    let arm = ElasticArm::new(ElasticArmConfig { gravity: 9.81, ..Default::default() }).unwrap();
+    let arm = ElasticArm::new(ElasticArmConfig { links: links_with_gravity(9.81), ..Default::default() }).unwrap();
     let u = Vector2::new(0.1, 0.2);
     let (mut a, mut b) = (excited(), excited());
     for _ in 0..100 {
@@ -281,7 +290,10 @@ fn invalid_parameters_are_named() {
     let err = ElasticArm::new(bad).unwrap_err();
     assert!(matches!(err, PlantError::Parameter(_)));
     assert!(err.to_string().contains("stiffness"), "{err}");
-    let nan = ElasticArmConfig { lengths: Vector2::new(f64::NAN, 1.0), ..Default::default() };
+    let nan = ElasticArmConfig {
+        links: LinkConfig { lengths: Vector2::new(f64::NAN, 1.0), ..Default::default() },
+        ..Default::default()
+    };
     assert!(ElasticArm::new(nan).unwrap_err().to_string().contains("lengths"));
 }
 
@@ -300,10 +312,12 @@ fn three_link_chain_conserves_energy() {
     use cram_core::plant::ElasticArmConfig;
     use nalgebra::Vector3;
     let p = ElasticArmConfig::<3> {
-        link_masses: Vector3::new(1.0, 0.8, 0.5),
-        tip_masses: Vector3::new(0.5, 0.3, 0.2),
-        lengths: Vector3::new(0.7, 0.6, 0.4),
-        gravity: 0.0,
+        links: LinkConfig {
+            link_masses: Vector3::new(1.0, 0.8, 0.5),
+            tip_masses: Vector3::new(0.5, 0.3, 0.2),
+            lengths: Vector3::new(0.7, 0.6, 0.4),
+            gravity: 0.0,
+        },
         motor_inertias: Vector3::new(0.3, 0.2, 0.1),
         stiffness: Vector3::new(20.0, 10.0, 5.0),
         damping: Vector3::zeros(),
@@ -329,7 +343,7 @@ fn two_link_closed_form_matches_the_general_chain() {
     // The N = 2 fast path (no gravity) against the general path (gravity on, then removed).
     let flat = ElasticArm::paper();
     let g = 9.81;
-    let heavy = ElasticArm::new(ElasticArmConfig { gravity: g, ..Default::default() }).unwrap();
+    let heavy = ElasticArm::new(ElasticArmConfig { links: links_with_gravity(g), ..Default::default() }).unwrap();
     for (th, thd) in [((0.3, 1.2), (0.5, -0.7)), ((-2.0, -0.4), (1.5, 2.5)), ((0.0, 0.0), (0.0, 0.0))] {
         let (th, thd) = (Vector2::new(th.0, th.1), Vector2::new(thd.0, thd.1));
         let (m1, f1) = flat.chain().mass_and_bias(&th, &thd);

@@ -228,7 +228,7 @@ fn payload_changes_the_plant_from_its_time_on() {
 fn model_based_baseline_pays_for_a_wrong_model() {
     let exact = ExperimentConfig::with_controller("mb", ControllerConfig::ModelBased(Default::default()));
     let mut wrong_params = cram_core::ElasticArmConfig::<2>::default();
-    wrong_params.tip_masses[1] *= 1.2;
+    wrong_params.links.tip_masses[1] *= 1.2;
     let wrong = ExperimentConfig::with_controller(
         "mb-wrong",
         ControllerConfig::ModelBased(ModelBasedConfig { model: Some(wrong_params), ..Default::default() }),

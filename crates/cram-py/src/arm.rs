@@ -4,7 +4,7 @@
 
 use cram_core::integrator::{rk4_hold, Dynamics};
 use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, RigidArm, RigidArmConfig, RigidState};
-use cram_core::plant::{PlantError, SerialChain};
+use cram_core::plant::{LinkConfig, PlantError, SerialChain};
 use nalgebra::{SMatrix, SVector};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
@@ -201,21 +201,24 @@ where
     flat::<N, A>(py, &x, "the stepped state")
 }
 
-fn simulate_n<'py, const N: usize, A: Arm<N>>(
+/// Open-loop simulation of `arm` (the `simulate` of every arm class): the torques (T, N) held
+/// one period `h` each from `state0`; `names` are the arguments' names for `state0` and `h`.
+pub(crate) fn simulate_n<'py, const N: usize, A: Arm<N>>(
     py: Python<'py>,
     arm: &A,
     state0: &Bound<'py, PyAny>,
     torques: &Bound<'py, PyAny>,
     h: f64,
     substeps: i128,
+    names: [&str; 2],
 ) -> PyResult<Bound<'py, PyArray2<f64>>>
 where
     A::State: Send,
 {
     let width = A::LEN;
-    let x0 = read_state::<N, A>("state0", state0)?;
+    let x0 = read_state::<N, A>(names[0], state0)?;
     let (u, rows) = matrix("torques", torques, N)?;
-    let (h, substeps) = (positive("h", h)?, substeps_checked(substeps)?);
+    let (h, substeps) = (positive(names[1], h)?, substeps_checked(substeps)?);
     let what = || format!("{rows} torque rows × {substeps} substeps");
     budget::check_work("substeps", what, rows as f64 * substeps as f64)
         .and_then(|()| {
@@ -240,7 +243,7 @@ where
     array2(py, out, width)
 }
 
-fn mass_matrix_n<'py, const N: usize, A: Arm<N>>(
+pub(crate) fn mass_matrix_n<'py, const N: usize, A: Arm<N>>(
     py: Python<'py>,
     arm: &A,
     theta: &Bound<'py, PyAny>,
@@ -253,7 +256,7 @@ where
     array2(py, m.transpose().as_slice().to_vec(), N)
 }
 
-fn tip_n<'py, const N: usize, A: Arm<N>>(
+pub(crate) fn tip_n<'py, const N: usize, A: Arm<N>>(
     py: Python<'py>,
     arm: &A,
     theta: &Bound<'py, PyAny>,
@@ -283,7 +286,7 @@ where
     array2(py, rows, N)
 }
 
-fn energy_n<const N: usize, A: Arm<N>>(arm: &A, state: &Bound<'_, PyAny>) -> PyResult<f64>
+pub(crate) fn energy_n<const N: usize, A: Arm<N>>(arm: &A, state: &Bound<'_, PyAny>) -> PyResult<f64>
 where
     A::State: Send,
 {
@@ -465,7 +468,7 @@ macro_rules! arm_methods {
                 h: f64,
                 substeps: i128,
             ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-                each_size!(&self.inner, $sized, arm => simulate_n(py, arm, state0, torques, h, substeps))
+                each_size!(&self.inner, $sized, arm => simulate_n(py, arm, state0, torques, h, substeps, ["state0", "h"]))
             }
 
             /// The links' mass matrix `M(θ)`.
@@ -575,6 +578,19 @@ pub struct PyElasticArm {
     pub inner: ElasticArms,
 }
 
+/// The link parameters of an arm constructor (`link_masses`, `tip_masses`, `lengths`, each
+/// absent for the default) and its `gravity`.
+fn links_n<const N: usize>(args: [Option<&Bound<'_, PyAny>>; 3], gravity: f64) -> PyResult<LinkConfig<N>> {
+    let d = LinkConfig::<N>::default();
+    let [link_masses, tip_masses, lengths] = args;
+    Ok(LinkConfig {
+        link_masses: param("link_masses", link_masses, d.link_masses)?,
+        tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
+        lengths: param("lengths", lengths, d.lengths)?,
+        gravity,
+    })
+}
+
 fn elastic_n<const N: usize>(args: [Option<&Bound<'_, PyAny>>; 6], gravity: f64) -> PyResult<ElasticArms>
 where
     ElasticArms: From<ElasticArm<N>>,
@@ -582,10 +598,7 @@ where
     let d = ElasticArmConfig::<N>::default();
     let [link_masses, tip_masses, lengths, motor_inertias, stiffness, damping] = args;
     let params = ElasticArmConfig {
-        link_masses: param("link_masses", link_masses, d.link_masses)?,
-        tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
-        lengths: param("lengths", lengths, d.lengths)?,
-        gravity,
+        links: links_n([link_masses, tip_masses, lengths], gravity)?,
         motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
         stiffness: param("stiffness", stiffness, d.stiffness)?,
         damping: param("damping", damping, d.damping)?,
@@ -748,10 +761,7 @@ where
     let d = RigidArmConfig::<N>::default();
     let [link_masses, tip_masses, lengths, motor_inertias] = args;
     let params = RigidArmConfig {
-        link_masses: param("link_masses", link_masses, d.link_masses)?,
-        tip_masses: param("tip_masses", tip_masses, d.tip_masses)?,
-        lengths: param("lengths", lengths, d.lengths)?,
-        gravity,
+        links: links_n([link_masses, tip_masses, lengths], gravity)?,
         motor_inertias: param("motor_inertias", motor_inertias, d.motor_inertias)?,
         spatial: None,
     };

@@ -209,10 +209,12 @@ mod tests {
     #[test]
     fn the_exact_model_tracks_a_stiff_joint() {
         let arm = ElasticArm::new(ElasticArmConfig::<1> {
-            link_masses: Vector1::new(1.0),
-            tip_masses: Vector1::new(0.0),
-            lengths: Vector1::new(1.0),
-            gravity: 9.81,
+            links: crate::plant::LinkConfig {
+                link_masses: Vector1::new(1.0),
+                tip_masses: Vector1::new(0.0),
+                lengths: Vector1::new(1.0),
+                gravity: 9.81,
+            },
             motor_inertias: Vector1::new(0.5),
             stiffness: Vector1::new(1e4),
             damping: Vector1::zeros(),

@@ -22,7 +22,7 @@ use toml::Spanned;
 use crate::controller::{
     JointPdConfig, ModelBasedConfig, MotorPdConfig, NeuroadaptiveConfig, RigidNeuroadaptiveConfig,
 };
-use crate::plant::{ElasticArmConfig, RigidArmConfig};
+use crate::plant::{ElasticArmConfig, LinkConfig, RigidArmConfig};
 use crate::trajectory::{CatchingTaskConfig, PeriodicConfig, PointToPointConfig, SampledTrajectoryConfig};
 
 /// One key of a location in a config: a field's name or an index into a list.
@@ -121,6 +121,17 @@ fn check<T: DeserializeOwned>(probe: Probe<'_>) -> Option<Fault> {
     }
 }
 
+/// [`check`] of an arm section: its link parameters first, on their own (the arm's config
+/// holds them flattened, and serde decodes a flattened struct from a buffer that keeps neither
+/// a field's key nor its line), then the whole section.
+fn check_arm<T: DeserializeOwned, const N: usize>(probe: Probe<'_>) -> Option<Fault> {
+    let links = match &probe {
+        Probe::Toml(span, table) => Probe::Toml(span.clone(), table.clone()),
+        Probe::Json(value) => Probe::Json(value.clone()),
+    };
+    check::<LinkConfig<N>>(links).or_else(|| check::<T>(probe))
+}
+
 /// One kind of a tagged section of the experiment config.
 #[derive(Clone, Copy)]
 pub struct Kind {
@@ -136,8 +147,8 @@ pub struct Kind {
 /// section of that kind decodes to. A test checks it against the config enums' own variants.
 pub fn kinds<const N: usize>() -> [Kind; 11] {
     [
-        Kind { section: "arm", kind: "elastic", check: check::<ElasticArmConfig<N>> },
-        Kind { section: "arm", kind: "rigid", check: check::<RigidArmConfig<N>> },
+        Kind { section: "arm", kind: "elastic", check: check_arm::<ElasticArmConfig<N>, N> },
+        Kind { section: "arm", kind: "rigid", check: check_arm::<RigidArmConfig<N>, N> },
         Kind { section: "trajectory", kind: "catching", check: check::<CatchingTaskConfig> },
         Kind { section: "trajectory", kind: "point_to_point", check: check::<PointToPointConfig<N>> },
         Kind { section: "trajectory", kind: "sampled", check: check::<SampledTrajectoryConfig<N>> },

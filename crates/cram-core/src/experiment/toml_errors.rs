@@ -229,6 +229,27 @@ mod tests {
         assert_eq!(e.clone().in_file("x.toml").to_string(), format!("x.toml: {e}"));
     }
 
+    /// The link parameters, held flattened in the arms' configs, are located like any field.
+    #[test]
+    fn an_error_in_an_arms_link_parameter_names_its_key_and_line() {
+        for (kind, field) in [("elastic", "lengths"), ("rigid", "link_masses"), ("elastic", "tip_masses")] {
+            let text = format!(
+                "name = \"x\"\n[arm]\nkind = \"{kind}\"\nmotor_inertias = [0.4, 0.2]\n{field} = [1.0, \"x\"]\n"
+            );
+            let e = field_error(&text);
+            assert_eq!(e.loc, vec![Key::from("arm"), Key::from(field), Key::Index(1)], "{kind}");
+            assert_eq!(e.line(), Some(5), "{kind}");
+        }
+        let e = field_error("[arm]\nkind = \"rigid\"\n\ngravity = \"down\"\n");
+        assert_eq!((e.loc.clone(), e.line()), (vec![Key::from("arm"), Key::from("gravity")], Some(4)));
+        // A field of neither the links nor the arm is still refused, by name.
+        let e = field_error("[arm]\nkind = \"elastic\"\nlength = [1.0, 1.0]\n");
+        assert!(e.message.contains("unknown field `length`"), "{}", e.message);
+        let data = serde_json::json!({"kind": "elastic", "lengths": [1.0, "x"]});
+        let e = section_error::<2>("arm", &data).unwrap();
+        assert_eq!(e.loc, vec![Key::from("arm"), Key::from("lengths"), Key::Index(1)]);
+    }
+
     #[test]
     fn a_data_section_error_names_the_field() {
         let value = serde_json::json!({"kind": "motor_pd", "kp": "x"});

@@ -15,18 +15,22 @@ use serde::{Deserialize, Serialize};
 use super::PlantError;
 use crate::validate;
 
-/// Physical parameters of the links: the part shared by the rigid and the elastic arm.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// Physical parameters of the links: the part shared by the rigid and the elastic arm, whose
+/// configs hold it flattened (its fields are written beside theirs, in TOML and in files; the
+/// arm's config rejects unknown fields, so this struct ignores the arm's own).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LinkConfig<const N: usize> {
     /// Mass of each uniform rod, kg.
     #[serde(default = "link_params_defaults::link_masses::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub link_masses: SVector<f64, N>,
     /// Point mass at the end of each link, kg.
     #[serde(default = "link_params_defaults::tip_masses::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub tip_masses: SVector<f64, N>,
     /// Length of each link, m.
     #[serde(default = "link_params_defaults::lengths::<N>")]
+    #[schemars(with = "Vec<f64>")]
     pub lengths: SVector<f64, N>,
     /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
     #[serde(default = "link_params_defaults::gravity")]

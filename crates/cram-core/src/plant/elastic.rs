@@ -18,21 +18,10 @@ use crate::validate;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ElasticArmConfig<const N: usize> {
-    /// Mass of each uniform rod, kg.
-    #[serde(default = "elastic_arm_params_defaults::link_masses::<N>")]
-    #[schemars(with = "Vec<f64>")]
-    pub link_masses: SVector<f64, N>,
-    /// Point mass at the end of each link, kg.
-    #[serde(default = "elastic_arm_params_defaults::tip_masses::<N>")]
-    #[schemars(with = "Vec<f64>")]
-    pub tip_masses: SVector<f64, N>,
-    /// Length of each link, m.
-    #[serde(default = "elastic_arm_params_defaults::lengths::<N>")]
-    #[schemars(with = "Vec<f64>")]
-    pub lengths: SVector<f64, N>,
-    /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
-    #[serde(default = "elastic_arm_params_defaults::gravity")]
-    pub gravity: f64,
+    /// The links: masses, lengths and gravity of the planar rods (written beside the fields
+    /// below, not as a table of their own).
+    #[serde(flatten)]
+    pub links: LinkConfig<N>,
     /// Motor inertias after gear reduction, the diagonal of J, kg·m².
     #[serde(default = "elastic_arm_params_defaults::motor_inertias::<N>")]
     #[schemars(with = "Vec<f64>")]
@@ -52,16 +41,12 @@ pub struct ElasticArmConfig<const N: usize> {
     pub spatial: Option<SpatialChainConfig<N>>,
 }
 
-crate::field_defaults!(elastic_arm_params_defaults, ElasticArmConfig { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N>, stiffness: SVector<f64, N>, damping: SVector<f64, N> } { gravity: f64 });
+crate::field_defaults!(elastic_arm_params_defaults, ElasticArmConfig { motor_inertias: SVector<f64, N>, stiffness: SVector<f64, N>, damping: SVector<f64, N> } {});
 
 impl<const N: usize> Default for ElasticArmConfig<N> {
     fn default() -> Self {
-        let links = LinkConfig::default();
         Self {
-            link_masses: links.link_masses,
-            tip_masses: links.tip_masses,
-            lengths: links.lengths,
-            gravity: links.gravity,
+            links: LinkConfig::default(),
             motor_inertias: per_joint([0.4, 0.2]),
             stiffness: per_joint([10.0, 5.0]),
             damping: per_joint([0.00627658, 0.002175]),
@@ -71,19 +56,9 @@ impl<const N: usize> Default for ElasticArmConfig<N> {
 }
 
 impl<const N: usize> ElasticArmConfig<N> {
-    /// The rigid-body part of the parameters.
-    pub fn links(&self) -> LinkConfig<N> {
-        LinkConfig {
-            link_masses: self.link_masses,
-            tip_masses: self.tip_masses,
-            lengths: self.lengths,
-            gravity: self.gravity,
-        }
-    }
-
     /// Reject non-physical values, naming the field.
     pub fn validate(&self) -> Result<(), PlantError> {
-        self.links().validate()?;
+        self.links.validate()?;
         validate::all_positive("motor_inertias", &self.motor_inertias)?;
         validate::all_positive("stiffness", &self.stiffness)?;
         validate::all_non_negative("damping", &self.damping)?;
@@ -122,7 +97,7 @@ impl<const N: usize> ElasticArm<N> {
     /// Build an arm; fails with the offending parameter named.
     pub fn new(params: ElasticArmConfig<N>) -> Result<Self, PlantError> {
         params.validate()?;
-        let chain = build_chain(&params.links(), params.spatial.as_ref(), &SVector::zeros())?;
+        let chain = build_chain(&params.links, params.spatial.as_ref(), &SVector::zeros())?;
         Ok(Self {
             two_link: chain.two_link(&SVector::zeros()),
             chain,

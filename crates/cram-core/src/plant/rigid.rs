@@ -16,21 +16,10 @@ use crate::validate;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RigidArmConfig<const N: usize> {
-    /// Mass of each uniform rod, kg.
-    #[serde(default = "rigid_arm_params_defaults::link_masses::<N>")]
-    #[schemars(with = "Vec<f64>")]
-    pub link_masses: SVector<f64, N>,
-    /// Point mass at the end of each link, kg.
-    #[serde(default = "rigid_arm_params_defaults::tip_masses::<N>")]
-    #[schemars(with = "Vec<f64>")]
-    pub tip_masses: SVector<f64, N>,
-    /// Length of each link, m.
-    #[serde(default = "rigid_arm_params_defaults::lengths::<N>")]
-    #[schemars(with = "Vec<f64>")]
-    pub lengths: SVector<f64, N>,
-    /// Gravitational acceleration along −y, m/s²; 0 for the paper's horizontal plane.
-    #[serde(default = "rigid_arm_params_defaults::gravity")]
-    pub gravity: f64,
+    /// The links: masses, lengths and gravity of the planar rods (written beside the fields
+    /// below, not as a table of their own).
+    #[serde(flatten)]
+    pub links: LinkConfig<N>,
     /// Motor inertias after gear reduction, added to the diagonal of M, kg·m².
     #[serde(default = "rigid_arm_params_defaults::motor_inertias::<N>")]
     #[schemars(with = "Vec<f64>")]
@@ -42,36 +31,18 @@ pub struct RigidArmConfig<const N: usize> {
     pub spatial: Option<SpatialChainConfig<N>>,
 }
 
-crate::field_defaults!(rigid_arm_params_defaults, RigidArmConfig { link_masses: SVector<f64, N>, tip_masses: SVector<f64, N>, lengths: SVector<f64, N>, motor_inertias: SVector<f64, N> } { gravity: f64 });
+crate::field_defaults!(rigid_arm_params_defaults, RigidArmConfig { motor_inertias: SVector<f64, N> } {});
 
 impl<const N: usize> Default for RigidArmConfig<N> {
     fn default() -> Self {
-        let links = LinkConfig::default();
-        Self {
-            link_masses: links.link_masses,
-            tip_masses: links.tip_masses,
-            lengths: links.lengths,
-            gravity: links.gravity,
-            motor_inertias: per_joint([0.4, 0.2]),
-            spatial: None,
-        }
+        Self { links: LinkConfig::default(), motor_inertias: per_joint([0.4, 0.2]), spatial: None }
     }
 }
 
 impl<const N: usize> RigidArmConfig<N> {
-    /// The link part of the parameters.
-    pub fn links(&self) -> LinkConfig<N> {
-        LinkConfig {
-            link_masses: self.link_masses,
-            tip_masses: self.tip_masses,
-            lengths: self.lengths,
-            gravity: self.gravity,
-        }
-    }
-
     /// Reject non-physical values, naming the field.
     pub fn validate(&self) -> Result<(), PlantError> {
-        self.links().validate()?;
+        self.links.validate()?;
         validate::all_non_negative("motor_inertias", &self.motor_inertias)?;
         Ok(())
     }
@@ -99,7 +70,7 @@ impl<const N: usize> RigidArm<N> {
     /// Build an arm; fails with the offending parameter named.
     pub fn new(params: RigidArmConfig<N>) -> Result<Self, PlantError> {
         params.validate()?;
-        let chain = build_chain(&params.links(), params.spatial.as_ref(), &params.motor_inertias)?;
+        let chain = build_chain(&params.links, params.spatial.as_ref(), &params.motor_inertias)?;
         Ok(Self {
             two_link: chain.two_link(&params.motor_inertias),
             chain,

@@ -57,7 +57,7 @@ impl<const N: usize> Arm<N> for ElasticArm<N> {
         let mut params = *self.params();
         match &mut params.spatial {
             Some(s) => *s = s.with_tip_mass(mass),
-            None => params.tip_masses[N - 1] += mass,
+            None => params.links.tip_masses[N - 1] += mass,
         }
         ElasticArm::new(params)
     }
@@ -88,7 +88,7 @@ impl<const N: usize> Arm<N> for RigidArm<N> {
         let mut params = *self.params();
         match &mut params.spatial {
             Some(s) => *s = s.with_tip_mass(mass),
-            None => params.tip_masses[N - 1] += mass,
+            None => params.links.tip_masses[N - 1] += mass,
         }
         RigidArm::new(params)
     }
