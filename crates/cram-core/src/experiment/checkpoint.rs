@@ -55,10 +55,11 @@ fn reset_derived(value: &mut serde_json::Value, derived: bool) {
         Value::Object(map) => {
             for (key, v) in map.iter_mut() {
                 let inner = derived || role_of(key, Role::Config, false) == Role::Derived;
-                match (inner, key.as_str(), &mut *v) {
-                    (true, "previous" | "cells", Value::Array(a)) => a.fill(Value::from(crate::network::NO_CELL)),
-                    (true, "basis" | "floors", Value::Array(a)) => a.fill(Value::from(0.0)),
-                    (true, "valid", v) => *v = Value::Bool(false),
+                let reset = SITE_RESETS.iter().find(|(f, _)| inner && f.key == key.as_str()).map(|(_, r)| *r);
+                match (reset, &mut *v) {
+                    (Some(Reset::NoCell), Value::Array(a)) => a.fill(Value::from(crate::network::NO_CELL)),
+                    (Some(Reset::Zero), Value::Array(a)) => a.fill(Value::from(0.0)),
+                    (Some(Reset::Invalid), v) => *v = Value::Bool(false),
                     _ => reset_derived(v, inner),
                 }
             }
@@ -80,22 +81,111 @@ enum Role {
     Derived,
 }
 
+/// The types of a controller's serialized state that hold fields a checkpoint treats by
+/// name ([`StateField`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Holder {
+    /// [`Neuroadaptive`](crate::controller::Neuroadaptive).
+    Neuroadaptive,
+    /// What the neuroadaptive controller remembers of its last period.
+    NeuroadaptivePrevious,
+    /// [`NeuroadaptiveConfig`](crate::controller::NeuroadaptiveConfig).
+    NeuroadaptiveConfig,
+    /// [`Modifications`](crate::controller::Modifications).
+    Modifications,
+    /// [`RigidNeuroadaptive`](crate::controller::RigidNeuroadaptive).
+    RigidNeuroadaptive,
+    /// [`ModelBased`](crate::controller::ModelBased).
+    ModelBased,
+    /// A network, [`Cram`](crate::network::Cram).
+    Network,
+    /// An evaluation site, [`Site`](crate::network::Site).
+    Site,
+}
+
+/// A field of a [`Holder`] by the name serde gives it. A test checks every one against the
+/// holder's own `Deserialize`, so renaming a field fails that test instead of silently
+/// turning a learned or derived field into config (or a new field into a missing one).
+#[derive(Debug, Clone, Copy)]
+struct StateField {
+    #[cfg_attr(not(test), allow(dead_code))]
+    holder: Holder,
+    key: &'static str,
+}
+
+const fn field(holder: Holder, key: &'static str) -> StateField {
+    StateField { holder, key }
+}
+
+/// The evaluation sites: [`Role::Derived`].
+const DERIVED: [StateField; 3] = [
+    field(Holder::Neuroadaptive, "sites"),
+    field(Holder::RigidNeuroadaptive, "site"),
+    field(Holder::RigidNeuroadaptive, "site_actual"),
+];
+
+/// The controllers' memory of their last period: [`Role::Learned`].
+const LEARNED: [StateField; 3] = [
+    field(Holder::Neuroadaptive, "previous"),
+    field(Holder::RigidNeuroadaptive, "previous"),
+    field(Holder::ModelBased, "previous_torque"),
+];
+
+/// A network's cells, weights and centres: [`Role::Learned`] (an object holding all four is
+/// a network).
+const NETWORK_LEARNED: [StateField; 4] = [
+    field(Holder::Network, "layers"),
+    field(Holder::Network, "coords"),
+    field(Holder::Network, "weights"),
+    field(Holder::Network, "centres"),
+];
+
+/// How a field of a derived site is written as a fresh build has it.
+#[derive(Debug, Clone, Copy)]
+enum Reset {
+    /// Every entry [`NO_CELL`](crate::network::NO_CELL).
+    NoCell,
+    /// Every entry 0.
+    Zero,
+    /// `false`.
+    Invalid,
+}
+
+/// The fields of a site [`reset_derived`] rewrites.
+const SITE_RESETS: [(StateField, Reset); 5] = [
+    (field(Holder::Site, "previous"), Reset::NoCell),
+    (field(Holder::Site, "cells"), Reset::NoCell),
+    (field(Holder::Site, "basis"), Reset::Zero),
+    (field(Holder::Site, "floors"), Reset::Zero),
+    (field(Holder::Site, "valid"), Reset::Invalid),
+];
+
 /// Fields of a controller's state added after checkpoints of this version were first written
 /// (the anti-windup flags of `Modifications`, the applied torque and torque limit the
 /// controller remembers from its last period, the neuroadaptive config's `fit`, which a
 /// built controller always holds as `as_written`, and its scheme label): a checkpoint without
 /// them restores them as its config builds them (flags off, nothing remembered, no label), so
 /// older files still load.
-const ADDED_FIELDS: [&str; 6] =
-    ["applied_torque_error", "limited_robust_torque", "applied", "torque_limit", "fit", "scheme"];
+const ADDED_FIELDS: [StateField; 6] = [
+    field(Holder::Modifications, "applied_torque_error"),
+    field(Holder::Modifications, "limited_robust_torque"),
+    field(Holder::NeuroadaptivePrevious, "applied"),
+    field(Holder::NeuroadaptivePrevious, "torque_limit"),
+    field(Holder::NeuroadaptiveConfig, "fit"),
+    field(Holder::NeuroadaptiveConfig, "scheme"),
+];
+
+fn named(fields: &[StateField], key: &str) -> bool {
+    fields.iter().any(|f| f.key == key)
+}
 
 /// The role of field `key` of a controller's serialized state, given the role of its parent.
 fn role_of(key: &str, parent: Role, in_network: bool) -> Role {
-    match (key, parent) {
-        (_, Role::Learned | Role::Derived) => parent,
-        ("sites" | "site" | "site_actual", _) => Role::Derived,
-        ("previous" | "previous_torque", _) => Role::Learned,
-        ("layers" | "coords" | "weights" | "centres", _) if in_network => Role::Learned,
+    match parent {
+        Role::Learned | Role::Derived => parent,
+        _ if named(&DERIVED, key) => Role::Derived,
+        _ if named(&LEARNED, key) => Role::Learned,
+        _ if in_network && named(&NETWORK_LEARNED, key) => Role::Learned,
         _ => Role::Config,
     }
 }
@@ -143,7 +233,7 @@ fn rebuild(
             if let Some(extra) = s.keys().find(|k| !f.contains_key(*k)) {
                 return disagree(path, format!("unexpected field `{extra}`"));
             }
-            let in_network = f.contains_key("coords") && f.contains_key("weights");
+            let in_network = NETWORK_LEARNED.iter().all(|n| f.contains_key(n.key));
             let mut out = serde_json::Map::new();
             for (key, fv) in f {
                 let len = path.len();
@@ -151,7 +241,7 @@ fn rebuild(
                 path.push_str(key);
                 let role = role_of(key, role, in_network);
                 let Some(sv) = s.get(key) else {
-                    if ADDED_FIELDS.contains(&key.as_str()) {
+                    if named(&ADDED_FIELDS, key) {
                         // Written before the field existed: it takes the value the config builds.
                         out.insert(key.clone(), fv.clone());
                         path.truncate(len);
@@ -347,5 +437,87 @@ impl AnyController {
     /// Load a checkpoint.
     pub fn load(path: &std::path::Path) -> Result<(ExperimentConfig, Self), ExperimentError> {
         Self::from_checkpoint_bytes(&container::read(path)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{
+        ModelBased, Modifications, Neuroadaptive, NeuroadaptiveConfig, NeuroadaptivePrevious, RigidNeuroadaptive,
+    };
+    use crate::network::{Cram, Site};
+
+    /// The names serde reads for the fields of struct `T`: its `Deserialize` hands them to
+    /// `deserialize_struct`, which this deserializer records before it gives up.
+    fn serde_fields<T: serde::de::DeserializeOwned>() -> &'static [&'static str] {
+        use serde::de::{value::Error, Error as _, Visitor};
+        struct Fields<'a>(&'a mut &'static [&'static str]);
+        impl<'de> serde::Deserializer<'de> for Fields<'_> {
+            type Error = Error;
+            fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Error> {
+                Err(Error::custom("not a struct"))
+            }
+            fn deserialize_struct<V: Visitor<'de>>(
+                self,
+                _: &'static str,
+                fields: &'static [&'static str],
+                _: V,
+            ) -> Result<V::Value, Error> {
+                *self.0 = fields;
+                Err(Error::custom("fields read"))
+            }
+            serde::forward_to_deserialize_any! {
+                bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+                option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier
+                ignored_any
+            }
+        }
+        let mut out: &'static [&'static str] = &[];
+        assert!(T::deserialize(Fields(&mut out)).is_err());
+        out
+    }
+
+    fn fields_of(holder: Holder) -> &'static [&'static str] {
+        match holder {
+            Holder::Neuroadaptive => serde_fields::<Neuroadaptive<2>>(),
+            Holder::NeuroadaptivePrevious => serde_fields::<NeuroadaptivePrevious<2>>(),
+            Holder::NeuroadaptiveConfig => serde_fields::<NeuroadaptiveConfig<2>>(),
+            Holder::Modifications => serde_fields::<Modifications>(),
+            Holder::RigidNeuroadaptive => serde_fields::<RigidNeuroadaptive<2>>(),
+            Holder::ModelBased => serde_fields::<ModelBased<2>>(),
+            Holder::Network => serde_fields::<Cram>(),
+            Holder::Site => serde_fields::<Site>(),
+        }
+    }
+
+    /// Every field a checkpoint treats by name is a field of its holder as serde reads it:
+    /// renaming one (or its holder's serde name for it) fails here.
+    #[test]
+    fn every_named_state_field_is_its_holders_serde_field() {
+        let all = DERIVED
+            .iter()
+            .chain(&LEARNED)
+            .chain(&NETWORK_LEARNED)
+            .chain(SITE_RESETS.iter().map(|(f, _)| f))
+            .chain(&ADDED_FIELDS);
+        for f in all {
+            let fields = fields_of(f.holder);
+            assert!(!fields.is_empty(), "{:?} reads no fields", f.holder);
+            assert!(fields.contains(&f.key), "{:?} has no field `{}` (it has {fields:?})", f.holder, f.key);
+        }
+        // The holders' fields the tables leave out are config, checked equal on load; a
+        // network is recognised by its learned fields.
+        assert!(fields_of(Holder::Network).contains(&"config"));
+    }
+
+    #[test]
+    fn roles_follow_the_tables() {
+        assert!(role_of("sites", Role::Config, false) == Role::Derived);
+        assert!(role_of("previous", Role::Config, false) == Role::Learned);
+        assert!(role_of("weights", Role::Config, true) == Role::Learned);
+        assert!(role_of("weights", Role::Config, false) == Role::Config);
+        assert!(role_of("beta", Role::Config, false) == Role::Config);
+        assert!(role_of("beta", Role::Derived, false) == Role::Derived);
     }
 }

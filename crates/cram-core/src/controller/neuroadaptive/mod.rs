@@ -34,7 +34,7 @@ struct Sites {
 /// differences need, the torque it applied (which produced the acceleration measured over the
 /// period), and the filter states of scheme F's low-passes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-struct Previous<const N: usize> {
+pub(crate) struct Previous<const N: usize> {
     /// False at the first period of a trial: no backward differences yet.
     valid: bool,
     theta_dot: SVector<f64, N>,
