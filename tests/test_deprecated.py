@@ -94,6 +94,20 @@ def test_build_task_argument_warns_and_steps_the_same():
     assert np.array_equal(old.step(0.0, x), new.step(0.0, x))
 
 
+def test_native_controller_task_argument_warns_and_steps_the_same():
+    config = cram.Neuroadaptive.paper("E").config
+    new = cram.Controller(config, trajectory=SHORT_MOVE.native, period=1e-3)
+    warning = "Controller: the argument `task` is deprecated, use `trajectory`"
+    with pytest.warns(DeprecationWarning, match=warning):
+        old = cram.Controller(config, task=SHORT_MOVE.native, period=1e-3)
+    x = new.initial_state()
+    assert np.array_equal(old.step(0.0, x), new.step(0.0, x))
+    with pytest.raises(TypeError, match="give `trajectory` only"):
+        cram.Controller(config, SHORT_MOVE.native, task=SHORT_MOVE.native)
+    with pytest.raises(TypeError, match="missing the argument `trajectory`"):
+        cram.Controller(config)
+
+
 def test_sampled_trajectory_dt_warns_and_samples_the_same():
     t = np.arange(0.0, 1.0, 0.01)
     theta = np.column_stack([0.1 * t, -0.1 * t])

@@ -620,7 +620,7 @@ class Learner:
     @staticmethod
     def from_parts(
         arm: ElasticArm | RigidArm | UrdfArm,
-        task: Trajectory,
+        trajectory: Trajectory,
         controller: dict[str, Any] | Controller,
         trial: dict[str, Any] | None = None,
         name: str | None = None,
@@ -657,12 +657,13 @@ class Controller:
     Args:
         config: A controller config dict with its `kind` (a `[controller]` section); per-joint
             gains given as one number, or as equal numbers (the presets'), fit any arm.
-        task: The trajectory to follow (`Trajectory.native`): its joints are the arm's.
+        trajectory: The trajectory to follow (`Trajectory.native`): its joints are the arm's.
         period: The control period, s: the torque is held that long.
         arm: The controller's model of the plant: the tip kinematics of the metrics, the
             starting state, the model of model-based control (the paper's arm by default).
         trial: A `[trial]` section: divergence bounds, RK4 substeps.
         name: A label for plots and tables.
+        task: The deprecated name of `trajectory` (warns).
 
     Raises:
         ConfigError: An invalid config, naming the field; a controller for the other kind of
@@ -674,20 +675,24 @@ class Controller:
     def __new__(
         cls,
         config: dict[str, Any],
-        task: Trajectory,
+        trajectory: Trajectory | None = None,
         period: float | None = None,
         arm: ElasticArm | RigidArm | UrdfArm | None = None,
         trial: dict[str, Any] | None = None,
         name: str | None = None,
+        *,
+        task: Trajectory | None = None,
     ) -> Self: ...
     def __init__(
         self,
         config: dict[str, Any],
-        task: Trajectory,
+        trajectory: Trajectory | None = None,
         period: float | None = None,
         arm: ElasticArm | RigidArm | UrdfArm | None = None,
         trial: dict[str, Any] | None = None,
         name: str | None = None,
+        *,
+        task: Trajectory | None = None,
     ) -> None: ...
     def reset(self) -> None:
         """Begin a trial: forget the previous period and restart the metrics; keep what is learned."""

@@ -1,4 +1,4 @@
-//! `Controller`: a controller bound to its task and period, stepped from Python against any
+//! `Controller`: a controller bound to its trajectory and period, stepped from Python against any
 //! plant. Each `step` runs the core's control period (the one the built-in trial runs).
 
 use std::path::PathBuf;
@@ -10,7 +10,7 @@ use cram_core::trajectory::Desired;
 use cram_core::trial::TrialConfig;
 use nalgebra::SVector;
 use numpy::PyArray1;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -215,8 +215,33 @@ pub fn trial_config(period: Option<f64>, trial: Option<&Bound<'_, PyAny>>) -> Py
 }
 
 /// The number of joints of a trajectory and an optional arm, which must agree.
-pub fn joints_of_parts(task: &Trajectories, arm: Option<&ArmConfigs>) -> PyResult<usize> {
-    let n = task.joints();
+/// The `trajectory` argument of a native constructor, also given as `task` (its deprecated
+/// name: warns); both or neither is a `TypeError`, as in the Python wrappers.
+pub fn renamed_trajectory<'py>(
+    py: Python<'py>,
+    place: &str,
+    trajectory: Option<PyRef<'py, PyTrajectory>>,
+    task: Option<PyRef<'py, PyTrajectory>>,
+) -> PyResult<PyRef<'py, PyTrajectory>> {
+    match (trajectory, task) {
+        (Some(t), None) => Ok(t),
+        (None, Some(t)) => {
+            let message = std::ffi::CString::new(format!(
+                "{place}: the argument `task` is deprecated, use `trajectory` (the old name goes in cram 0.2)"
+            ))
+            .expect("no NUL in the message");
+            PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyDeprecationWarning>(), &message, 1)?;
+            Ok(t)
+        }
+        (Some(_), Some(_)) => {
+            Err(PyTypeError::new_err(format!("{place}: give `trajectory` only (`task` is its deprecated name)")))
+        }
+        (None, None) => Err(PyTypeError::new_err(format!("{place}: missing the argument `trajectory`"))),
+    }
+}
+
+pub fn joints_of_parts(trajectory: &Trajectories, arm: Option<&ArmConfigs>) -> PyResult<usize> {
+    let n = trajectory.joints();
     match arm {
         Some(a) if a.joints() != n => Err(PyValueError::new_err(format!(
             "the arm has {} joints but the trajectory {n}: give a trajectory of one angle per joint",
@@ -231,7 +256,7 @@ pub fn joints_of_parts(task: &Trajectories, arm: Option<&ArmConfigs>) -> PyResul
 pub fn experiment_of_parts<const N: usize>(
     name: Option<String>,
     arm: Option<&ArmConfigs>,
-    task: &Trajectories,
+    trajectory: &Trajectories,
     controller: ControllerConfig<N>,
     trial: TrialConfig,
 ) -> PyResult<ExperimentConfig<N>> {
@@ -239,7 +264,7 @@ pub fn experiment_of_parts<const N: usize>(
         Some(a) => a.at::<N>()?,
         None => controller.paper_arm(),
     };
-    let trajectory = each_size!(task, Trajectories, t => serde_json::to_value(t.config()))
+    let trajectory = each_size!(trajectory, Trajectories, t => serde_json::to_value(t.config()))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let trajectory = serde_json::from_value(trajectory).map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(ExperimentConfig {
@@ -264,12 +289,13 @@ pub fn experiment_of_parts<const N: usize>(
 /// Args:
 ///     config: A controller config dict with its `kind` (a `[controller]` section); per-joint
 ///         gains given as one number, or as equal numbers (the presets'), fit any arm.
-///     task: The trajectory to follow (`Trajectory.native`): its joints are the arm's.
+///     trajectory: The trajectory to follow (`Trajectory.native`): its joints are the arm's.
 ///     period: The control period, s: the torque is held that long.
 ///     arm: The controller's model of the plant: the tip kinematics of the metrics, the
 ///         starting state, the model of model-based control (the paper's arm by default).
 ///     trial: A `[trial]` section: divergence bounds, RK4 substeps.
 ///     name: A label for plots and tables.
+///     task: The deprecated name of `trajectory` (warns).
 ///
 /// Raises:
 ///     ConfigError: An invalid config, naming the field; a controller for the other kind of
@@ -295,7 +321,7 @@ impl PyController {
 
 fn build_n<const N: usize>(
     config: &Bound<'_, PyAny>,
-    task: &Trajectories,
+    trajectory: &Trajectories,
     arm: Option<&ArmConfigs>,
     trial: TrialConfig,
     name: Option<String>,
@@ -304,32 +330,35 @@ where
     Builts: From<Built<N>>,
 {
     let controller = controller_from_python::<N>(config)?;
-    let config = experiment_of_parts::<N>(name, arm, task, controller, trial)?;
+    let config = experiment_of_parts::<N>(name, arm, trajectory, controller, trial)?;
     let controller = config.build_controller().or_py()?;
     Ok(Built { config, controller }.into())
 }
 
 #[pymethods]
 impl PyController {
-    /// Build `config` (a controller config dict with its `kind`) for `task` at control period
+    /// Build `config` (a controller config dict with its `kind`) for `trajectory` at control period
     /// `period` (1 ms unless given here or as `trial["period"]`; the two disagreeing is an
     /// error); `arm` is the controller's model of the plant (tip kinematics for the metrics,
     /// the starting state, and the model of model-based control), the paper's arm by default;
     /// `trial` sets the divergence bounds, actuator and RK4 substeps (`[trial]` section).
     #[new]
-    #[pyo3(signature = (config, task, period = None, arm = None, trial = None, name = None))]
+    #[pyo3(signature = (config, trajectory = None, period = None, arm = None, trial = None, name = None, *, task = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         config: &Bound<'_, PyAny>,
-        task: PyRef<'_, PyTrajectory>,
+        trajectory: Option<PyRef<'_, PyTrajectory>>,
         period: Option<f64>,
         arm: Option<&Bound<'_, PyAny>>,
         trial: Option<&Bound<'_, PyAny>>,
         name: Option<String>,
+        task: Option<PyRef<'_, PyTrajectory>>,
     ) -> PyResult<Self> {
+        let trajectory = renamed_trajectory(config.py(), "Controller", trajectory, task)?;
         let arm = arm.map(arm_config).transpose()?;
         let trial = trial_config(period, trial)?;
-        let joints = joints_of_parts(&task.inner, arm.as_ref())?;
-        let inner = with_joints!(joints, N => build_n::<N>(config, &task.inner, arm.as_ref(), trial, name))?;
+        let joints = joints_of_parts(&trajectory.inner, arm.as_ref())?;
+        let inner = with_joints!(joints, N => build_n::<N>(config, &trajectory.inner, arm.as_ref(), trial, name))?;
         Ok(Self { inner })
     }
 

@@ -504,21 +504,21 @@ impl PyLearner {
     }
 
     /// Build from native objects, with no config round-trip: the plant `arm`, the desired
-    /// trajectory `task`, and `controller`, either a config dict (with its `kind`) or a built
-    /// `Controller`, whose learned memory the learner takes over (and, unless `trial` is
+    /// trajectory `trajectory`, and `controller`, either a config dict (with its `kind`) or a
+    /// built `Controller`, whose learned memory the learner takes over (and, unless `trial` is
     /// given, its period and bounds).
     #[staticmethod]
-    #[pyo3(signature = (arm, task, controller, trial = None, name = None))]
+    #[pyo3(signature = (arm, trajectory, controller, trial = None, name = None))]
     fn from_parts(
         arm: &Bound<'_, PyAny>,
-        task: PyRef<'_, PyTrajectory>,
+        trajectory: PyRef<'_, PyTrajectory>,
         controller: &Bound<'_, PyAny>,
         trial: Option<&Bound<'_, PyAny>>,
         name: Option<String>,
     ) -> PyResult<Self> {
         let native = controller.cast::<PyController>().ok().map(|c| c.borrow());
         let arm = arm_config(arm)?;
-        let joints = joints_of_parts(&task.inner, Some(&arm))?;
+        let joints = joints_of_parts(&trajectory.inner, Some(&arm))?;
         let given_trial = trial.map(|t| from_python::<TrialConfig>("trial", t)).transpose()?;
         let _ = trial_config; // the period of a learner is its trial section's
         with_joints!(joints, N => {
@@ -544,7 +544,7 @@ impl PyLearner {
                 }
             };
             let trial = given_trial.unwrap_or(default_trial);
-            let config = experiment_of_parts::<N>(Some(name.unwrap_or(default_name)), Some(&arm), &task.inner, controller_config, trial)?;
+            let config = experiment_of_parts::<N>(Some(name.unwrap_or(default_name)), Some(&arm), &trajectory.inner, controller_config, trial)?;
             let mut inner = config.build().or_py()?;
             if let Some(learned) = &learned {
                 inner.adopt(learned).or_py()?;
