@@ -1,47 +1,21 @@
 //! `UrdfArm`: an elastic-joint arm of 1 to 7 joints from a URDF file (spatial chain, Spong's
-//! elastic model on every joint). One generic implementation; the joint count is chosen at run
-//! time among the monomorphised sizes.
+//! elastic model on every joint). It is an `ElasticArm` of its size ([`ElasticArms`]): the
+//! methods the arm classes share (mass matrix, tip, energy, simulation) are theirs; only what
+//! a URDF adds (its limits and names, the rigid-link dynamics, the equilibrium) is written here.
 
-use cram_core::integrator::rk4_hold;
-use cram_core::plant::{ElasticArm, ElasticArmConfig, ElasticState, UrdfChain};
+use cram_core::plant::{ElasticArm, ElasticArmConfig, UrdfChain};
 use nalgebra::{SVector, Vector3};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::{array1, array2, matrix, vector, vector_len};
+use crate::arm::{energy_n, mass_matrix_n, simulate_n, tip_n, ElasticArms};
+use crate::convert::{array1, array2, joint_vector, vector};
 use crate::errors::{ConfigError, OrPyErr};
+use crate::sizes::{each_size, with_joints};
 
 /// Most joints a `UrdfArm` takes.
 pub const MAX_JOINTS: usize = 7;
-
-/// One variant per compiled size; built once per arm, so the size difference is harmless.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone)]
-enum AnyArm {
-    N1(ElasticArm<1>),
-    N2(ElasticArm<2>),
-    N3(ElasticArm<3>),
-    N4(ElasticArm<4>),
-    N5(ElasticArm<5>),
-    N6(ElasticArm<6>),
-    N7(ElasticArm<7>),
-}
-
-/// Run `$body` with `$arm: &ElasticArm<N>` for the arm's size (`N` a const in scope).
-macro_rules! with_arm {
-    ($any:expr, $arm:ident => $body:expr) => {
-        match $any {
-            AnyArm::N1($arm) => $body,
-            AnyArm::N2($arm) => $body,
-            AnyArm::N3($arm) => $body,
-            AnyArm::N4($arm) => $body,
-            AnyArm::N5($arm) => $body,
-            AnyArm::N6($arm) => $body,
-            AnyArm::N7($arm) => $body,
-        }
-    };
-}
 
 /// One value for every joint, or one per joint.
 fn per_joint(name: &str, obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
@@ -75,47 +49,19 @@ fn build<const N: usize>(
     ElasticArm::new(params).or_py()
 }
 
-fn sv<const N: usize>(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<SVector<f64, N>> {
-    Ok(SVector::from_column_slice(&vector_len(name, obj, N)?))
-}
-
-fn row_major<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Vec<f64> {
-    (0..R).flat_map(|r| (0..C).map(move |c| m[(r, c)])).collect()
-}
-
-/// Open-loop simulation: `torques` (T × N row-major) from `x0`, T + 1 flat states.
-fn simulate<const N: usize>(
-    arm: &ElasticArm<N>,
-    x0: &[f64],
-    torques: &[f64],
-    period: f64,
-    substeps: usize,
-) -> Vec<f64> {
-    let w = 4 * N;
-    let mut x = ElasticState::<N>::from_flat(x0).expect("length checked");
-    let steps = torques.len() / N;
-    let mut out = vec![0.0; (steps + 1) * w];
-    x.write_flat(&mut out[..w]).expect("length matches");
-    for (k, u) in torques.chunks_exact(N).enumerate() {
-        rk4_hold(arm, &mut x, &SVector::from_column_slice(u), period, substeps);
-        x.write_flat(&mut out[(k + 1) * w..(k + 2) * w]).expect("length matches");
-    }
-    out
-}
-
 /// An elastic-joint arm of 1 to 7 joints read from a URDF: the revolute and continuous joints
 /// from `base` to `tip` (fixed joints merged, side branches locked at zero), each with a spring of
 /// stiffness K, a motor of inertia J after the gear and a joint damper D (Spong's model).
 #[pyclass(name = "UrdfArm", module = "cram._cram", frozen)]
 pub struct PyUrdfArm {
-    inner: AnyArm,
+    inner: ElasticArms,
     chain: UrdfChain,
 }
 
 impl PyUrdfArm {
     /// The arm as an `ElasticArm` of its size (for controllers and learners).
     pub fn elastic(&self) -> crate::arm::ElasticArms {
-        with_arm!(&self.inner, arm => crate::arm::ElasticArms::from(*arm))
+        self.inner.clone()
     }
 
     fn make(
@@ -136,15 +82,7 @@ impl PyUrdfArm {
         let j = per_joint("motor_inertia", motor_inertia, n)?;
         let d = per_joint("damping", damping, n)?;
         let g = Vector3::new(gravity.0, gravity.1, gravity.2);
-        let inner = match n {
-            1 => AnyArm::N1(build(&chain, g, &k, &j, &d)?),
-            2 => AnyArm::N2(build(&chain, g, &k, &j, &d)?),
-            3 => AnyArm::N3(build(&chain, g, &k, &j, &d)?),
-            4 => AnyArm::N4(build(&chain, g, &k, &j, &d)?),
-            5 => AnyArm::N5(build(&chain, g, &k, &j, &d)?),
-            6 => AnyArm::N6(build(&chain, g, &k, &j, &d)?),
-            _ => AnyArm::N7(build(&chain, g, &k, &j, &d)?),
-        };
+        let inner = with_joints!(n, N => build::<N>(&chain, g, &k, &j, &d).map(ElasticArms::from))?;
         Ok(Self { inner, chain })
     }
 }
@@ -233,11 +171,7 @@ impl PyUrdfArm {
 
     /// Mass matrix `M(θ)` (N, N) of the links, by CRBA.
     fn mass_matrix<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let n = self.joints();
-        with_arm!(&self.inner, arm => {
-            let m = arm.chain().mass_matrix(&sv("theta", theta)?);
-            array2(py, row_major(&m), n)
-        })
+        each_size!(&self.inner, ElasticArms, arm => mass_matrix_n(py, arm, theta))
     }
 
     /// Bias forces `f(θ, θ̇)` (Coriolis, centrifugal, gravity) so that `M θ̈ + f = τ`, by RNEA.
@@ -247,8 +181,8 @@ impl PyUrdfArm {
         theta: &Bound<'py, PyAny>,
         theta_dot: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        with_arm!(&self.inner, arm => {
-            let (_, f) = arm.chain().mass_and_bias(&sv("theta", theta)?, &sv("theta_dot", theta_dot)?);
+        each_size!(&self.inner, ElasticArms, arm => {
+            let (_, f) = arm.chain().mass_and_bias(&joint_vector("theta", theta)?, &joint_vector("theta_dot", theta_dot)?);
             Ok(array1(py, f.as_slice()))
         })
     }
@@ -261,8 +195,8 @@ impl PyUrdfArm {
         theta_dot: &Bound<'py, PyAny>,
         theta_ddot: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        with_arm!(&self.inner, arm => {
-            let (q, qd, qdd) = (sv("theta", theta)?, sv("theta_dot", theta_dot)?, sv("theta_ddot", theta_ddot)?);
+        each_size!(&self.inner, ElasticArms, arm => {
+            let (q, qd, qdd) = (joint_vector("theta", theta)?, joint_vector("theta_dot", theta_dot)?, joint_vector("theta_ddot", theta_ddot)?);
             let (m, f) = arm.chain().mass_and_bias(&q, &qd);
             Ok(array1(py, (m * qdd + f).as_slice()))
         })
@@ -277,8 +211,8 @@ impl PyUrdfArm {
         theta_dot: &Bound<'py, PyAny>,
         torque: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        with_arm!(&self.inner, arm => {
-            let (q, qd, tau) = (sv("theta", theta)?, sv("theta_dot", theta_dot)?, sv("torque", torque)?);
+        each_size!(&self.inner, ElasticArms, arm => {
+            let (q, qd, tau) = (joint_vector("theta", theta)?, joint_vector("theta_dot", theta_dot)?, joint_vector("torque", torque)?);
             let (m, f) = arm.chain().mass_and_bias(&q, &qd);
             let a = m.cholesky().map(|c| c.solve(&(tau - f))).ok_or_else(|| {
                 PyValueError::new_err("the mass matrix is not positive definite at this configuration")
@@ -289,22 +223,18 @@ impl PyUrdfArm {
 
     /// Tip position in the base frame, m.
     fn tip<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        with_arm!(&self.inner, arm => Ok(array1(py, arm.chain().tip(&sv("theta", theta)?).as_slice())))
+        each_size!(&self.inner, ElasticArms, arm => tip_n(py, arm, theta))
     }
 
     /// The state at rest at `theta` against gravity (motors at `θ + K⁻¹g(θ)`), flat (4N,):
     /// `(θ, θ̇, φ, φ̇)`.
     fn equilibrium<'py>(&self, py: Python<'py>, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        with_arm!(&self.inner, arm => Ok(array1(py, &arm.equilibrium(&sv("theta", theta)?).to_vec())))
+        each_size!(&self.inner, ElasticArms, arm => Ok(array1(py, &arm.equilibrium(&joint_vector("theta", theta)?).to_vec())))
     }
 
     /// Total energy of the flat state (4N,), J.
     fn energy(&self, state: &Bound<'_, PyAny>) -> PyResult<f64> {
-        let n = self.joints();
-        with_arm!(&self.inner, arm => {
-            let x = ElasticState::from_flat(&vector_len("state", state, 4 * n)?).or_py()?;
-            Ok(arm.energy(&x))
-        })
+        each_size!(&self.inner, ElasticArms, arm => energy_n(arm, state))
     }
 
     /// Open-loop RK4 simulation: the torques (T, N) held one `period` each (in `substeps` RK4
@@ -318,16 +248,8 @@ impl PyUrdfArm {
         period: f64,
         substeps: usize,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let n = self.joints();
-        let x0 = vector_len("x0", x0, 4 * n)?;
-        let (u, _) = matrix("torques", torques, n)?;
-        crate::convert::positive("period", period)?;
-        if substeps == 0 {
-            return Err(ConfigError::new_err("`substeps` must be at least 1"));
-        }
-        let inner = self.inner.clone();
-        let out = py.detach(move || with_arm!(&inner, arm => simulate(arm, &x0, &u, period, substeps)));
-        array2(py, out, 4 * n)
+        let substeps = i128::try_from(substeps).unwrap_or(i128::MAX);
+        each_size!(&self.inner, ElasticArms, arm => simulate_n(py, arm, x0, torques, period, substeps, ["x0", "period"]))
     }
 
     fn __repr__(&self) -> String {
