@@ -17,7 +17,7 @@ use pyo3::types::PyDict;
 use crate::arm::{ElasticArms, PyElasticArm, PyRigidArm, RigidArms, MAX_STATE};
 use crate::convert::{array1, array2, from_python, positive, read_joints, scalar, to_json, to_python};
 use crate::errors::{ConfigError, OrPyErr};
-use crate::experiment::metrics_dict;
+use crate::learner::metrics_dict;
 use crate::network::PyCram;
 use crate::robot::PyUrdfArm;
 use crate::sizes::{each_size, sized, with_joints};

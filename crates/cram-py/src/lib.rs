@@ -11,6 +11,7 @@ mod convert;
 mod errors;
 mod experiment;
 mod interrupt;
+mod learner;
 mod network;
 mod robot;
 mod sizes;
@@ -41,7 +42,7 @@ fn _cram(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::PyUrdfArm>()?;
     m.add_class::<network::PyCram>()?;
     m.add_class::<trajectory::PyTrajectory>()?;
-    m.add_class::<experiment::PyLearner>()?;
+    m.add_class::<learner::PyLearner>()?;
     m.add_class::<controller::PyController>()?;
     m.add_function(wrap_pyfunction!(experiment::default_config, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::config_schema, m)?)?;
