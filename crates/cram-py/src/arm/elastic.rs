@@ -106,10 +106,7 @@ arm_methods!(PyElasticArm, ElasticArms, {
     ///         lengths, or more than 7 joints.
     #[staticmethod]
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
-        match arm_from_dict::<EitherArm>(params, "elastic")? {
-            EitherArm::Elastic(inner) => Ok(Self { inner }),
-            EitherArm::Rigid(_) => unreachable!("an elastic dict builds an elastic arm"),
-        }
+        Ok(Self { inner: elastic_from_dict(params)? })
     }
 
     /// The elastic modes of the arm linearised about rest at `theta`.

@@ -401,8 +401,9 @@ fn links_n<const N: usize>(args: [Option<&Bound<'_, PyAny>>; 3], gravity: f64) -
     })
 }
 
-/// The arm of a parameter dict (its joint count read from its per-joint arrays).
-fn arm_from_dict<T: From<ElasticArms> + From<RigidArms>>(params: &Bound<'_, PyAny>, kind: &str) -> PyResult<T> {
+/// A parameter dict of an arm of `kind` (its `kind`, if there, checked) and its joint count,
+/// read from its per-joint arrays.
+fn dict_and_joints<'py>(params: &Bound<'py, PyAny>, kind: &str) -> PyResult<(Bound<'py, PyDict>, usize)> {
     let dict = params.cast::<PyDict>()?.copy()?;
     check_kind(&dict, kind)?;
     let mut value = to_json(dict.as_any())?;
@@ -411,34 +412,25 @@ fn arm_from_dict<T: From<ElasticArms> + From<RigidArms>>(params: &Bound<'_, PyAn
     }
     let joints = cram_core::experiment::joints_of(&serde_json::json!({ "arm": value }))
         .map_err(|e| ConfigError::new_err(format!("arm: {e}")))?;
+    Ok((dict, joints))
+}
+
+/// The elastic arm of a parameter dict.
+fn elastic_from_dict(params: &Bound<'_, PyAny>) -> PyResult<ElasticArms> {
+    let (dict, joints) = dict_and_joints(params, "elastic")?;
     with_joints!(joints, N => {
-        if kind == "elastic" {
-            let p: ElasticArmConfig<N> = crate::convert::from_python("arm", dict.as_any())?;
-            Ok(T::from(ElasticArms::from(ElasticArm::new(p).or_py()?)))
-        } else {
-            let p: RigidArmConfig<N> = crate::convert::from_python("arm", dict.as_any())?;
-            Ok(T::from(RigidArms::from(RigidArm::new(p).or_py()?)))
-        }
+        let p: ElasticArmConfig<N> = crate::convert::from_python("arm", dict.as_any())?;
+        Ok(ElasticArms::from(ElasticArm::new(p).or_py()?))
     })
 }
 
-/// Either arm, for [`arm_from_dict`].
-#[allow(clippy::large_enum_variant)] // transient
-enum EitherArm {
-    Elastic(ElasticArms),
-    Rigid(RigidArms),
-}
-
-impl From<ElasticArms> for EitherArm {
-    fn from(a: ElasticArms) -> Self {
-        Self::Elastic(a)
-    }
-}
-
-impl From<RigidArms> for EitherArm {
-    fn from(a: RigidArms) -> Self {
-        Self::Rigid(a)
-    }
+/// The rigid arm of a parameter dict.
+fn rigid_from_dict(params: &Bound<'_, PyAny>) -> PyResult<RigidArms> {
+    let (dict, joints) = dict_and_joints(params, "rigid")?;
+    with_joints!(joints, N => {
+        let p: RigidArmConfig<N> = crate::convert::from_python("arm", dict.as_any())?;
+        Ok(RigidArms::from(RigidArm::new(p).or_py()?))
+    })
 }
 
 #[macro_use]

@@ -86,9 +86,6 @@ arm_methods!(PyRigidArm, RigidArms, {
     ///         lengths, or more than 7 joints.
     #[staticmethod]
     fn from_params(params: &Bound<'_, PyAny>) -> PyResult<Self> {
-        match arm_from_dict::<EitherArm>(params, "rigid")? {
-            EitherArm::Rigid(inner) => Ok(Self { inner }),
-            EitherArm::Elastic(_) => unreachable!("a rigid dict builds a rigid arm"),
-        }
+        Ok(Self { inner: rigid_from_dict(params)? })
     }
 });
