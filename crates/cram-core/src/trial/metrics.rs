@@ -78,6 +78,10 @@ pub struct TrialMetrics {
     pub residual_vibration: f64,
     /// RMS tip position error over the final hold phase, m.
     pub hold_rms_tip_error: f64,
+    /// RMS joint angle error `sqrt(mean ‖θ − θ_d‖²)` over the trial, rad: the learning curve
+    /// of a joint-space task. Undefined (NaN) in the results of checkpoints written before it.
+    #[serde(default = "undefined")]
+    pub rms_joint_error: f64,
     /// RMS torque `sqrt(mean ‖u‖²)`, N·m.
     pub rms_torque: f64,
     /// RMS torque increment between periods `sqrt(mean ‖u_k − u_{k−1}‖²)`, N·m: a chatter measure.
@@ -105,6 +109,11 @@ impl PartialEq for TrialMetrics {
     }
 }
 
+/// The value of a metric an older file does not hold.
+fn undefined() -> f64 {
+    f64::NAN
+}
+
 /// Running sums for [`TrialMetrics`].
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Accumulator {
@@ -115,6 +124,7 @@ pub(crate) struct Accumulator {
     hold_steps: usize,
     hold_velocity_error_sq: f64,
     hold_error_sq: f64,
+    joint_error_sq: f64,
     torque_sq: f64,
     increment_sq: f64,
     peak_torque: f64,
@@ -131,6 +141,7 @@ impl Accumulator {
         tip_d: &Vector3<f64>,
         velocity: &Vector3<f64>,
         velocity_d: &Vector3<f64>,
+        joint_error: &SVector<f64, N>,
         u: &SVector<f64, N>,
         u_prev: &SVector<f64, N>,
         limited: bool,
@@ -146,6 +157,7 @@ impl Accumulator {
             self.hold_velocity_error_sq += ev2;
             self.hold_error_sq += e2;
         }
+        self.joint_error_sq += joint_error.norm_squared();
         self.torque_sq += u.norm_squared();
         if self.steps > 0 {
             self.increment_sq += (u - u_prev).norm_squared();
@@ -169,6 +181,7 @@ impl Accumulator {
             rms_tip_velocity_error: mean(self.tip_velocity_error_sq, self.steps),
             residual_vibration: mean(self.hold_velocity_error_sq, self.hold_steps),
             hold_rms_tip_error: mean(self.hold_error_sq, self.hold_steps),
+            rms_joint_error: mean(self.joint_error_sq, self.steps),
             rms_torque: mean(self.torque_sq, self.steps),
             rms_torque_increment: mean(self.increment_sq, self.steps.saturating_sub(1)),
             peak_torque: peak(self.peak_torque),
@@ -206,7 +219,7 @@ impl TrialMetrics {
     /// Every numeric metric, in the order tables and files list them: the one list the
     /// binding and Python read (a field added to [`TrialMetrics`] goes here too, with its
     /// value in [`values`](Self::values); a test checks that none is missing).
-    pub const FIELDS: [MetricField; 12] = {
+    pub const FIELDS: [MetricField; 13] = {
         const fn real(name: &'static str, display: &'static str, unit: &'static str) -> MetricField {
             MetricField { name, display, unit, count: false }
         }
@@ -219,6 +232,7 @@ impl TrialMetrics {
             real("rms_tip_velocity_error", "RMS tip velocity error", "m/s"),
             real("residual_vibration", "residual vibration", "m/s"),
             real("hold_rms_tip_error", "RMS tip error while holding", "m"),
+            real("rms_joint_error", "RMS joint error", "rad"),
             real("rms_torque", "RMS torque", "N·m"),
             real("rms_torque_increment", "RMS torque increment", "N·m"),
             real("peak_torque", "peak torque", "N·m"),
@@ -230,7 +244,7 @@ impl TrialMetrics {
     };
 
     /// The values of [`FIELDS`](Self::FIELDS), in that order.
-    pub fn values(&self) -> [MetricValue; 12] {
+    pub fn values(&self) -> [MetricValue; 13] {
         use MetricValue::{Count, Real};
         [
             Real(self.rms_tip_error),
@@ -238,6 +252,7 @@ impl TrialMetrics {
             Real(self.rms_tip_velocity_error),
             Real(self.residual_vibration),
             Real(self.hold_rms_tip_error),
+            Real(self.rms_joint_error),
             Real(self.rms_torque),
             Real(self.rms_torque_increment),
             Real(self.peak_torque),
@@ -263,6 +278,7 @@ mod tests {
             rms_tip_velocity_error: 3.0,
             residual_vibration: 4.0,
             hold_rms_tip_error: 5.0,
+            rms_joint_error: 5.5,
             rms_torque: 6.0,
             rms_torque_increment: 7.0,
             peak_torque: 8.0,

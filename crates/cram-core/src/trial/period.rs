@@ -253,8 +253,9 @@ impl<const N: usize> TrialMonitor<N> {
             return Ok(out);
         }
         let motor_rate = motors.map_or(theta_dot, |(_, r)| r);
+        let joint_error = theta - d.theta;
         if let Some(message) =
-            check(t, &self.bounds, A::is_finite(x), &(theta - d.theta), [&theta_dot, &motor_rate], &command, &signals)
+            check(t, &self.bounds, A::is_finite(x), &joint_error, [&theta_dot, &motor_rate], &command, &signals)
         {
             self.status = TrialStatus::Diverged { time: t, message };
             return Ok(out);
@@ -265,6 +266,7 @@ impl<const N: usize> TrialMonitor<N> {
             &desired.tip,
             &tip_velocity,
             &desired.tip_velocity,
+            &joint_error,
             &u,
             &self.u_prev,
             limited,
