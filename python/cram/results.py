@@ -20,8 +20,9 @@ UNITS: dict[str, str] = {name: unit for name, unit, _, _ in _cram.METRIC_FIELDS}
 #: The name each metric is shown by in plots (axes, titles, colour bars), from the core's metric
 #: table; the one table both `cram.plot` and `cram.sweeps.plot` read.
 METRIC_NAMES: dict[str, str] = {name: display for name, _, _, display in _cram.METRIC_FIELDS}
-#: The scale and unit a metric in a base unit is shown in: lengths in mm, velocities in mm/s.
-DISPLAY_UNITS: dict[str, tuple[float, str]] = {"m": (1e3, "mm"), "m/s": (1e3, "mm/s")}
+#: The scale and unit a metric in a base unit is shown in: lengths in mm, velocities in mm/s,
+#: angles in mrad.
+DISPLAY_UNITS: dict[str, tuple[float, str]] = {"m": (1e3, "mm"), "m/s": (1e3, "mm/s"), "rad": (1e3, "mrad")}
 
 
 def metric_name(metric: str) -> str:
@@ -50,8 +51,8 @@ LOG_FIELDS: tuple[str, ...] = tuple(_cram.LOG_FIELDS)
 
 @dataclass(frozen=True, repr=False)
 class TrialLog:
-    """Time series of one trial: `t` (T,), per-joint arrays (T, 2), tip arrays (T, 2),
-    `z_norm` and `r_norm` (T, 3).
+    """Time series of one trial: `t` (T,), per-joint arrays (T, N) for an arm of N joints,
+    tip arrays (T, 2) for a planar arm or (T, 3) for a spatial one, `z_norm` and `r_norm` (T, 3).
 
     Attributes:
         trial: The trial's number.
@@ -69,67 +70,67 @@ class TrialLog:
 
     @property
     def theta(self) -> np.ndarray:
-        """Link angles θ (T, 2), rad."""
+        """Link angles θ (T, N), rad."""
         return self.arrays["theta"]
 
     @property
     def theta_dot(self) -> np.ndarray:
-        """Link rates θ̇ (T, 2), rad/s."""
+        """Link rates θ̇ (T, N), rad/s."""
         return self.arrays["theta_dot"]
 
     @property
     def phi(self) -> np.ndarray:
-        """Motor angles φ (T, 2), rad (zeros on a rigid arm)."""
+        """Motor angles φ (T, N), rad (zeros on a rigid arm)."""
         return self.arrays["phi"]
 
     @property
     def phi_dot(self) -> np.ndarray:
-        """Motor rates φ̇ (T, 2), rad/s."""
+        """Motor rates φ̇ (T, N), rad/s."""
         return self.arrays["phi_dot"]
 
     @property
     def theta_d(self) -> np.ndarray:
-        """Desired angles θ_d (T, 2), rad."""
+        """Desired angles θ_d (T, N), rad."""
         return self.arrays["theta_d"]
 
     @property
     def theta_dot_d(self) -> np.ndarray:
-        """Desired rates θ̇_d (T, 2), rad/s."""
+        """Desired rates θ̇_d (T, N), rad/s."""
         return self.arrays["theta_dot_d"]
 
     @property
     def theta_ddot_d(self) -> np.ndarray:
-        """Desired accelerations θ̈_d (T, 2), rad/s²."""
+        """Desired accelerations θ̈_d (T, N), rad/s²."""
         return self.arrays["theta_ddot_d"]
 
     @property
     def tip(self) -> np.ndarray:
-        """Tip position (T, 2), m."""
+        """Tip position (T, 2), or (T, 3) for a spatial arm, m."""
         return self.arrays["tip"]
 
     @property
     def tip_d(self) -> np.ndarray:
-        """Desired tip position (T, 2), m."""
+        """Desired tip position (T, 2), or (T, 3) for a spatial arm, m."""
         return self.arrays["tip_d"]
 
     @property
     def tip_velocity(self) -> np.ndarray:
-        """Tip velocity (T, 2), m/s."""
+        """Tip velocity (T, 2), or (T, 3) for a spatial arm, m/s."""
         return self.arrays["tip_velocity"]
 
     @property
     def tip_velocity_d(self) -> np.ndarray:
-        """Desired tip velocity (T, 2), m/s."""
+        """Desired tip velocity (T, 2), or (T, 3) for a spatial arm, m/s."""
         return self.arrays["tip_velocity_d"]
 
     @property
     def torque(self) -> np.ndarray:
-        """Torque u applied by the actuator (T, 2), N·m."""
+        """Torque u applied by the actuator (T, N), N·m."""
         return self.arrays["torque"]
 
     @property
     def torque_command(self) -> np.ndarray:
-        """Torque the controller commanded (T, 2), N·m: :attr:`torque` unless an actuator
+        """Torque the controller commanded (T, N), N·m: :attr:`torque` unless an actuator
         limit acted."""
         return self.arrays["torque_command"]
 
@@ -145,8 +146,13 @@ class TrialLog:
 
     @property
     def tip_error(self) -> np.ndarray:
-        """Cartesian tip position error (T, 2), m."""
+        """Cartesian tip position error (T, 2), or (T, 3) for a spatial arm, m."""
         return self.arrays["tip"] - self.arrays["tip_d"]
+
+    @property
+    def joint_error(self) -> np.ndarray:
+        """Joint angle error θ − θ_d (T, N), rad."""
+        return self.arrays["theta"] - self.arrays["theta_d"]
 
     def __len__(self) -> int:
         return len(self.arrays["t"])
@@ -259,6 +265,12 @@ class Results:
     def hold_rms_tip_error(self) -> np.ndarray:
         """RMS tip position error over each trial's final hold, m."""
         return self.metrics["hold_rms_tip_error"]
+
+    @property
+    def rms_joint_error(self) -> np.ndarray:
+        """RMS joint angle error ‖θ − θ_d‖ of each trial, rad (the learning curve of a
+        joint-space task)."""
+        return self.metrics["rms_joint_error"]
 
     @property
     def rms_torque(self) -> np.ndarray:
@@ -463,9 +475,14 @@ def _nan_quantile(values: np.ndarray, q: float) -> np.ndarray:
 
 def from_arrays(name: str, arrays: dict[str, np.ndarray], config: dict[str, Any] | None = None) -> Results:
     """Rebuild [`Results`][cram.Results] from [`Results.to_arrays()`][cram.Results.to_arrays] output
-    (without prefix)."""
-    metrics = {m: np.asarray(arrays[m]) for m in METRICS}
+    (without prefix). A metric the arrays lack (a file written before the metric existed) is
+    NaN in every trial; a count metric so lacking raises KeyError."""
     status = [str(s) for s in arrays["status"]]
+    # A metric added after the file was written is undefined (NaN) in it, not made up.
+    missing = [m for m in COUNT_METRICS if m not in arrays]
+    if missing:
+        raise KeyError(f"the arrays of {name!r} hold no {', '.join(missing)}")
+    metrics = {m: np.asarray(arrays[m]) if m in arrays else np.full(len(status), np.nan) for m in METRICS}
     logs: dict[int, dict[str, np.ndarray]] = {}
     for key, v in arrays.items():
         if key.startswith("trial") and "/" in key:
