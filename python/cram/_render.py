@@ -21,6 +21,11 @@ RUN_FIGURES = (
     "fig10_errors_last.png",
     "torques_last.png",
     "weights.png",
+    "learning_curve_joints.png",
+    "joints_last.png",
+    "joint_errors_first.png",
+    "joint_errors_last.png",
+    "torque_increments_last.png",
 )
 
 #: A figure to write: its file name and a function that draws it (None: nothing to draw).

@@ -171,3 +171,47 @@ def weight_norms(results: ResultsLike, ax: Any = None) -> Any:
             )
     fig.suptitle("Learning state after each trial")
     return fig
+
+
+def learning_curves(
+    results: ResultsLike, metrics: Sequence[str] = ("rms_joint_error", "rms_tip_error"), axes: Any = None
+) -> Any:
+    """Several learning curves, one row per metric of ``metrics`` (default: the RMS joint
+    error, then the RMS tip error), each row laid out as [`learning_curve()`][cram.plot.learning_curve]
+    lays out one: an overview of every experiment on a log scale, then a linear panel per group of
+    learning controllers. A metric no experiment has a finite value of (results read from a file
+    written before it existed) is left out; ValueError if that leaves none. On the ``axes``
+    given (one per metric): the overviews alone."""
+    results = as_study(results)
+    if isinstance(metrics, str):
+        metrics = (metrics,)
+    for m in metrics:
+        for r in results.values():
+            if m not in r.metrics:
+                raise KeyError(f"unknown metric {m!r}; expected one of {sorted(r.metrics)}")
+    shown = [
+        m
+        for m in metrics
+        if any(np.any(np.isfinite(np.asarray(r.metrics[m], dtype=float))) for r in results.values())
+    ]
+    if not shown:
+        raise ValueError(f"`metrics`: no experiment has a finite value of {', '.join(metrics)}")
+    if axes is not None:
+        fig, given = _axes_list(axes, len(shown), (0, 0), sharex=False)
+        for a, m in zip(given, shown):
+            _draw_curves(a, results, list(results), m, log=True)
+            a.set_title(metric_name(m))
+        return fig
+    panels = groups(results, baselines=False)
+    cols = 1 + len(panels)
+    fig, flat = _new_figure(len(shown), cols, size=(5.2 * cols, 4.2 * len(shown) + 0.4))
+    for row, m in enumerate(shown):
+        line = flat[row * cols : (row + 1) * cols]
+        _draw_curves(line[0], results, list(results), m, log=True)
+        line[0].set_title(f"{metric_name(m)}: all experiments (log scale)")
+        for a, (group, names) in zip(line[1:], panels):
+            _draw_curves(a, results, names, m, log=False)
+            a.ticklabel_format(axis="y", useOffset=False)  # values, not offsets from one
+            a.set_title(f"{metric_name(m)}: {group} (linear scale)")
+    fig.suptitle("Learning curves" if len(shown) > 1 else metric_name(shown[0]))
+    return fig

@@ -22,35 +22,51 @@ from ._style import (
 )
 
 
-def _arm_lengths(r: Results, given: Sequence[float] | None) -> tuple[float, float]:
-    if given is not None:
-        l1, l2 = (float(v) for v in given)
-        return l1, l2
+def _arm_lengths(r: Results, given: Sequence[float] | None, joints: int) -> tuple[float, ...]:
+    """The link lengths to draw ``r``'s arm with: ``given``, else its config's
+    ``arm.lengths``, else 1 m per link; ValueError unless there is one per joint, and for an
+    arm that is not a planar chain (a spatial one, from a URDF)."""
     arm = r.config.get("arm") if isinstance(r.config, Mapping) else None
-    lengths = arm.get("lengths") if isinstance(arm, Mapping) else None
-    if lengths is not None and len(lengths) == 2:
-        return float(lengths[0]), float(lengths[1])
-    return 1.0, 1.0
+    if isinstance(arm, Mapping) and arm.get("spatial"):
+        raise ValueError(
+            f"experiment {r.name!r}: task_space draws planar chains in their plane, and this arm is a "
+            "spatial chain (joint axes in 3-D); draw it in joint space (cram.plot.joint_time)"
+        )
+    if given is not None:
+        lengths = tuple(float(v) for v in given)
+        if len(lengths) != joints:
+            raise ValueError(f"`arm_lengths` has {len(lengths)} values, but {r.name!r} has {joints} joints")
+        return lengths
+    stored = arm.get("lengths") if isinstance(arm, Mapping) else None
+    if stored is not None and len(stored) == joints:
+        return tuple(float(v) for v in stored)
+    return (1.0,) * joints
 
 
 def arm_points(theta: np.ndarray, lengths: Sequence[float] = (1.0, 1.0)) -> np.ndarray:
-    """Base, elbow and tip of the two-link arm at joint angles ``theta`` ((2,) or (T, 2);
-    θ2 relative to link 1): an array (…, 3, 2).
+    """Base, joints and tip of a planar chain of ``len(lengths)`` links at joint angles
+    ``theta`` ((N,) or (T, N); each angle relative to the link before, as the arm's): an array
+    (…, N + 1, 2). ValueError unless ``theta`` has one angle per link.
 
     Examples:
         >>> arm_points([0.0, np.pi / 2]).round(12).tolist()    # straight out, elbow bent 90°
         [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
         >>> arm_points(np.zeros((5, 2))).shape
         (5, 3, 2)
+        >>> arm_points([0.0, 0.0, np.pi / 2], (0.5, 0.4, 0.3)).round(12).tolist()
+        [[0.0, 0.0], [0.5, 0.0], [0.9, 0.0], [0.9, 0.3]]
     """
     theta = np.asarray(theta, dtype=float)
-    l1, l2 = lengths
-    t1 = theta[..., 0]
-    t12 = theta[..., 0] + theta[..., 1]
-    base = np.zeros(theta.shape[:-1] + (2,))
-    elbow = np.stack([l1 * np.cos(t1), l1 * np.sin(t1)], axis=-1)
-    tip = elbow + np.stack([l2 * np.cos(t12), l2 * np.sin(t12)], axis=-1)
-    return np.stack([base, elbow, tip], axis=-2)
+    lengths = tuple(float(v) for v in lengths)
+    if theta.ndim == 0 or theta.shape[-1] != len(lengths):
+        raise ValueError(
+            f"`theta` has {theta.shape[-1] if theta.ndim else 0} angles per pose, "
+            f"`lengths` {len(lengths)} links: give one angle per link"
+        )
+    absolute = np.cumsum(theta, axis=-1)
+    steps = np.stack([np.cos(absolute), np.sin(absolute)], axis=-1) * np.asarray(lengths)[:, None]
+    base = np.zeros(theta.shape[:-1] + (1, 2))
+    return np.concatenate([base, np.cumsum(steps, axis=-2)], axis=-2)
 
 
 def _zoom_box(log: TrialLog) -> tuple[float, float, float, float]:
@@ -96,7 +112,7 @@ def _label_poses(ax: Any, log: TrialLog, idx: np.ndarray, pts: np.ndarray) -> No
 
 def _draw_task_space(
     ax: Any,
-    entries: list[tuple[str, int, TrialLog, dict[str, Any], tuple[float, float]]],
+    entries: list[tuple[str, int, TrialLog, dict[str, Any], tuple[float, ...]]],
     instants: int,
     zoom: bool,
     adjustable: str = "datalim",
@@ -175,7 +191,13 @@ def task_space(
     logs = _trial_logs(results, trial)
     styles = _styles(results)
     entries = [
-        (_label(name, k, logs, results), k, log, styles[name], _arm_lengths(results[name], arm_lengths))
+        (
+            _label(name, k, logs, results),
+            k,
+            log,
+            styles[name],
+            _arm_lengths(results[name], arm_lengths, log.theta.shape[1]),
+        )
         for name, (k, log) in logs.items()
     ]
     title = f"Task space, {_trial_title(logs)}"

@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from .._study import ResultsLike, as_study
 from ..results import Results, TrialLog
 from ._style import (
@@ -18,6 +20,7 @@ from ._style import (
     _trial_logs,
     _trial_title,
 )
+from .joint_space import _LIMIT, joint_torques, torque_limits
 
 
 def _time_grid(
@@ -56,48 +59,61 @@ def _time_grid(
     return fig
 
 
+def _coordinates(logs: dict[str, tuple[int, TrialLog]]) -> str:
+    """The tip's coordinates: ``"xy"`` for planar arms, ``"xyz"`` when any arm is spatial."""
+    return "xyz"[: max(log.tip.shape[1] for _, log in logs.values())]
+
+
 def cartesian_time(results: ResultsLike, trial: int, axes: Any = None) -> Any:
-    """Fig. 9: tip x(t) and y(t) of ``trial``, desired and actual, in two rows: on the two
-    ``axes`` given, or on a new figure with a column per group of experiments
-    ([`groups()`][cram.plot.groups]), each on its own scale."""
+    """Fig. 9: tip x(t) and y(t) of ``trial``, desired and actual, in two rows (three, with
+    z(t), for a spatial arm): on the ``axes`` given (one per row), or on a new figure with a
+    column per group of experiments ([`groups()`][cram.plot.groups]), each on its own scale."""
     results = as_study(results)
     logs = _trial_logs(results, trial)
     first = next(iter(logs.values()))[1]
 
     def draw(a: Any, i: int, log: TrialLog | None, label: str | None, style: Any) -> None:
         if log is None:
-            a.plot(first.t, first.tip_d[:, i], zorder=5, **_DESIRED)
-        else:
+            if i < first.tip_d.shape[1]:
+                a.plot(first.t, first.tip_d[:, i], zorder=5, **_DESIRED)
+        elif i < log.tip.shape[1]:
             a.plot(log.t, log.tip[:, i], label=f"{label}, actual", **style)
 
-    return _time_grid(results, logs, axes, draw, "Tip position, desired and actual", ("x [m]", "y [m]"))
+    labels = tuple(f"{c} [m]" for c in _coordinates(logs))
+    return _time_grid(results, logs, axes, draw, "Tip position, desired and actual", labels)
 
 
 def cartesian_errors(results: ResultsLike, trial: int, axes: Any = None) -> Any:
-    """Fig. 10: tip errors x − x_d and y − y_d (mm) of ``trial`` against time, in two rows: on
-    the two ``axes`` given, or on a new figure with a column per group of experiments
-    ([`groups()`][cram.plot.groups]), each on its own scale."""
+    """Fig. 10: tip errors x − x_d and y − y_d (mm) of ``trial`` against time, in two rows
+    (three, with z − z_d, for a spatial arm): on the ``axes`` given (one per row), or on a new
+    figure with a column per group of experiments ([`groups()`][cram.plot.groups]), each on
+    its own scale."""
     results = as_study(results)
     logs = _trial_logs(results, trial)
 
     def draw(a: Any, i: int, log: TrialLog | None, label: str | None, style: Any) -> None:
         if log is None:
             a.axhline(0.0, color="black", linewidth=0.6)
-        else:
+        elif i < log.tip.shape[1]:
             a.plot(log.t, log.tip_error[:, i] * 1e3, label=label, **style)
 
-    labels = tuple(f"{c} − {c}$_d$ [mm]" for c in "xy")
+    labels = tuple(f"{c} − {c}$_d$ [mm]" for c in _coordinates(logs))
     return _time_grid(results, logs, axes, draw, "Tip error", labels)
 
 
 def torques(results: ResultsLike, trial: int, axes: Any = None) -> Any:
-    """Motor torque of each joint (N·m) of ``trial`` against time. On a new figure, one row
-    per controller and a column per joint, each panel on its own scale; on the axes given
-    (one per joint), every controller overlaid."""
+    """Motor torque of each joint (N·m) of ``trial`` against time, with the actuator's torque
+    limits (red, dashed) where the config sets them. Two-joint arms: on a new figure one row
+    per controller and a column per joint, each panel on its own scale. Any other number of
+    joints: [`joint_torques()`][cram.plot.joint_torques] (a row per joint, a column per
+    controller). On the axes given (one per joint), every controller overlaid."""
     results = as_study(results)
     logs = _trial_logs(results, trial)
     styles = _styles(results)
-    joints = next(iter(logs.values()))[1].torque.shape[1]
+    joints = max(log.torque.shape[1] for _, log in logs.values())
+    if joints != 2:
+        return joint_torques(results, trial, axes)
+    limits = {name: torque_limits(results[name], joints) for name in logs}
     if axes is not None:
         fig, axes = _axes_list(axes, joints, (0, 0))
         rows = [(list(logs), axes)]
@@ -112,6 +128,10 @@ def torques(results: ResultsLike, trial: int, axes: Any = None) -> Any:
                 if j < log.torque.shape[1]:
                     label = _label(name, k, logs, results)
                     a.plot(log.t, log.torque[:, j], label=label, **{**_plain(styles[name]), "linewidth": 1.0})
+            limit = next((lim[j] for n in names if (lim := limits[n]) is not None), None)
+            if limit is not None and np.isfinite(limit):
+                for sign in (1.0, -1.0):
+                    a.axhline(sign * limit, **_LIMIT, label=f"limit ±{limit:.3g} N·m" if sign > 0 else None)
             a.set_ylabel(f"u$_{j + 1}$ [N·m]")
             a.grid(True, alpha=0.4)
         row[0].legend(fontsize="small", loc="upper right", ncol=2 if len(names) > 4 else 1)
