@@ -210,6 +210,20 @@ def test_toml_of_n_joints_and_cram_run(tmp_path, capsys):
     results = report.read_results_npz(tmp_path / "out" / "results.npz")
     assert results["three"].trials == 2
     assert len(results["three"].config["arm"]["lengths"]) == 3
+    # A joint-space task on three joints: the joint-space figures, not the paper's task-space ones.
+    written = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
+    assert written == sorted(
+        [
+            "learning_curve_joints.png",
+            "joints_last.png",
+            "joint_errors_first.png",
+            "joint_errors_last.png",
+            "torques_last.png",
+            "torque_increments_last.png",
+            "weights.png",
+        ]
+    ), written
+    np.testing.assert_array_equal(results["three"].rms_joint_error > 0, [True, True])
     bad = text.replace("lengths = [0.5, 0.4, 0.3]", "lengths = [0.5, 0.4]")
     path.write_text(bad)
     code = cli.main(["run", str(path), "--out", str(tmp_path / "bad"), "--quiet"])
