@@ -236,3 +236,23 @@ def test_two_link_figures_keep_their_layout():
     assert not plot.is_task_space(pd)  # a point-to-point move: joint space
     catching = Results.from_history("F", {"trajectory": {"kind": "catching"}}, [])
     assert plot.is_task_space(catching) and plot.is_task_space({"F": catching})
+
+
+def test_the_summary_of_a_joint_space_study_leads_with_the_joint_error(studies):
+    from cram import report
+
+    study = studies[3]
+    text = report.summary_markdown(study, trials=(1, -1))
+    header, _, *rows = [line for line in text.splitlines() if line.startswith("|")]
+    columns = [c.strip() for c in header.strip("|").split("|")]
+    assert columns[2:5] == [
+        "RMS joint error, trial 1 [mrad]",
+        "RMS joint error, last trial [mrad]",
+        "RMS tip error [mm]",
+    ]
+    cells = [c.strip() for c in rows[0].strip("|").split("|")]
+    pd = study["PD"]
+    assert (
+        cells[2] == f"{pd.rms_joint_error[0] * 1e3:.4g}" and cells[4] == f"{pd.rms_tip_error[-1] * 1e3:.4g}"
+    )
+    assert "joint angle error" in text

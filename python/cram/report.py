@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ._files import CorruptFileError, load_npz, write_atomic
-from ._study import ResultsLike, as_study
+from ._study import ResultsLike, as_study, is_task_space
 from .results import METRICS, UNITS, Results, from_arrays
 
 COLUMNS = ("name", "trial", "status", *METRICS)
@@ -141,9 +141,12 @@ def _status_text(r: Results, last: int | None) -> str:
 
 def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) -> str:
     """A Markdown table, one row per experiment: the RMS tip error at each trial of
-    ``trials``, then the other metrics at the last of them, with a header saying what each
-    column is."""
+    ``trials`` (for a joint-space task or an arm of other than two joints, see
+    [`cram.plot.is_task_space()`][cram.plot.is_task_space]: the RMS joint error, and the
+    tip's at the last of them), then the other metrics at the last of them, with a header
+    saying what each column is."""
     results = as_study(results)
+    joint_space = not is_task_space(results)
     trials = tuple(int(k) for k in trials) or (-1,)
     final = trials[-1]
 
@@ -153,7 +156,10 @@ def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) 
         return f"trial {k}" if k > 0 else f"trial last{k + 1:+d}"
 
     final_name = "the last trial" if final == -1 else trial_name(final)
-    err_cols = [f"RMS error, {trial_name(k)} [mm]" for k in trials]
+    if joint_space:
+        err_cols = [f"RMS joint error, {trial_name(k)} [mrad]" for k in trials] + ["RMS tip error [mm]"]
+    else:
+        err_cols = [f"RMS error, {trial_name(k)} [mm]" for k in trials]
     cols = [
         "experiment",
         "trials",
@@ -170,8 +176,14 @@ def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) 
     lines = [
         "# Summary",
         "",
-        f"Each row is one experiment; *trials* is the number of trials it ran. *RMS error, trial k* "
-        f"is the RMS Cartesian tip position error over trial k (1-based). The other columns are of "
+        "Each row is one experiment; *trials* is the number of trials it ran. "
+        + (
+            f"*RMS joint error, trial k* is the RMS of the joint angle error ‖θ − θ_d‖ over trial k "
+            f"(1-based); *RMS tip error* the RMS Cartesian tip position error over {final_name}. "
+            if joint_space
+            else "*RMS error, trial k* is the RMS Cartesian tip position error over trial k (1-based). "
+        )
+        + "The other columns are of "
         f"{final_name}: *peak error* is the largest tip position error; *RMS velocity error* the "
         f"RMS tip velocity error; *residual vibration* the RMS tip velocity error while the arm "
         f"holds after the stop; *RMS torque* the RMS motor torque and *RMS torque increment* the RMS "
@@ -185,10 +197,13 @@ def summary_markdown(results: ResultsLike, trials: Sequence[int] = (1, 10, -1)) 
     ]
     for name, r in results.items():
         cells = [name.replace("|", "\\|"), str(r.trials)]
+        headline = "rms_joint_error" if joint_space else "rms_tip_error"
         for k in trials:
             a = _resolve(r, k)
-            cells.append(_fmt(_value(r, "rms_tip_error", a), 1e3) if a is not None else "—")
+            cells.append(_fmt(_value(r, headline, a), 1e3) if a is not None else "—")
         a = _resolve(r, final)
+        if joint_space:
+            cells.append(_fmt(_value(r, "rms_tip_error", a), 1e3) if a is not None else "—")
         if a is None:
             cells += ["—"] * 7
         else:

@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import Any
 
 from .._render import render
-from .._study import ResultsLike, as_study
+from .._study import ResultsLike, as_study, is_task_space
 from ._style import BASELINE_KINDS, NOT_THE_PAPERS, MissingLogError, groups
 from .curves import learning_curve, learning_curves, weight_norms
-from .joint_space import is_task_space, joint_errors, joint_time, joint_torques, torque_increments
+from .joint_space import joint_errors, joint_time, joint_torques, torque_increments
 from .task_space import arm_points, task_space
 from .time_series import cartesian_errors, cartesian_time, torques
 
