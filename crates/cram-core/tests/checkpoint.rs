@@ -4,6 +4,7 @@
 use cram_core::container::ContainerError;
 use cram_core::controller::Scheme;
 use cram_core::experiment::{AnyLearner, ArmConfig, ControllerConfig, ExperimentConfig, ExperimentError};
+use cram_core::trial::TrialMetrics;
 
 fn resume_matches(config: ExperimentConfig) {
     let mut straight = config.build().unwrap();
@@ -102,6 +103,12 @@ fn save_is_atomic_and_load_round_trips() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The history of a run that never stopped as a checkpoint written before the RMS joint error
+/// existed holds it: that metric undefined (NaN) in every trial, the others as they were.
+fn as_written_before_the_joint_error(history: &[TrialMetrics]) -> Vec<TrialMetrics> {
+    history.iter().map(|m| TrialMetrics { rms_joint_error: f64::NAN, ..m.clone() }).collect()
+}
+
 /// Checkpoints written by the first checkpoint format (version 1, FNV-1a checksum), kept as
 /// fixtures: each still loads, and resuming it gives the trial a run that never stopped gives.
 #[test]
@@ -118,7 +125,8 @@ fn version_1_checkpoints_still_load_and_resume_bitwise() {
         }
         // The file's own config (a preset may have changed since): a neuroadaptive scheme.
         assert!(matches!(config.controller, ControllerConfig::Neuroadaptive(_)), "{file}");
-        assert_eq!(resumed.history(), straight.history(), "{file}");
+        assert!(straight.history().iter().all(|m| m.rms_joint_error > 0.0), "{file}");
+        assert_eq!(resumed.history(), as_written_before_the_joint_error(straight.history()), "{file}");
         let (a, b) = (straight.run_trial(None), resumed.run_trial(None));
         assert_eq!(a.rms_tip_error.to_bits(), b.rms_tip_error.to_bits(), "{file}");
         assert_eq!(a, b, "{file}");
@@ -168,7 +176,7 @@ fn checkpoints_written_before_the_link_fields_were_folded_still_load() {
         assert_eq!(resumed.trials_run(), 1, "{file}");
         let mut straight = config.build().unwrap();
         straight.run_trial(None);
-        assert_eq!(resumed.history(), straight.history(), "{file}");
+        assert_eq!(resumed.history(), as_written_before_the_joint_error(straight.history()), "{file}");
         assert_eq!(straight.run_trial(None), resumed.run_trial(None), "{file}");
     }
 }

@@ -79,8 +79,10 @@ pub struct TrialMetrics {
     /// RMS tip position error over the final hold phase, m.
     pub hold_rms_tip_error: f64,
     /// RMS joint angle error `sqrt(mean ‖θ − θ_d‖²)` over the trial, rad: the learning curve
-    /// of a joint-space task. Undefined (NaN) in the results of checkpoints written before it.
-    #[serde(default = "undefined")]
+    /// of a joint-space task. Undefined (NaN) in the results of checkpoints written before it;
+    /// an undefined value is left out of files (it reads back as undefined), so such a
+    /// checkpoint saves to the same bytes.
+    #[serde(default = "undefined", skip_serializing_if = "is_undefined")]
     pub rms_joint_error: f64,
     /// RMS torque `sqrt(mean ‖u‖²)`, N·m.
     pub rms_torque: f64,
@@ -112,6 +114,11 @@ impl PartialEq for TrialMetrics {
 /// The value of a metric an older file does not hold.
 fn undefined() -> f64 {
     f64::NAN
+}
+
+/// Whether a metric is undefined (left out of files, read back as [`undefined`]).
+fn is_undefined(x: &f64) -> bool {
+    x.is_nan()
 }
 
 /// Running sums for [`TrialMetrics`].
