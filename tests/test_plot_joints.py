@@ -256,3 +256,30 @@ def test_the_summary_of_a_joint_space_study_leads_with_the_joint_error(studies):
         cells[2] == f"{pd.rms_joint_error[0] * 1e3:.4g}" and cells[4] == f"{pd.rms_tip_error[-1] * 1e3:.4g}"
     )
     assert "joint angle error" in text
+
+
+def test_a_spatial_arm_with_per_joint_limits():
+    """The Panda from its URDF (7 joints, a 3-D tip, effort limits of 87 and 12 N·m): the tip in
+    x, y and z, no planar drawing, each joint's own limit in its row's label."""
+    robots = pytest.importorskip("cram.robots")
+    try:
+        panda = robots.example_robot("panda")
+    except Exception as e:  # example-robot-data missing
+        pytest.skip(f"no example-robot-data: {e}")
+    arm = robots.UrdfArm.from_urdf(panda, stiffness=1e4, motor_inertia=0.5)
+    start = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    move = cram.PointToPoint(start, start + 0.05, move_time=0.1, hold_time=0.0)
+    limits = [float(v) for v in arm.effort_limits]
+    trial = {"actuator": {"torque_limit": limits}}
+    r = cram.Learner(arm, move, cram.MotorPd(kp=300.0, kd=30.0), name="PD", trial=trial).run(1, keep=[1])
+    fig = plot.cartesian_time(r, 1)
+    assert [a.get_ylabel() for a in fig.axes] == ["x [m]", "y [m]", "z [m]"]
+    np.testing.assert_array_equal(line(fig.axes[2], "PD, actual").get_ydata(), r.trial(1).tip[:, 2])
+    with pytest.raises(ValueError, match="spatial chain"):
+        plot.task_space(r, 1)
+    (col,) = columns(plot.torques(r, 1), 7)
+    assert sorted(set(limits)) == [12.0, 87.0]
+    for j, a in enumerate(col):
+        assert a.get_ylabel() == f"joint {j + 1}: ±{limits[j]:.3g} N·m\nu [N·m]"
+        assert limit_lines(a) == [-limits[j], limits[j]]
+    assert col[0].get_title() == "PD"  # the limits differ: none in the title
