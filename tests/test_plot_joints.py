@@ -283,3 +283,18 @@ def test_a_spatial_arm_with_per_joint_limits():
         assert a.get_ylabel() == f"joint {j + 1}: ±{limits[j]:.3g} N·m\nu [N·m]"
         assert limit_lines(a) == [-limits[j], limits[j]]
     assert col[0].get_title() == "PD"  # the limits differ: none in the title
+
+
+def test_a_study_of_arms_of_different_joint_counts():
+    """Each experiment's limits are its own (two values on a two-joint arm beside a
+    three-joint one), and a row an arm does not have says so instead of staying blank."""
+    two = run(2, cram.MotorPd(), "two", None)
+    two.config["trial"]["actuator"]["torque_limit"] = [0.1, 0.2]
+    study = {"two": two, "three": run(3, cram.MotorPd(), "three", LIMIT)}
+    fig = plot.torques(study, -1)
+    two_col, three_col = columns(fig, 3)
+    assert limit_lines(two_col[1]) == [-0.2, 0.2] and limit_lines(three_col[2]) == [-LIMIT, LIMIT]
+    assert [t.get_text() for t in two_col[2].texts] == ["no joint 3"] and not two_col[2].get_lines()
+    fig = plot.joint_errors(study, -1)
+    (col,) = columns(fig, 3)  # both are baselines: one group
+    assert len(col[2].get_lines()) == 2  # three's error and the zero line

@@ -63,6 +63,12 @@ def _mark_end(a: Any, log: TrialLog, y: np.ndarray) -> None:
         a.plot([log.t[-1]], [y[-1]], linestyle="none", marker="x", markersize=8, color="#d62728", zorder=6)
 
 
+def _no_joint(a: Any, j: int) -> None:
+    """Mark a panel of joint ``j`` (0-based) that no experiment drawn on it has."""
+    a.text(0.5, 0.5, f"no joint {j + 1}", transform=a.transAxes, ha="center", va="center", color="0.5")
+    a.set_yticks([])
+
+
 def _row_height(rows: int) -> float:
     """Inches per row: full panels for one or two rows, compact ones for up to seven."""
     return 2.4 if rows <= 2 else (1.8 if rows <= 3 else 1.3)
@@ -118,6 +124,8 @@ def _joint_grid(
                     _mark_end(a, log, ended)
             if drawn:
                 draw(a, j, logs[drawn[0]][1], None, None)
+            else:
+                _no_joint(a, j)
             a.set_ylabel(f"joint {j + 1}\n{ylabel}")
             a.grid(True, alpha=0.4)
         col[-1].set_xlabel("t [s]")
@@ -199,6 +207,8 @@ def _per_experiment_grid(
     for head, members, col in columns:
         for j, a in enumerate(col):
             extra = ""
+            if all(j >= logs[name][1].torque.shape[1] for name in members):
+                _no_joint(a, j)
             for name in members:
                 k, log = logs[name]
                 if j < log.torque.shape[1]:
@@ -234,8 +244,7 @@ def joint_torques(results: ResultsLike, trial: int, axes: Any = None) -> Any:
     overlaid."""
     results = as_study(results)
     logs = _trial_logs(results, trial)
-    joints = _joints_of(logs)
-    limits = {name: torque_limits(results[name], joints) for name in logs}
+    limits = {name: torque_limits(results[name], log.torque.shape[1]) for name, (_, log) in logs.items()}
 
     def draw(a: Any, j: int, name: str, log: TrialLog, label: str, style: Any) -> np.ndarray:
         command = log.arrays.get("torque_command")

@@ -113,7 +113,7 @@ def torques(results: ResultsLike, trial: int, axes: Any = None) -> Any:
     joints = max(log.torque.shape[1] for _, log in logs.values())
     if joints != 2:
         return joint_torques(results, trial, axes)
-    limits = {name: torque_limits(results[name], joints) for name in logs}
+    limits = {name: torque_limits(results[name], log.torque.shape[1]) for name, (_, log) in logs.items()}
     if axes is not None:
         fig, axes = _axes_list(axes, joints, (0, 0))
         rows = [(list(logs), axes)]
