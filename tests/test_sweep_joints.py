@@ -101,6 +101,22 @@ def test_sweep_of_a_gain_of_a_one_joint_arm_with_cram_sweep():
         Sweep(base(ONE), {"controller.kp": [[10.0, 20.0]]})
 
 
+def test_a_per_joint_list_as_an_axis_value_runs_and_plots_as_categories():
+    gains = [[10.0, 5.0, 2.0], [40.0, 20.0, 8.0]]
+    res = cram.sweep(base(THREE), {"controller.kp": gains}, executor=ThreadPoolExecutor(2), progress=False)
+    assert_finite_completed(res, 2)
+    assert res.axis("controller.kp").tolist() == ["[10.0, 5.0, 2.0]", "[40.0, 20.0, 8.0]"]
+    low, high = res.metric("rms_joint_error", trial="last")
+    assert high < low, (low, high)  # the stiffer position loop tracks better
+    pytest.importorskip("matplotlib")
+    from cram.sweeps import plot as sweep_plot
+
+    fig = sweep_plot.metric_vs_axis(res, "controller.kp", "rms_joint_error")
+    (ax,) = fig.axes
+    assert [t.get_text() for t in ax.get_xticklabels()] == res.axis("controller.kp").tolist()
+    assert ax.get_ylabel() == "RMS joint error [mrad]"
+
+
 def test_sweep_file_of_a_three_joint_arm_through_the_command_line(tmp_path, capsys):
     (tmp_path / "three.toml").write_text(THREE, encoding="utf-8")
     sweep_file = tmp_path / "stiffness.toml"
