@@ -183,11 +183,11 @@ def test_learning_curves_of_joint_and_tip_errors(studies, n):
         plot.learning_curves(study, metrics=("rms_joint_eror",))
 
 
-@pytest.mark.parametrize("n", [1, 3])
-def test_save_all_writes_the_joint_space_figures(studies, n, tmp_path):
-    study = studies[n]
+def test_save_all_writes_the_joint_space_figures(studies, tmp_path):
+    # One joint here, at a low resolution to stay cheap (three joints: `cram run` in test_joints.py).
+    study = studies[1]
     assert not plot.is_task_space(study)
-    paths = plot.save_all(study, tmp_path, processes=1)
+    paths = plot.save_all(study, tmp_path, processes=1, dpi=40)
     assert [p.name for p in paths] == [
         "learning_curve_joints.png",
         "joints_last.png",
@@ -199,7 +199,7 @@ def test_save_all_writes_the_joint_space_figures(studies, n, tmp_path):
     ]
     for p in paths:
         image = imread(p)
-        assert image.shape[0] >= 300 and image.shape[1] >= 300 and float(image[..., :3].var()) > 1e-3, p.name
+        assert image.shape[0] >= 100 and image.shape[1] >= 200 and float(image[..., :3].var()) > 1e-3, p.name
     assert not (tmp_path / "fig7_task_space_first.png").exists()
 
 
