@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import cram
 from cram.robots import UrdfArm, example_robot
 
 pin = pytest.importorskip("pinocchio")
@@ -114,3 +115,31 @@ def test_mujoco_from_urdf_refuses_what_it_cannot_build():
     arm = MujocoArm.from_urdf(path, ["panda_joint1", "panda_joint2"], 1e4, 0.5)
     with pytest.raises(ValueError, match="8 entries"):
         arm.reset(np.zeros(3))
+
+
+def test_the_urdf_effort_limits_are_the_actuators_torque_limits_by_default():
+    """A Learner or a Controller on a UrdfArm clips the torque at the file's effort limits when
+    its trial sets none; `effort_limits=False` turns that off, and a trial's own limits win."""
+    path = example_robot("panda")
+    arm = UrdfArm.from_urdf(path, stiffness=1e4, motor_inertia=0.5)
+    free = UrdfArm.from_urdf(path, stiffness=1e4, motor_inertia=0.5, effort_limits=False)
+    np.testing.assert_array_equal(arm.torque_limit, arm.effort_limits)
+    assert free.torque_limit is None
+    start = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    move = cram.PointToPoint(start, start + 0.2, move_time=2.0)
+
+    def actuator(learner):
+        return learner.config()["trial"]["actuator"]["torque_limit"]
+
+    assert actuator(cram.Learner(arm, move, cram.MotorPd())) == list(arm.effort_limits)
+    assert actuator(cram.Learner(free, move, cram.MotorPd())) == []
+    own = cram.Learner(arm, move, cram.MotorPd(), trial={"actuator": {"torque_limit": [5.0]}})
+    assert actuator(own) == [5.0]
+
+    # Far from the move's start, PD asks for more than the wrist motors give: clipped.
+    x = np.concatenate([start, np.zeros(7), start + 1.0, np.zeros(7)])
+    limited = cram.MotorPd(kp=200.0).build(move, arm=arm).evaluate(0.0, x)
+    unlimited = cram.MotorPd(kp=200.0).build(move, arm=free).evaluate(0.0, x)
+    assert np.all(np.abs(limited) <= arm.effort_limits)
+    assert np.any(np.abs(unlimited) > arm.effort_limits)
+    np.testing.assert_array_equal(np.abs(limited), np.minimum(np.abs(unlimited), arm.effort_limits))

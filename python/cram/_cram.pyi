@@ -415,6 +415,7 @@ class UrdfArm:
         motor_inertia: float | _Vec,
         damping: float | _Vec | None = None,
         gravity: tuple[float, float, float] = ...,
+        effort_limits: bool = True,
     ) -> UrdfArm: ...
     @staticmethod
     def from_urdf_string(
@@ -426,6 +427,7 @@ class UrdfArm:
         motor_inertia: float | _Vec,
         damping: float | _Vec | None = None,
         gravity: tuple[float, float, float] = ...,
+        effort_limits: bool = True,
     ) -> UrdfArm: ...
     @property
     def joints(self) -> int: ...
@@ -435,6 +437,8 @@ class UrdfArm:
     def links(self) -> tuple[str, str]: ...
     @property
     def effort_limits(self) -> np.ndarray: ...
+    @property
+    def torque_limit(self) -> np.ndarray | None: ...
     @property
     def velocity_limits(self) -> np.ndarray: ...
     @property

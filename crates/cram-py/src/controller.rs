@@ -174,6 +174,17 @@ pub fn arm_config(arm: &Bound<'_, PyAny>) -> PyResult<ArmConfigs> {
     )))
 }
 
+/// `trial` with the torque limits the arm object brings (a `robots.UrdfArm`'s effort limits,
+/// [`PyUrdfArm::torque_limit`]) as its actuator's, where it sets none of its own.
+pub fn with_arm_limits(mut trial: TrialConfig, arm: Option<&Bound<'_, PyAny>>) -> TrialConfig {
+    if trial.actuator.torque_limit.is_empty() {
+        if let Some(limit) = arm.and_then(|a| a.cast::<PyUrdfArm>().ok()).and_then(|a| a.get().torque_limit()) {
+            trial.actuator.torque_limit = limit;
+        }
+    }
+    trial
+}
+
 /// A controller config of `N` joints from a Python dict (with its `kind`): gains given as one
 /// number, as equal numbers or left at their two-joint defaults fit the arm
 /// ([`fit_controller`]); an error names the field at
@@ -355,8 +366,8 @@ impl PyController {
         task: Option<PyRef<'_, PyTrajectory>>,
     ) -> PyResult<Self> {
         let trajectory = renamed_trajectory(config.py(), "Controller", trajectory, task)?;
+        let trial = with_arm_limits(trial_config(period, trial)?, arm);
         let arm = arm.map(arm_config).transpose()?;
-        let trial = trial_config(period, trial)?;
         let joints = joints_of_parts(&trajectory.inner, arm.as_ref())?;
         let inner = with_joints!(joints, N => build_n::<N>(config, &trajectory.inner, arm.as_ref(), trial, name))?;
         Ok(Self { inner })

@@ -13,7 +13,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::controller::{
-    arm_config, controller_from_python, experiment_of_parts, joints_of_parts, trial_config, Built, Builts, PyController,
+    arm_config, controller_from_python, experiment_of_parts, joints_of_parts, trial_config, with_arm_limits, Built,
+    Builts, PyController,
 };
 use crate::convert::{array2, from_python, to_python};
 use crate::errors::{BusyError, OrPyErr};
@@ -127,6 +128,7 @@ impl PyLearner {
         name: Option<String>,
     ) -> PyResult<Self> {
         let native = controller.cast::<PyController>().ok().map(|c| c.borrow());
+        let arm_object = arm;
         let arm = arm_config(arm)?;
         let joints = joints_of_parts(&trajectory.inner, Some(&arm))?;
         let given_trial = trial.map(|t| from_python::<TrialConfig>("trial", t)).transpose()?;
@@ -153,7 +155,7 @@ impl PyLearner {
                     (c, TrialConfig::default(), kind, None)
                 }
             };
-            let trial = given_trial.unwrap_or(default_trial);
+            let trial = with_arm_limits(given_trial.unwrap_or(default_trial), Some(arm_object));
             let config = experiment_of_parts::<N>(Some(name.unwrap_or(default_name)), Some(&arm), &trajectory.inner, controller_config, trial)?;
             let mut inner = config.build().or_py()?;
             if let Some(learned) = &learned {

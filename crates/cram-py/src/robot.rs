@@ -56,6 +56,8 @@ fn build<const N: usize>(
 pub struct PyUrdfArm {
     inner: ElasticArms,
     chain: UrdfChain,
+    /// Whether the file's effort limits are the actuator's torque limits by default.
+    effort_limits: bool,
 }
 
 impl PyUrdfArm {
@@ -64,12 +66,21 @@ impl PyUrdfArm {
         self.inner.clone()
     }
 
+    /// The torque limits the arm brings for its actuator, N·m per joint: the file's effort
+    /// limits, unless built with `effort_limits=False` or some joint has none (as a TOML
+    /// config's `[arm] urdf` does).
+    pub fn torque_limit(&self) -> Option<Vec<f64>> {
+        let efforts: Vec<f64> = self.chain.joints.iter().map(|j| j.effort).collect();
+        (self.effort_limits && efforts.iter().all(|e| e.is_finite() && *e > 0.0)).then_some(efforts)
+    }
+
     fn make(
         chain: UrdfChain,
         stiffness: &Bound<'_, PyAny>,
         motor_inertia: &Bound<'_, PyAny>,
         damping: &Bound<'_, PyAny>,
         gravity: (f64, f64, f64),
+        effort_limits: bool,
     ) -> PyResult<Self> {
         let n = chain.joints.len();
         if n > MAX_JOINTS {
@@ -83,7 +94,7 @@ impl PyUrdfArm {
         let d = per_joint("damping", damping, n)?;
         let g = Vector3::new(gravity.0, gravity.1, gravity.2);
         let inner = with_joints!(n, N => build::<N>(&chain, g, &k, &j, &d).map(ElasticArms::from))?;
-        Ok(Self { inner, chain })
+        Ok(Self { inner, chain, effort_limits })
     }
 }
 
@@ -94,9 +105,11 @@ impl PyUrdfArm {
     /// continuous or leads to one, then on through a single line of fixed links; its origin is
     /// the tip point). `stiffness` (N·m/rad),
     /// `motor_inertia` (kg·m², after the gear) and `damping` (N·m·s/rad) take one value or one
-    /// per joint; `gravity` is in the base frame, m/s².
+    /// per joint; `gravity` is in the base frame, m/s². With `effort_limits` (the default), the
+    /// file's effort limits are the actuator's torque limits of a `Learner` or `Controller` on
+    /// this arm whose `trial` sets none ([`torque_limit`]).
     #[staticmethod]
-    #[pyo3(signature = (path, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81)))]
+    #[pyo3(signature = (path, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81), effort_limits=true))]
     #[allow(clippy::too_many_arguments)]
     fn from_urdf(
         py: Python<'_>,
@@ -107,16 +120,17 @@ impl PyUrdfArm {
         motor_inertia: &Bound<'_, PyAny>,
         damping: Option<&Bound<'_, PyAny>>,
         gravity: (f64, f64, f64),
+        effort_limits: bool,
     ) -> PyResult<Self> {
         crate::convert::existing_file(&path)?;
         let chain = UrdfChain::from_file(&path, base, tip).map_err(|e| ConfigError::new_err(e.to_string()))?;
         let zero = 0.0f64.into_pyobject(py)?.into_any();
-        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity)
+        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity, effort_limits)
     }
 
     /// [`from_urdf`] on URDF text instead of a file.
     #[staticmethod]
-    #[pyo3(signature = (text, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81)))]
+    #[pyo3(signature = (text, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81), effort_limits=true))]
     #[allow(clippy::too_many_arguments)]
     fn from_urdf_string(
         py: Python<'_>,
@@ -127,10 +141,11 @@ impl PyUrdfArm {
         motor_inertia: &Bound<'_, PyAny>,
         damping: Option<&Bound<'_, PyAny>>,
         gravity: (f64, f64, f64),
+        effort_limits: bool,
     ) -> PyResult<Self> {
         let chain = UrdfChain::from_str(text, base, tip).map_err(|e| ConfigError::new_err(e.to_string()))?;
         let zero = 0.0f64.into_pyobject(py)?.into_any();
-        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity)
+        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity, effort_limits)
     }
 
     /// Number of joints.
@@ -155,6 +170,13 @@ impl PyUrdfArm {
     #[getter]
     fn effort_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array1(py, &self.chain.joints.iter().map(|j| j.effort).collect::<Vec<_>>())
+    }
+
+    /// The actuator's torque limits this arm brings, N·m per joint: the URDF effort limits, or
+    /// None when built with `effort_limits=False` or when a joint has no effort limit.
+    #[getter(torque_limit)]
+    fn torque_limit_py<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.torque_limit().map(|l| array1(py, &l))
     }
 
     /// URDF velocity limits, rad/s (inf where the file has none).
