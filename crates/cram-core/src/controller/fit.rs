@@ -44,6 +44,12 @@ pub const REFERENCE_RATE: f64 = 0.2;
 /// paper's arm: 1.8–1.9 rad/s on either joint, in every configuration).
 pub const REFERENCE_SPRING_RATE: f64 = 2.0;
 
+/// The rate of the arm's fastest coupled link-side spring mode, `√λ_max(M⁻¹K)`, the written G1
+/// is made for, rad/s: the paper's arm reaches λ_max = 15.1 (rad/s)² stretched out (1.9–3.9
+/// rad/s over its configurations, 2.2–2.4 on the catching task). The fit keeps the link loop
+/// `M⁻¹K·G1` at most this fast per unit G1 ([`link_loop_rate`]).
+pub const REFERENCE_MODE_RATE: f64 = 4.0;
+
 /// Most samples taken of a trajectory to measure it (longer trajectories are sampled at a
 /// multiple of the control period).
 const MAX_SAMPLES: usize = 1 << 20;
@@ -118,8 +124,25 @@ pub fn spring_mode_rate_squared<const N: usize>(
     arm: &crate::plant::ElasticArm<N>,
     theta: &nalgebra::SVector<f64, N>,
 ) -> Option<f64> {
+    link_loop_rate(arm, theta, &nalgebra::SVector::repeat(1.0))
+}
+
+/// The fastest mode of the link loop `M(θ) ż = −K·diag(g)·z` that a diagonal link gain `g`
+/// (s) closes through the springs with the motors following: the largest eigenvalue of
+/// `M⁻¹K·diag(g)`, 1/s (the largest of the symmetric `(Kg)^½M⁻¹(Kg)^½`, by power iteration);
+/// with `g = 1` the arm's [`spring_mode_rate_squared`]. `None` for a singular or non-finite
+/// mass matrix or a gain that is not positive.
+pub fn link_loop_rate<const N: usize>(
+    arm: &crate::plant::ElasticArm<N>,
+    theta: &nalgebra::SVector<f64, N>,
+    gain: &nalgebra::SVector<f64, N>,
+) -> Option<f64> {
+    if !gain.iter().all(|g| g.is_finite() && *g > 0.0) {
+        return None;
+    }
     let m_inv = arm.chain().mass_matrix(theta).try_inverse()?;
-    let k_half = nalgebra::SMatrix::<f64, N, N>::from_diagonal(&arm.params().stiffness.map(f64::sqrt));
+    let k_half =
+        nalgebra::SMatrix::<f64, N, N>::from_diagonal(&arm.params().stiffness.component_mul(gain).map(f64::sqrt));
     let a = k_half * m_inv * k_half;
     let mut v = nalgebra::SVector::<f64, N>::from_fn(|i, _| 1.0 + 0.1 * i as f64);
     for _ in 0..1000 {

@@ -13,12 +13,13 @@ mod rigid;
 mod scheme;
 
 pub use fit::{
-    robust_link_cap, spring_mode_rate_squared, Fit, TrajectoryExtent, REFERENCE_RATE, REFERENCE_SPRING_RATE,
+    link_loop_rate, robust_link_cap, spring_mode_rate_squared, Fit, TrajectoryExtent, REFERENCE_MODE_RATE,
+    REFERENCE_RATE, REFERENCE_SPRING_RATE,
 };
 pub use model_based::{ModelBased, ModelBasedConfig};
 #[cfg(test)]
 pub(crate) use neuroadaptive::Previous as NeuroadaptivePrevious;
-pub use neuroadaptive::{spring_factors, NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
+pub use neuroadaptive::{link_gain_factors, spring_factors, NetworkConfig, Neuroadaptive, NeuroadaptiveConfig};
 pub use pd::{JointPd, JointPdConfig, MotorPd, MotorPdConfig};
 pub use rigid::{RigidNeuroadaptive, RigidNeuroadaptiveConfig, RobustTerm};
 pub use scheme::{Modifications, Scheme};

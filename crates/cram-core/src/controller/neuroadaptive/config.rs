@@ -6,7 +6,8 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::{
-    robust_link_cap, ControllerError, Fit, Modifications, Scheme, TrajectoryExtent, REFERENCE_SPRING_RATE,
+    link_loop_rate, robust_link_cap, ControllerError, Fit, Modifications, Scheme, TrajectoryExtent,
+    REFERENCE_MODE_RATE, REFERENCE_SPRING_RATE,
 };
 use crate::network::{BasisKind, CramConfig, OffsetScheme};
 use crate::plant::ElasticArm;
@@ -207,9 +208,10 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
         }
         let extent = TrajectoryExtent::of(trajectory, period);
         let s = extent.speed_factor();
-        let f = spring_factors(arm, &trajectory.sample(0.0).theta);
+        let theta = trajectory.sample(0.0).theta;
+        let f = spring_factors(arm, &theta);
         c.lambda *= s;
-        c.g1 = c.g1.component_mul(&f) * s;
+        c.g1 = c.g1.component_mul(&link_gain_factors(arm, &theta, &f)) * s;
         c.g2 *= s;
         c.g3 *= s;
         c.robust_gain_limit[0] = c.robust_gain_limit[0] * f.min() / s;
@@ -218,7 +220,7 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
             // the link loop within half the bandwidth of the differences that feed ẋ3* to
             // stage 2 (`docs/controllers.md`).
             let lag = if self.modifications.filtered_differences { self.difference_filter.max(period) } else { period };
-            let cap = robust_link_cap(arm, &trajectory.sample(0.0).theta, lag);
+            let cap = robust_link_cap(arm, &theta, lag);
             c.robust_gain_limit[0] = c.robust_gain_limit[0].min(cap);
         }
         // The measured accelerations of a stiff joint carry its vibration, of a size that grows
@@ -293,6 +295,25 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
 impl<const N: usize> Default for NeuroadaptiveConfig<N> {
     fn default() -> Self {
         Self::paper(Scheme::E)
+    }
+}
+
+/// The factors G1 is multiplied by (before the speed factor): the [`spring_factors`] `f` at
+/// `theta`, and all of them times `Ω²/λ` where the coupled link loop they close is faster than
+/// the reference, `λ = λ_max(M⁻¹K·diag(f))` ([`link_loop_rate`]) above `Ω²`, `Ω` =
+/// [`REFERENCE_MODE_RATE`]. The per-joint factors read each joint's own inertia `M_ii`; on a
+/// chain whose outer links are light the coupling makes the link loop faster than every
+/// `K_i/M_ii` says (a three-link arm of 0.5, 0.4, 0.3 m: λ = 58 (rad/s)² against a largest
+/// `f_i K_i/M_ii` of 4), and this brings it back. 1 on the paper's arm in every configuration.
+pub fn link_gain_factors<const N: usize>(
+    arm: &ElasticArm<N>,
+    theta: &SVector<f64, N>,
+    f: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let bound = REFERENCE_MODE_RATE * REFERENCE_MODE_RATE;
+    match link_loop_rate(arm, theta, f) {
+        Some(rate) if rate > bound => f * (bound / rate),
+        _ => *f,
     }
 }
 

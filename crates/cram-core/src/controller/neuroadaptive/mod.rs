@@ -11,7 +11,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use config::NETWORK_NAMES;
-pub use config::{spring_factors, NetworkConfig, NeuroadaptiveConfig};
+pub use config::{link_gain_factors, spring_factors, NetworkConfig, NeuroadaptiveConfig};
 use modifications::Terms;
 
 use super::{check_period, ControllerError, FeedbackLaw, Signals};
