@@ -3,11 +3,12 @@
 //! fitted to the trajectory (F's default) it tracks to a few millimetres; as written it
 //! diverges in the first trial.
 
-use cram_core::controller::Fit;
+use cram_core::controller::{Fit, Neuroadaptive, NeuroadaptiveConfig, Scheme};
 use cram_core::experiment::{ControllerConfig, ExperimentConfig};
-use cram_core::trajectory::{PointToPointConfig, TrajectoryConfig};
-use cram_core::trial::TrialStatus;
-use nalgebra::Vector2;
+use cram_core::plant::{ElasticArm, ElasticArmConfig, LinkConfig};
+use cram_core::trajectory::{PointToPoint, PointToPointConfig, TrajectoryConfig};
+use cram_core::trial::{Learner, TrialConfig, TrialStatus};
+use nalgebra::{SVector, Vector2, Vector3, Vector6};
 
 fn one_second_move(fit: Fit) -> ExperimentConfig {
     let mut config = ExperimentConfig::preset("F").unwrap();
@@ -63,4 +64,59 @@ fn scheme_f_fitted_to_the_stretched_arm_completes() {
         assert_eq!(m.status, TrialStatus::Completed, "{:?}", m.status);
         assert!(m.rms_torque_increment < 1.0, "{}", m.rms_torque_increment);
     }
+}
+
+/// Scheme F fitted to an N-joint planar chain and a point-to-point move, with its fitted
+/// defaults as a Rust user builds them; asserts every trial completes and the last one's RMS
+/// tip error is below the first's.
+fn fitted_f_completes_and_learns<const N: usize>(
+    arm: ElasticArm<N>,
+    start: SVector<f64, N>,
+    goal: SVector<f64, N>,
+    move_time: f64,
+    trials: usize,
+) -> Vec<f64> {
+    let trajectory =
+        PointToPoint::new(PointToPointConfig { start, goal, move_time, hold_time: 0.5, ..Default::default() }).unwrap();
+    let config = NeuroadaptiveConfig::<N>::paper(Scheme::F).fitted(&arm, &trajectory, 1e-3);
+    let controller = Neuroadaptive::new(config).unwrap();
+    let mut learner = Learner::new(arm, controller, trajectory, TrialConfig::default());
+    let mut errors = Vec::new();
+    for _ in 0..trials {
+        let m = learner.run_trial(None);
+        assert_eq!(m.status, TrialStatus::Completed, "{:?}", m.status);
+        errors.push(m.rms_tip_error);
+    }
+    assert!(errors[trials - 1] < errors[0], "{errors:?}");
+    errors
+}
+
+/// The three-link arm of `docs/arms.md` (links of 0.5, 0.4, 0.3 m, the rest the paper's link 2)
+/// moving from (0, 0.5, 0.3) to (0.2, 0.4, 0.5) in 2 s. Its light outer links couple into a
+/// link loop faster than any joint's own `K_i/M_ii` says (λ_max(M⁻¹K·diag f) = 58 (rad/s)²
+/// against 4 (rad/s)² on the diagonal): with G1 fitted per joint only, F ran its link loop at
+/// 190 /s and diverged at t = 1.061 s of trial 1 (joint rate past 50 rad/s, torques of ~970 N·m
+/// on a move the exact model makes with 1.5 N·m); G1 scaled to the paper arm's fastest spring
+/// mode, it completes.
+#[test]
+fn scheme_f_fitted_to_the_docs_three_link_arm_completes() {
+    let arm = ElasticArm::new(ElasticArmConfig::<3> {
+        links: LinkConfig { lengths: Vector3::new(0.5, 0.4, 0.3), ..Default::default() },
+        ..Default::default()
+    })
+    .unwrap();
+    fitted_f_completes_and_learns(arm, Vector3::new(0.0, 0.5, 0.3), Vector3::new(0.2, 0.4, 0.5), 2.0, 3);
+}
+
+/// The default three- and six-link arms (extra links copy the paper's link 2) moving every joint
+/// from 0.3 rad by 0.1 rad, in 2 s and 4 s: slow moves (peak rates 0.11 and 0.055 rad/s, s = 1,
+/// every spring factor 1) on chains whose coupled spring mode (λ_max(M⁻¹K) = 28 and 48 (rad/s)²)
+/// is past the paper arm's 15: the first robust cap was not applied there (k1 = 100 s, the link
+/// loop at k1·λ_max ≈ 2800 and 4800 /s) and F diverged in trial 1 (t = 0.94 s and 1.10 s).
+#[test]
+fn scheme_f_fitted_to_the_three_and_six_link_chains_completes() {
+    let three = ElasticArm::new(ElasticArmConfig::<3>::default()).unwrap();
+    fitted_f_completes_and_learns(three, Vector3::repeat(0.3), Vector3::repeat(0.4), 2.0, 3);
+    let six = ElasticArm::new(ElasticArmConfig::<6>::default()).unwrap();
+    fitted_f_completes_and_learns(six, Vector6::repeat(0.3), Vector6::repeat(0.4), 4.0, 2);
 }

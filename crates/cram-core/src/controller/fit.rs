@@ -317,4 +317,33 @@ mod tests {
         }
         assert_eq!(config.fitted(&soft, &task, 1e-3), NeuroadaptiveConfig { fit: Fit::AsWritten, ..config });
     }
+
+    /// G1 keeps the coupled link loop at the paper arm's fastest spring mode: the paper's arm
+    /// never reaches it (factor exactly 1 in every configuration), the three-link arm of 0.5,
+    /// 0.4, 0.3 m has its per-joint factors scaled so that λ_max(M⁻¹K·G1/g1) is 16 (rad/s)².
+    #[test]
+    fn the_link_gain_keeps_the_coupled_spring_mode_of_the_paper_arm() {
+        use crate::controller::{link_gain_factors, spring_factors};
+        use crate::plant::LinkConfig;
+        let paper = ElasticArm::paper();
+        for k in 0..=72 {
+            let theta = Vector2::new(0.3, -std::f64::consts::PI + k as f64 * std::f64::consts::PI / 36.0);
+            let f = spring_factors(&paper, &theta);
+            assert_eq!(link_gain_factors(&paper, &theta, &f), f);
+            assert!(spring_mode_rate_squared(&paper, &theta).unwrap() < REFERENCE_MODE_RATE.powi(2));
+        }
+        let arm = ElasticArm::new(ElasticArmConfig::<3> {
+            links: LinkConfig { lengths: nalgebra::Vector3::new(0.5, 0.4, 0.3), ..Default::default() },
+            ..Default::default()
+        })
+        .unwrap();
+        let theta = nalgebra::Vector3::new(0.0, 0.5, 0.3);
+        let f = spring_factors(&arm, &theta);
+        let before = link_loop_rate(&arm, &theta, &f).unwrap();
+        assert!((before - 57.8).abs() < 0.1, "{before}");
+        let g = link_gain_factors(&arm, &theta, &f);
+        let after = link_loop_rate(&arm, &theta, &g).unwrap();
+        assert!((after - 16.0).abs() < 1e-9, "{after}");
+        assert!((g / g[0] - f / f[0]).amax() < 1e-15, "a common factor: {g:?} {f:?}");
+    }
 }

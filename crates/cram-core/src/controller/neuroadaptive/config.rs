@@ -6,8 +6,8 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::{
-    link_loop_rate, robust_link_cap, ControllerError, Fit, Modifications, Scheme, TrajectoryExtent,
-    REFERENCE_MODE_RATE, REFERENCE_SPRING_RATE,
+    link_loop_rate, robust_link_cap, spring_mode_rate_squared, ControllerError, Fit, Modifications, Scheme,
+    TrajectoryExtent, REFERENCE_MODE_RATE, REFERENCE_SPRING_RATE,
 };
 use crate::network::{BasisKind, CramConfig, OffsetScheme};
 use crate::plant::ElasticArm;
@@ -196,9 +196,11 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
     /// and cell sizes fitted to the trajectory's [`TrajectoryExtent`] and to the arm's joint
     /// springs (and `fit` set to `as_written`, so fitting the result again changes nothing).
     /// With `s` the extent's [`speed_factor`](TrajectoryExtent::speed_factor) and `f_i` the
-    /// arm's [`spring_factors`]: Λ, G2, G3 × s; G1_i × s·f_i; `k1` of `robust_gain_limit`
-    /// × min_i f_i ÷ s, and off the catching task's references (s > 1 or some f_i < 1) at most
-    /// [`robust_link_cap`]; every network's `cell_theta`, `cell_rate` at least the trajectory's
+    /// arm's [`spring_factors`]: Λ, G2, G3 × s; G1_i × s·f_i, all of them less where the
+    /// coupled link loop would outrun the reference ([`link_gain_factors`]); `k1` of
+    /// `robust_gain_limit` × min_i f_i ÷ s, and off the catching task's references (s > 1, some
+    /// f_i < 1, or the arm's fastest spring mode λ_max(M⁻¹K) above [`REFERENCE_MODE_RATE`]²) at
+    /// most [`robust_link_cap`]; every network's `cell_theta`, `cell_rate` at least the trajectory's
     /// range and peak rate, `cell_accel` widened by `1/√(min_i f_i)` and at least the peak
     /// acceleration. On the paper's arm and catching task every value stays as written.
     pub fn fitted<T: Trajectory<N>>(&self, arm: &ElasticArm<N>, trajectory: &T, period: f64) -> Self {
@@ -215,7 +217,9 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
         c.g2 *= s;
         c.g3 *= s;
         c.robust_gain_limit[0] = c.robust_gain_limit[0] * f.min() / s;
-        if s > 1.0 || f.min() < 1.0 {
+        let bound = REFERENCE_MODE_RATE * REFERENCE_MODE_RATE;
+        let coupled = spring_mode_rate_squared(arm, &theta).is_some_and(|rate| rate > bound);
+        if s > 1.0 || f.min() < 1.0 || coupled {
             // Off the catching task's references, the first robust term at its steepest keeps
             // the link loop within half the bandwidth of the differences that feed ẋ3* to
             // stage 2 (`docs/controllers.md`).
