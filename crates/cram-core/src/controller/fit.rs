@@ -19,7 +19,12 @@
 //!   (`√(K_i/M_ii)` above [`REFERENCE_SPRING_RATE`]), G1_i is multiplied by
 //!   `f_i = (M_ii/K_i)·ω_ref²` and `k1` by the smallest `f_i`, so the link loop keeps the
 //!   paper's rate `G1·K/M` instead of outrunning the control period;
-//! - off the catching task's references (`s > 1` or some `f_i < 1`), `k1` is at most
+//! - where the coupled link loop of those gains, `λ_max(M⁻¹K·diag f)`, is faster than the
+//!   paper's arm ever is ([`REFERENCE_MODE_RATE`]², its spring mode stretched out), every G1_i
+//!   is scaled down by the same factor to it: light outer links couple into a faster loop than
+//!   any `K_i/M_ii` says;
+//! - off the catching task's references (`s > 1`, some `f_i < 1`, or the arm's fastest spring
+//!   mode `λ_max(M⁻¹K)` past [`REFERENCE_MODE_RATE`]²), `k1` is at most
 //!   [`robust_link_cap`], `1/(2·τ·λ_max)`: the link loop the first robust term closes at its
 //!   steepest stays within half the bandwidth of the differences (scheme F's low-pass `τ`)
 //!   that give stage 2 the rate of `x3*`, `λ_max` the arm's fastest spring mode;
@@ -65,9 +70,12 @@ pub enum Fit {
     /// Written for the paper's arm and catching task, fitted to the arm and the trajectory by
     /// the rule of `docs/controllers.md`: feedback gains × s and the first robust cap ÷ s,
     /// with `s = max(1, peak |θ̇_d| / 0.2 rad/s)`; G1 and the first cap also × `(M/K)·(2 rad/s)²`
-    /// on joints stiffer than the paper's, and the first cap at most `1/(2·τ·λ_max)` off the
-    /// catching task (`τ` the difference filter, `λ_max` the arm's fastest spring mode); cell sizes at least the trajectory's angle range,
-    /// peak rate and peak acceleration. The same values on the paper's arm and catching task.
+    /// on joints stiffer than the paper's, G1 scaled down where the coupled link loop
+    /// `M⁻¹K·G1` is faster per unit gain than the paper's arm's fastest spring mode (4 rad/s)²,
+    /// and the first cap at most `1/(2·τ·λ_max)` off the catching task (`τ` the difference
+    /// filter, `λ_max` the arm's fastest spring mode); cell sizes at least the trajectory's angle
+    /// range, peak rate and peak acceleration. The same values on the paper's arm and catching
+    /// task.
     Trajectory,
 }
 
