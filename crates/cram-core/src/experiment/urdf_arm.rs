@@ -165,8 +165,10 @@ mod tests {
     <inertia ixx="0.01" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
 </robot>"#;
 
-    fn folder() -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("cram-urdf-arm-{}", std::process::id()));
+    /// A folder holding `two.urdf`, one per test (tests run in parallel threads of one
+    /// process: a shared file rewritten by one test was read empty by the other).
+    fn folder(test: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("cram-urdf-arm-{}-{test}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join("two.urdf"), TWO_LINKS).unwrap();
         dir
@@ -175,7 +177,7 @@ mod tests {
     #[test]
     fn a_urdf_arm_becomes_the_spatial_elastic_arm_with_the_file_limits() {
         let mut config = json!({"arm": {"urdf": "two.urdf", "stiffness": 100.0, "motor_inertia": [0.5, 0.25]}});
-        expand_urdf(&mut config, &folder()).unwrap();
+        expand_urdf(&mut config, &folder("a_urdf_arm_becomes_the_spatial_elastic_arm_with_the_file_limits")).unwrap();
         assert_eq!(config["arm"]["kind"], "elastic");
         assert_eq!(config["arm"]["stiffness"], json!([100.0, 100.0]));
         assert_eq!(config["arm"]["motor_inertias"], json!([0.5, 0.25]));
@@ -188,7 +190,9 @@ mod tests {
 
     #[test]
     fn errors_name_the_field() {
-        let e = |arm: Value| expand_urdf(&mut json!({ "arm": arm }), &folder()).unwrap_err().to_string();
+        let e = |arm: Value| {
+            expand_urdf(&mut json!({ "arm": arm }), &folder("errors_name_the_field")).unwrap_err().to_string()
+        };
         assert!(e(json!({"urdf": "two.urdf", "motor_inertia": 1.0})).contains("`arm.stiffness`: missing"));
         assert!(e(json!({"urdf": "two.urdf", "stiffness": [1.0, 2.0, 3.0], "motor_inertia": 1.0}))
             .contains("`arm.stiffness`: has 3 values, but the chain has 2 joints"));
@@ -197,10 +201,10 @@ mod tests {
             .contains("`arm.lengths`: unknown field"));
         let mut own =
             json!({"arm": {"urdf": "two.urdf", "stiffness": 1.0, "motor_inertia": 1.0, "effort_limits": false}});
-        expand_urdf(&mut own, &folder()).unwrap();
+        expand_urdf(&mut own, &folder("errors_name_the_field")).unwrap();
         assert!(own.get("trial").is_none());
         let mut plain = json!({"arm": {"kind": "elastic"}});
-        expand_urdf(&mut plain, &folder()).unwrap();
+        expand_urdf(&mut plain, &folder("errors_name_the_field")).unwrap();
         assert_eq!(plain, json!({"arm": {"kind": "elastic"}}));
     }
 }
