@@ -120,3 +120,51 @@ fn scheme_f_fitted_to_the_three_and_six_link_chains_completes() {
     let six = ElasticArm::new(ElasticArmConfig::<6>::default()).unwrap();
     fitted_f_completes_and_learns(six, Vector6::repeat(0.3), Vector6::repeat(0.4), 4.0, 2);
 }
+
+/// The one-link bench arm: a 1 kg, 1 m rod under gravity on one elastic joint (K = 100 N·m/rad,
+/// J = 0.5 kg·m²), its motor limited to 50 N·m, moving 0.3 rad in 2 s and holding 1 s. On one
+/// joint the cosine the smooth optimal factor ramps over is the sign of `z1·Γ1ŵ1`, so the factor
+/// switched the whole learned deflection (0.05 rad) out of `x3*` each time `z1` crossed zero:
+/// `z2` stepped by that much in one period, the motor loops kicked the torque into the limit
+/// (first in trial 8, with ‖r3‖ at 50–90 N·m), the kicks taught the networks thousands of new
+/// cells, and F diverged in trial 22. With the factor kept at 1 on one joint, F completes 100
+/// trials, learns 0.039 → 0.0024 rad and never reaches the limit.
+#[test]
+fn scheme_f_fitted_to_the_one_link_bench_arm_stays_inside_its_torque_limit() {
+    use cram_core::trial::ActuatorConfig;
+    let arm = ElasticArm::new(ElasticArmConfig::<1> {
+        links: LinkConfig {
+            link_masses: SVector::from([1.0]),
+            tip_masses: SVector::from([0.0]),
+            lengths: SVector::from([1.0]),
+            gravity: 9.81,
+        },
+        motor_inertias: SVector::from([0.5]),
+        stiffness: SVector::from([100.0]),
+        damping: SVector::zeros(),
+        spatial: None,
+    })
+    .unwrap();
+    let trajectory = PointToPoint::new(PointToPointConfig {
+        start: SVector::from([0.0]),
+        goal: SVector::from([0.3]),
+        move_time: 2.0,
+        hold_time: 1.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let config = NeuroadaptiveConfig::<1>::paper(Scheme::F).fitted(&arm, &trajectory, 1e-3);
+    let trial =
+        TrialConfig { actuator: ActuatorConfig { torque_limit: vec![50.0], rate_limit: vec![] }, ..Default::default() };
+    let mut learner = Learner::new(arm, Neuroadaptive::new(config).unwrap(), trajectory, trial);
+    let mut errors = Vec::new();
+    for k in 1..=100 {
+        let m = learner.run_trial(None).clone();
+        assert_eq!(m.status, TrialStatus::Completed, "trial {k}: {:?}", m.status);
+        assert_eq!(m.saturated_fraction, 0.0, "trial {k}");
+        assert!(m.peak_torque < 25.0, "trial {k}: {}", m.peak_torque);
+        assert!(m.rms_torque_increment < 0.2, "trial {k}: {}", m.rms_torque_increment);
+        errors.push(m.rms_joint_error);
+    }
+    assert!(errors[99] < 0.1 * errors[0], "{:?} {:?}", errors[0], errors[99]);
+}

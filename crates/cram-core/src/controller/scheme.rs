@@ -29,7 +29,9 @@ pub struct Modifications {
     pub filtered_robust_gain: bool,
     /// Ours: the optimal factor ramps over the cosine between `z_i` and `Γ_iŵ_i`
     /// (`−factor_width < cos ≤ 0`) instead of over `z_iᵀΓ_iŵ_i` with a tiny γ_i, so it turns the
-    /// network term on and off gradually, whatever the scale of `z_i`.
+    /// network term on and off gradually, whatever the scale of `z_i`. On a one-joint arm,
+    /// where that cosine is only the sign of `z_iΓ_iŵ_i` and the ramp a switch, it keeps the
+    /// network term on (factor 1).
     pub smooth_factor: bool,
     /// Ours, anti-windup: `r3` compares the network with the torque the actuator applied (as
     /// the trial loop reports it) rather than the one commanded, so a saturated command does

@@ -24,10 +24,12 @@ impl<'a, const N: usize> Terms<'a, N> {
 
     /// The optimal factor `s_i` of (84) on the network term `y` of stage error `z`: 1 without
     /// `optimal_factor`; with `smooth_factor` ramped over the cosine between `z` and `y`
-    /// (width `factor_width`), otherwise over `zᵀy` with `gamma`.
+    /// (width `factor_width`), otherwise over `zᵀy` with `gamma`. On one joint the cosine of
+    /// two scalars is their sign, so the ramp would be a switch that drops the whole network
+    /// term each time `z` crosses zero: there the smooth factor is 1 (the term always on).
     #[inline(always)]
     pub(super) fn factor(&self, z: &SVector<f64, N>, y: &SVector<f64, N>, gamma: f64) -> f64 {
-        if !self.m.optimal_factor {
+        if !self.m.optimal_factor || (self.m.smooth_factor && N == 1) {
             1.0
         } else if self.m.smooth_factor {
             let scale = z.norm() * y.norm();
