@@ -283,3 +283,24 @@ def test_toml_arm_from_a_urdf_file(tmp_path):
     assert cram.load_configs(path)[0].to_dict()["arm"] == data["arm"]
     with pytest.raises(cram.ConfigError, match=r"`arm.stiffness`: has 3 values, but the chain has 7 joints"):
         cram.load_configs(text.replace("stiffness = 1e4", "stiffness = [1.0, 2.0, 3.0]"))
+
+
+def test_scheme_f_on_the_one_link_bench_arm_stays_inside_its_torque_limit():
+    # The classic single elastic joint (a 1 kg, 1 m rod under gravity, K = 100 N·m/rad,
+    # J = 0.5 kg·m², a 50 N·m motor) with the defaults a user gets. On one joint the smooth
+    # optimal factor used to switch the learned deflection out of the control at every zero
+    # crossing of z1: the torque hit the limit from trial 8 and F diverged in trial 22.
+    arm = cram.ElasticArm(
+        link_masses=[1.0], tip_masses=[0.0], lengths=[1.0], motor_inertias=[0.5],
+        stiffness=[100.0], damping=[0.0], gravity=9.81,
+    )  # fmt: skip
+    move = cram.PointToPoint(start=[0.0], goal=[0.3], move_time=2.0, hold_time=1.0)
+    trial = {"actuator": {"torque_limit": [50.0]}}
+    learner = cram.Learner(arm, move, cram.Neuroadaptive.paper("F"), trial=trial)
+    learner.run(trials=30)
+    history = learner.history()
+    assert [m["status"] for m in history] == ["completed"] * 30
+    assert max(m["saturated_fraction"] for m in history) == 0.0
+    assert max(m["peak_torque"] for m in history) < 25.0
+    assert max(m["rms_torque_increment"] for m in history) < 0.2
+    assert history[-1]["rms_joint_error"] < 0.2 * history[0]["rms_joint_error"]
