@@ -26,6 +26,7 @@ pub mod plant;
 pub mod serial;
 pub mod trajectory;
 pub mod validate;
+pub mod value;
 
 pub use plant::{ElasticArm, ElasticArmConfig, ElasticState, PlantError, RigidArm, RigidArmConfig, RigidState};
 pub mod container;

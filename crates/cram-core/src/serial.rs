@@ -4,7 +4,7 @@
 //! JSON has no number for a non-finite float, and `serde_json` writes one as `null`, which
 //! then fails to load as a float: a checkpoint holding an overflowed torque or an `inf` RMS
 //! torque in its history would save but not load. Here every float goes through
-//! [`serde_value`] (which keeps any `f64`) and a non-finite one is written as the one-entry
+//! the value tree of [`crate::value`] (which keeps any `f64`) and a non-finite one is written as the one-entry
 //! object `{"$f64": TEXT}`, `TEXT` being `"inf"`, `"-inf"`, `"nan"` (the canonical quiet NaN)
 //! or `"nan:0x…"` (any other NaN, its 64 bits in hex). Reading turns exactly those objects
 //! back into the same bits; finite floats round-trip exactly through `serde_json`'s
@@ -13,7 +13,8 @@
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::Value as Json;
-use serde_value::Value as Generic;
+
+use crate::value::Value;
 
 /// The key of the object that stands for a non-finite float.
 pub const FLOAT_TAG: &str = "$f64";
@@ -70,78 +71,33 @@ pub fn is_tagged_float(v: &Json) -> bool {
     matches!(v, Json::Object(map) if map.len() == 1 && map.contains_key(FLOAT_TAG)) && json_float(v).is_some()
 }
 
-fn generic_to_json(v: Generic) -> Result<Json, String> {
-    Ok(match v {
-        Generic::Bool(b) => Json::Bool(b),
-        Generic::U8(x) => x.into(),
-        Generic::U16(x) => x.into(),
-        Generic::U32(x) => x.into(),
-        Generic::U64(x) => x.into(),
-        Generic::I8(x) => x.into(),
-        Generic::I16(x) => x.into(),
-        Generic::I32(x) => x.into(),
-        Generic::I64(x) => x.into(),
-        Generic::F32(x) => float_json(x as f64),
-        Generic::F64(x) => float_json(x),
-        Generic::Char(c) => Json::String(c.to_string()),
-        Generic::String(s) => Json::String(s),
-        Generic::Unit | Generic::Option(None) => Json::Null,
-        Generic::Option(Some(v)) | Generic::Newtype(v) => generic_to_json(*v)?,
-        Generic::Seq(items) => Json::Array(items.into_iter().map(generic_to_json).collect::<Result<_, _>>()?),
-        Generic::Map(map) => {
-            let mut out = serde_json::Map::new();
-            for (k, v) in map {
-                let key = match k {
-                    Generic::String(s) => s,
-                    Generic::Char(c) => c.to_string(),
-                    Generic::Bool(b) => b.to_string(),
-                    other => match generic_to_json(other)? {
-                        Json::Number(n) => n.to_string(),
-                        _ => return Err("a map key that is not a string or a number".into()),
-                    },
-                };
-                out.insert(key, generic_to_json(v)?);
-            }
-            Json::Object(out)
-        }
-        Generic::Bytes(b) => Json::Array(b.into_iter().map(Json::from).collect()),
-    })
-}
-
-fn json_to_generic(v: Json) -> Generic {
+/// A JSON value as the value tree, a tagged non-finite float as that float.
+fn tree_of(v: Json) -> Value {
     if let Some(x) = is_tagged_float(&v).then(|| json_float(&v)).flatten() {
-        return Generic::F64(x);
+        return Value::F64(x);
     }
     match v {
-        Json::Null => Generic::Option(None),
-        Json::Bool(b) => Generic::Bool(b),
-        Json::Number(n) => {
-            if let Some(u) = n.as_u64() {
-                Generic::U64(u)
-            } else if let Some(i) = n.as_i64() {
-                Generic::I64(i)
-            } else {
-                Generic::F64(n.as_f64().unwrap_or(f64::NAN))
-            }
-        }
-        Json::String(s) => Generic::String(s),
-        Json::Array(items) => Generic::Seq(items.into_iter().map(json_to_generic).collect()),
-        Json::Object(map) => {
-            Generic::Map(map.into_iter().map(|(k, v)| (Generic::String(k), json_to_generic(v))).collect())
-        }
+        Json::Null => Value::Null,
+        Json::Bool(b) => Value::Bool(b),
+        Json::Number(n) => match (n.as_u64(), n.as_i64()) {
+            (Some(u), _) => Value::U64(u),
+            (_, Some(i)) => Value::I64(i),
+            _ => Value::F64(n.as_f64().unwrap_or(f64::NAN)),
+        },
+        Json::String(s) => Value::String(s),
+        Json::Array(items) => Value::Seq(items.into_iter().map(tree_of).collect()),
+        Json::Object(map) => Value::Map(map.into_iter().map(|(k, v)| (k, tree_of(v))).collect()),
     }
 }
 
 /// `value` as JSON, every float kept (non-finite ones tagged).
 pub fn to_json<T: Serialize + ?Sized>(value: &T) -> Result<Json, String> {
-    let generic = serde_value::to_value(value).map_err(|e| e.to_string())?;
-    generic_to_json(generic)
+    Ok(crate::value::to_value(value).map_err(|e| e.to_string())?.into_json_with(&float_json))
 }
 
 /// The value [`to_json`] encoded, every float bit for bit.
 pub fn from_json<T: DeserializeOwned>(value: Json) -> Result<T, String> {
-    T::deserialize(serde_value::ValueDeserializer::<serde_value::DeserializerError>::new(json_to_generic(value)))
-        .map_err(|e| e.to_string())
+    crate::value::from_value(tree_of(value)).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arm::{ElasticArms, PyElasticArm, PyRigidArm, RigidArms, MAX_STATE};
-use crate::convert::{array1, array2, from_python, positive, read_joints, scalar, to_json, to_python};
+use crate::convert::{array1, array2, decode, from_python, positive, read_joints, scalar, to_json, to_python};
 use crate::errors::{ConfigError, OrPyErr};
 use crate::learner::metrics_dict;
 use crate::network::PyCram;
@@ -139,8 +139,8 @@ impl ArmConfigs {
     /// The arm section at `N` joints (`N` must be [`joints`](Self::joints)).
     pub fn at<const N: usize>(&self) -> PyResult<ArmConfig<N>> {
         let value = match self {
-            Self::Elastic(a) => each_size!(a, ElasticArms, arm => serde_json::to_value(arm.params())),
-            Self::Rigid(a) => each_size!(a, RigidArms, arm => serde_json::to_value(arm.params())),
+            Self::Elastic(a) => each_size!(a, ElasticArms, arm => cram_core::value::to_json(arm.params())),
+            Self::Rigid(a) => each_size!(a, RigidArms, arm => cram_core::value::to_json(arm.params())),
         }
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let kind = match self {
@@ -151,7 +151,7 @@ impl ArmConfigs {
         if let serde_json::Value::Object(map) = &mut value {
             map.insert("kind".into(), kind.into());
         }
-        serde_json::from_value(value).map_err(|e| {
+        cram_core::value::from_json(&value).map_err(|e| {
             PyValueError::new_err(format!("`arm` has {} joints, but {N} are needed here ({e})", self.joints()))
         })
     }
@@ -192,9 +192,7 @@ pub fn with_arm_limits(mut trial: TrialConfig, arm: Option<&Bound<'_, PyAny>>) -
 pub fn controller_from_python<const N: usize>(config: &Bound<'_, PyAny>) -> PyResult<ControllerConfig<N>> {
     let mut value = to_json(config)?;
     fit_controller::<N>(&mut value);
-    let py = config.py();
-    let fitted = to_python(py, &value)?;
-    from_python("controller", &fitted).map_err(|err| match section_error::<N>("controller", &value) {
+    decode("controller", &value).map_err(|err| match section_error::<N>("controller", &value) {
         Some(mut e) => {
             e.message = format!("{} (a controller of an arm of {N} joints)", e.message);
             ConfigError::from_field(&e)
@@ -275,9 +273,9 @@ pub fn experiment_of_parts<const N: usize>(
         Some(a) => a.at::<N>()?,
         None => controller.paper_arm(),
     };
-    let trajectory = each_size!(trajectory, Trajectories, t => serde_json::to_value(t.config()))
+    let trajectory = each_size!(trajectory, Trajectories, t => cram_core::value::to_json(&t.config()))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let trajectory = serde_json::from_value(trajectory).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let trajectory = cram_core::value::from_json(&trajectory).map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(ExperimentConfig {
         name: name.unwrap_or_else(|| controller.kind().to_string()),
         arm,

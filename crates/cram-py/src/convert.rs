@@ -206,10 +206,40 @@ pub fn array2<'py>(py: Python<'py>, v: Vec<f64>, cols: usize) -> PyResult<Bound<
     PyArray1::from_vec(py, v).reshape([rows, cols])
 }
 
-/// A serde value as a Python object (through JSON; for configs, not hot paths).
-pub fn to_python<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
-    let text = serde_json::to_string(value).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    py.import("json")?.call_method1("loads", (text,))
+/// A serde value as a Python object, through the core's one value tree (for configs, not hot
+/// paths): maps as dicts in their field order, a non-finite float as `None` (as JSON has it).
+pub fn to_python<'py, T: serde::Serialize + ?Sized>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+    let tree = cram_core::value::to_value(value).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    tree_to_python(py, &tree)
+}
+
+fn tree_to_python<'py>(py: Python<'py>, value: &cram_core::value::Value) -> PyResult<Bound<'py, PyAny>> {
+    use cram_core::value::Value;
+    use pyo3::types::{PyDict, PyList};
+    use pyo3::IntoPyObjectExt;
+    match value {
+        Value::Null => Ok(py.None().into_bound(py)),
+        Value::Bool(b) => b.into_bound_py_any(py),
+        Value::I64(i) => i.into_bound_py_any(py),
+        Value::U64(u) => u.into_bound_py_any(py),
+        Value::F64(x) if x.is_finite() => x.into_bound_py_any(py),
+        Value::F64(_) => Ok(py.None().into_bound(py)),
+        Value::String(s) => s.into_bound_py_any(py),
+        Value::Seq(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(tree_to_python(py, item)?)?;
+            }
+            Ok(list.into_any())
+        }
+        Value::Map(entries) => {
+            let dict = PyDict::new(py);
+            for (k, v) in entries {
+                dict.set_item(k, tree_to_python(py, v)?)?;
+            }
+            Ok(dict.into_any())
+        }
+    }
 }
 
 /// A Python value as JSON, refusing non-finite floats with the path of the offending field.
@@ -274,15 +304,19 @@ fn to_json_at(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value>
 /// A Python object (dicts, lists, numbers, strings) as a serde value, naming `what` and the
 /// path of the offending field in every error.
 pub fn from_python<T: serde::de::DeserializeOwned>(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<T> {
-    let value = to_json(obj)?;
-    serde_path_to_error::deserialize(value).map_err(|e| {
+    decode(what, &to_json(obj)?)
+}
+
+/// [`from_python`] of plain data already converted.
+pub fn decode<T: serde::de::DeserializeOwned>(what: &str, value: &serde_json::Value) -> PyResult<T> {
+    cram_core::value::from_json(value).map_err(|e| {
         // `what` is a section of the experiment config, or the whole of it.
         let mut loc = match what {
             "experiment config" => Vec::new(),
             section => cram_core::experiment::schema::parse_dotted(section),
         };
-        loc.extend(cram_core::experiment::schema::keys_of(e.path()));
-        let field = cram_core::experiment::FieldError::at(loc, e.into_inner().to_string());
+        loc.extend(e.loc());
+        let field = cram_core::experiment::FieldError::at(loc, e.message());
         crate::errors::ConfigError::from_field(&field)
     })
 }

@@ -14,7 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::controller::controller_from_python;
-use crate::convert::{from_python, to_json, to_python};
+use crate::convert::{decode, from_python, to_json, to_python};
 use crate::errors::ConfigError;
 use crate::errors::{IntoPyErr, OrPyErr};
 use crate::sizes::{each_size, sized, with_joints};
@@ -40,7 +40,7 @@ impl AnyConfig {
 
     /// The config as plain data.
     pub fn to_value(&self) -> serde_json::Value {
-        each_size!(self, AnyConfig, c => serde_json::to_value(c).expect("configs serialise"))
+        each_size!(self, AnyConfig, c => cram_core::value::to_json(c).expect("configs serialise"))
     }
 
     pub fn to_toml(&self) -> String {
@@ -75,14 +75,13 @@ fn joints_error(e: cram_core::experiment::JointsError) -> PyErr {
 
 /// An experiment config of the size its data describes, from plain data (gains given as one
 /// number or as equal numbers fitted to the arm).
-fn experiment_from_value(mut value: serde_json::Value, py: Python<'_>) -> PyResult<AnyConfig> {
+fn experiment_from_value(mut value: serde_json::Value) -> PyResult<AnyConfig> {
     cram_core::experiment::expand_urdf(&mut value, std::path::Path::new(".")).or_py()?;
     let joints = joints_of(&value).map_err(joints_error)?;
     with_joints!(joints, N => {
         let mut value = value.clone();
         fit_experiment::<N>(&mut value);
-        let obj = to_python(py, &value)?;
-        let config = from_python::<ExperimentConfig<N>>("experiment config", &obj)
+        let config = decode::<ExperimentConfig<N>>("experiment config", &value)
             .map_err(|err| experiment_error::<N>(&value).unwrap_or(err))?;
         Ok(AnyConfig::from(config))
     })
@@ -99,7 +98,7 @@ pub fn experiment_from_python(obj: &Bound<'_, PyAny>) -> PyResult<AnyConfig> {
         // Not a dict: the decoder's own error names what is wrong.
         return from_python::<ExperimentConfig>("experiment config", obj).map(AnyConfig::from);
     }
-    experiment_from_value(to_json(obj)?, obj.py())
+    experiment_from_value(to_json(obj)?)
 }
 
 /// The error naming the field at fault inside a tagged section of `value`, if one is.
@@ -178,10 +177,10 @@ fn toml_joints(text: &str) -> PyResult<usize> {
 
 /// Experiments from TOML text read from `file` (if any, for messages), of the size the text
 /// describes; a URDF arm's path (`arm.urdf`) is relative to `folder` (else the working folder).
-fn configs_of_toml(text: &str, file: Option<&Path>, folder: Option<&Path>, py: Python<'_>) -> PyResult<Vec<AnyConfig>> {
+fn configs_of_toml(text: &str, file: Option<&Path>, folder: Option<&Path>) -> PyResult<Vec<AnyConfig>> {
     let folder = folder.unwrap_or(Path::new("."));
     if let Some(values) = experiments_with_urdf(text, folder).map_err(|e| in_file(file, e))? {
-        return values.into_iter().map(|v| experiment_from_value(v, py)).collect();
+        return values.into_iter().map(experiment_from_value).collect();
     }
     let joints = toml_joints(text)?;
     with_joints!(joints, N => Ok(ExperimentSet::<N>::from_toml(text).map_err(|e| in_file(file, e))?.into_iter().map(AnyConfig::from).collect()))
@@ -189,8 +188,8 @@ fn configs_of_toml(text: &str, file: Option<&Path>, folder: Option<&Path>, py: P
 
 /// One experiment from TOML text, of the size the text describes; a URDF arm's path is
 /// relative to `folder`.
-fn config_of_toml(text: &str, folder: Option<&Path>, py: Python<'_>) -> PyResult<AnyConfig> {
-    let mut configs = configs_of_toml(text, None, folder, py)?;
+fn config_of_toml(text: &str, folder: Option<&Path>) -> PyResult<AnyConfig> {
+    let mut configs = configs_of_toml(text, None, folder)?;
     if configs.len() != 1 {
         return Err(ConfigError::new_err(format!(
             "expected one experiment, got {} `[[experiment]]` tables: read them with `configs_from_toml`",
@@ -222,8 +221,8 @@ impl PyExperimentConfig {
     /// (`arm.urdf`) is read relative to `base_dir` (the working directory by default).
     #[staticmethod]
     #[pyo3(signature = (text, base_dir = None))]
-    fn from_toml(py: Python<'_>, text: &str, base_dir: Option<PathBuf>) -> PyResult<Self> {
-        Self::checked(config_of_toml(text, base_dir.as_deref(), py)?)
+    fn from_toml(text: &str, base_dir: Option<PathBuf>) -> PyResult<Self> {
+        Self::checked(config_of_toml(text, base_dir.as_deref())?)
     }
 
     /// The TOML that `from_toml` reads back to an equal config.
@@ -257,12 +256,9 @@ impl PyExperimentConfig {
         let joints = joints_of(&value).map_err(joints_error)?;
         let inner = with_joints!(joints, N => {
             fit_experiment::<N>(&mut value);
-            serde_path_to_error::deserialize::<_, ExperimentConfig<N>>(value.clone()).map(AnyConfig::from).map_err(|e| {
-                experiment_error::<N>(&value).unwrap_or_else(|| {
-                    let loc = cram_core::experiment::schema::keys_of(e.path());
-                    ConfigError::from_field(&cram_core::experiment::FieldError::at(loc, e.into_inner().to_string()))
-                })
-            })
+            decode::<ExperimentConfig<N>>("experiment config", &value)
+                .map(AnyConfig::from)
+                .map_err(|err| experiment_error::<N>(&value).unwrap_or(err))
         })?;
         Self::checked(inner)
     }
@@ -309,9 +305,9 @@ impl PyExperimentConfig {
 /// relative to the config file's folder (the working directory without a file).
 #[pyfunction]
 #[pyo3(signature = (text, file = None))]
-pub fn experiments_from_toml(py: Python<'_>, text: &str, file: Option<PathBuf>) -> PyResult<Vec<PyExperimentConfig>> {
+pub fn experiments_from_toml(text: &str, file: Option<PathBuf>) -> PyResult<Vec<PyExperimentConfig>> {
     let folder = file.as_deref().and_then(Path::parent);
-    let configs = configs_of_toml(text, file.as_deref(), folder, py)?;
+    let configs = configs_of_toml(text, file.as_deref(), folder)?;
     configs
         .into_iter()
         .map(|inner| {
@@ -365,14 +361,14 @@ pub(crate) fn preset_config(preset: &str) -> PyResult<ExperimentConfig> {
 /// and the field.
 #[pyfunction]
 pub fn config_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    each_size!(&config_of_toml(text, None, py)?, AnyConfig, c => to_python(py, c))
+    each_size!(&config_of_toml(text, None)?, AnyConfig, c => to_python(py, c))
 }
 
 /// Parse a TOML file holding one experiment or `[[experiment]]` tables: a list of complete
 /// config dicts. Errors name the line and the field.
 #[pyfunction]
 pub fn configs_from_toml<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    let cs = configs_of_toml(text, None, None, py)?;
+    let cs = configs_of_toml(text, None, None)?;
     let items = cs.iter().map(|c| each_size!(c, AnyConfig, c => to_python(py, c))).collect::<PyResult<Vec<_>>>()?;
     Ok(PyList::new(py, items)?.into_any())
 }

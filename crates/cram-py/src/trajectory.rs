@@ -20,7 +20,7 @@ sized!(
 impl Trajectories {
     /// The config that rebuilds it, as plain data.
     pub fn config_value(&self) -> serde_json::Value {
-        each_size!(self, Trajectories, t => serde_json::to_value(t.config()).expect("trajectory configs serialise"))
+        each_size!(self, Trajectories, t => cram_core::value::to_json(&t.config()).expect("trajectory configs serialise"))
     }
 }
 

@@ -188,12 +188,8 @@ impl<const N: usize> ExperimentConfig<N> {
 
     /// Parse TOML of an experiment of `N` joints; errors give the line and the field.
     pub fn read_toml(text: &str) -> Result<Self, ExperimentError> {
-        let config: Self = toml::from_str(text).map_err(|e| toml_error::<N>(text, &e))?;
-        // `nan` and `inf` parse as floats; no field takes them.
-        match refine::<N>(text) {
-            Some(e) => Err(ExperimentError::Field(e)),
-            None => Ok(config),
-        }
+        let root = toml_errors::parse(text).map_err(ExperimentError::Field)?;
+        toml_errors::decode::<N, Self>(text, &root).map_err(ExperimentError::Field)
     }
 
     /// Every section, kind and field of the config, with doc lines and units, as plain data
@@ -204,7 +200,7 @@ impl<const N: usize> ExperimentConfig<N> {
 
     /// Write TOML that [`from_toml`](Self::from_toml) reads back to an equal config.
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).expect("an experiment config always serialises")
+        toml_text(self)
     }
 }
 
@@ -220,31 +216,24 @@ impl<const N: usize> ExperimentSet<N> {
     /// Parse either one experiment or a set of `[[experiment]]` tables; errors give the line
     /// and the field.
     pub fn from_toml(text: &str) -> Result<Vec<ExperimentConfig<N>>, ExperimentError> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| toml_error::<N>(text, &e))?;
-        if table.contains_key("experiment") {
-            let set: ExperimentSet<N> = toml::from_str(text).map_err(|e| toml_error::<N>(text, &e))?;
-            if let Some(e) = refine::<N>(text) {
-                return Err(ExperimentError::Field(e));
-            }
-            Ok(set.experiment)
+        let root = toml_errors::parse(text).map_err(ExperimentError::Field)?;
+        let read = if root.get_ref().contains_key("experiment") {
+            toml_errors::decode::<N, ExperimentSet<N>>(text, &root).map(|set| set.experiment)
         } else {
-            Ok(vec![ExperimentConfig::read_toml(text)?])
-        }
+            toml_errors::decode::<N, ExperimentConfig<N>>(text, &root).map(|config| vec![config])
+        };
+        read.map_err(ExperimentError::Field)
     }
 
     /// Write a set as `[[experiment]]` tables.
     pub fn to_toml(experiments: &[ExperimentConfig<N>]) -> String {
-        toml::to_string_pretty(&ExperimentSet { experiment: experiments.to_vec() }).expect("configs always serialise")
+        toml_text(&ExperimentSet { experiment: experiments.to_vec() })
     }
 }
 
-/// A TOML decoding error, with the line and the field's keys when the parser's own error
-/// points only at a section.
-fn toml_error<const N: usize>(text: &str, e: &toml::de::Error) -> ExperimentError {
-    ExperimentError::Field(toml_errors::toml_error::<N, ExperimentConfig<N>, ExperimentSet<N>>(text, e))
-}
-
-/// [`toml_errors::refine`] for the experiment files' two shapes.
-fn refine<const N: usize>(text: &str) -> Option<toml_errors::FieldError> {
-    toml_errors::refine::<N, ExperimentConfig<N>, ExperimentSet<N>>(text)
+/// `config` as TOML, written from its value tree ([`crate::value`]): the config types meet
+/// one serializer, and the tree's entries keep the types' field order.
+fn toml_text<T: Serialize>(config: &T) -> String {
+    let tree = crate::value::to_value(config).expect("configs always serialise");
+    toml::to_string_pretty(&tree).expect("configs always serialise")
 }

@@ -51,7 +51,7 @@ pub enum JointsError {
 
 /// The keys of `value` (a serialised config) whose arrays change length with the joints.
 fn per_joint_keys<A: Serialize, B: Serialize>(one: &A, two: &B) -> Vec<String> {
-    let (Ok(Value::Object(a)), Ok(Value::Object(b))) = (serde_json::to_value(one), serde_json::to_value(two)) else {
+    let (Ok(Value::Object(a)), Ok(Value::Object(b))) = (crate::value::to_json(one), crate::value::to_json(two)) else {
         return Vec::new();
     };
     a.iter()
@@ -98,8 +98,8 @@ fn uniform(v: &Value) -> bool {
 
 /// The default of a controller kind at `N` joints, as plain data (`None` for an unknown kind).
 fn kind_default<const N: usize>(kind: &Value) -> Option<Value> {
-    let config: ControllerConfig<N> = serde_json::from_value(serde_json::json!({ "kind": kind })).ok()?;
-    serde_json::to_value(config).ok()
+    let config: ControllerConfig<N> = crate::value::from_json(&serde_json::json!({ "kind": kind })).ok()?;
+    crate::value::to_json(&config).ok()
 }
 
 /// A per-joint gain that fits any arm: one number, equal numbers, or the two-joint default of
@@ -199,8 +199,7 @@ pub fn joints_of(config: &Value) -> Result<usize, JointsError> {
 /// The number of joints of an experiment in TOML text (see [`joints_of`]); `None` if the text
 /// is not TOML (decoding it then reports the error with its line).
 pub fn joints_of_toml(text: &str) -> Option<Result<usize, JointsError>> {
-    let table: toml::Table = toml::from_str(text).ok()?;
-    let value = serde_json::to_value(table).ok()?;
+    let value = super::toml_errors::json_of(text)?;
     Some(match value.get("experiment") {
         Some(Value::Array(items)) => joints_of_set(items),
         _ => joints_of(&value),

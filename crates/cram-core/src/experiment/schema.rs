@@ -11,13 +11,9 @@
 //! ("Joint stiffnesses, the diagonal of K, N·m/rad."); a field whose unit follows from an
 //! equation (a feedback gain) names it with `#[schemars(extend("unit" = …))]`.
 
-use std::ops::Range;
-
 use schemars::JsonSchema;
 use serde::de::DeserializeOwned;
 use serde_json::{json, Map, Value};
-use toml::de::DeTable;
-use toml::Spanned;
 
 use crate::controller::{
     JointPdConfig, ModelBasedConfig, MotorPdConfig, NeuroadaptiveConfig, RigidNeuroadaptiveConfig,
@@ -75,61 +71,39 @@ pub fn dotted(loc: &[Key]) -> String {
     out
 }
 
-/// The keys of a `serde_path_to_error` path.
-pub fn keys_of(path: &serde_path_to_error::Path) -> Vec<Key> {
-    use serde_path_to_error::Segment;
-    path.iter()
-        .filter_map(|s| match s {
-            Segment::Seq { index } => Some(Key::Index(*index)),
-            Segment::Map { key } => Some(Key::Field(key.clone())),
-            Segment::Enum { variant } => Some(Key::Field(variant.clone())),
-            Segment::Unknown => None,
-        })
-        .collect()
-}
-
-/// Why a value does not decode as a type: the keys inside it, the byte span (TOML) and the
-/// decoder's message.
+/// Why a value does not decode as a type: the keys inside it, whether the innermost key is
+/// itself at fault (an unknown field) or the key of the value's one entry (an unknown enum
+/// variant written as a table), and the decoder's message.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Fault {
     pub(super) loc: Vec<Key>,
-    pub(super) span: Option<Range<usize>>,
+    pub(super) at_key: bool,
+    pub(super) variant: Option<String>,
     pub(super) message: String,
 }
 
-/// What a tagged section is decoded from again: the spanned TOML table (its `kind` removed),
-/// or plain data.
-pub(super) enum Probe<'a> {
-    Toml(Range<usize>, DeTable<'a>),
-    Json(Value),
-}
-
-fn check<T: DeserializeOwned>(probe: Probe<'_>) -> Option<Fault> {
-    match probe {
-        Probe::Toml(span, table) => {
-            let de = toml::de::Deserializer::from(Spanned::new(span, table));
-            let err = serde_path_to_error::deserialize::<_, T>(de).err()?;
-            let loc = keys_of(err.path());
-            let inner = err.into_inner();
-            Some(Fault { loc, span: inner.span(), message: inner.message().to_string() })
-        }
-        Probe::Json(value) => {
-            let err = serde_path_to_error::deserialize::<_, T>(value).err()?;
-            let loc = keys_of(err.path());
-            Some(Fault { loc, span: None, message: err.into_inner().to_string() })
+impl Fault {
+    /// The fault of a decoding error.
+    pub(super) fn of(e: crate::value::Error) -> Self {
+        Self {
+            loc: e.loc(),
+            at_key: e.at_key(),
+            variant: e.variant().map(str::to_string),
+            message: e.message().to_string(),
         }
     }
+}
+
+/// The first fault of decoding `value` (a tagged section without its `kind`) as `T`.
+fn check<T: DeserializeOwned>(value: crate::value::Value) -> Option<Fault> {
+    crate::value::from_value::<T>(value).err().map(Fault::of)
 }
 
 /// [`check`] of an arm section: its link parameters first, on their own (the arm's config
 /// holds them flattened, and serde decodes a flattened struct from a buffer that keeps neither
 /// a field's key nor its line), then the whole section.
-fn check_arm<T: DeserializeOwned, const N: usize>(probe: Probe<'_>) -> Option<Fault> {
-    let links = match &probe {
-        Probe::Toml(span, table) => Probe::Toml(span.clone(), table.clone()),
-        Probe::Json(value) => Probe::Json(value.clone()),
-    };
-    check::<LinkConfig<N>>(links).or_else(|| check::<T>(probe))
+fn check_arm<T: DeserializeOwned, const N: usize>(value: crate::value::Value) -> Option<Fault> {
+    check::<LinkConfig<N>>(value.clone()).or_else(|| check::<T>(value))
 }
 
 /// One kind of a tagged section of the experiment config.
@@ -140,7 +114,7 @@ pub struct Kind {
     /// The value of its `kind` key.
     pub kind: &'static str,
     /// Decode a section of this kind as its own type, returning the first fault.
-    pub(super) check: fn(Probe<'_>) -> Option<Fault>,
+    pub(super) check: fn(crate::value::Value) -> Option<Fault>,
 }
 
 /// The tagged sections of the experiment config of an arm of `N` joints: `kind` → the type a
@@ -355,15 +329,15 @@ mod tests {
         assert_eq!(controllers, table);
         // Each row's type decodes what the enum's default of that kind writes.
         let samples = [
-            ("arm", serde_json::to_value(ArmConfig::<2>::default()).unwrap()),
-            ("trajectory", serde_json::to_value(TrajectoryConfig::<2>::default()).unwrap()),
-            ("controller", serde_json::to_value(ControllerConfig::<2>::default()).unwrap()),
+            ("arm", crate::value::to_json(&ArmConfig::<2>::default()).unwrap()),
+            ("trajectory", crate::value::to_json(&TrajectoryConfig::<2>::default()).unwrap()),
+            ("controller", crate::value::to_json(&ControllerConfig::<2>::default()).unwrap()),
         ];
         for (section, mut value) in samples {
             let kind_name = value["kind"].as_str().unwrap().to_string();
             value.as_object_mut().unwrap().remove("kind");
             let row = kind::<2>(section, &kind_name).unwrap();
-            assert_eq!((row.check)(Probe::Json(value)), None, "{section}.{kind_name}");
+            assert_eq!((row.check)(crate::value::Value::from_json(&value)), None, "{section}.{kind_name}");
         }
     }
 

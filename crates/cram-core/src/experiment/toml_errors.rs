@@ -1,16 +1,23 @@
-//! Config errors that name the field by its keys and, from a file, its line. serde decodes
-//! the tagged sections (`arm`, `trajectory`, `controller`: a `kind` picks the type) from a
-//! buffered copy that has lost its positions, so an error inside one is reported at the
-//! section's header; such a section is decoded again here as the type its `kind` names (the
-//! schema's [`kinds`](super::schema::kinds)), from the spanned document, to find the line and
-//! the field. Non-finite numbers (`nan`, `inf`) are refused the same way: no config field
-//! takes them.
+//! The TOML reader: a file is parsed into its spanned document, converted by hand into the
+//! one value tree ([`crate::value`]) and decoded from that, so every config type meets one
+//! deserializer whatever it is read from. Errors name the field by its keys and, from the
+//! document's spans, its line and column: the value at fault, or the key itself for an
+//! unknown field.
+//!
+//! serde decodes the tagged sections (`arm`, `trajectory`, `controller`: a `kind` picks the
+//! type) from a buffered copy that has lost the keys inside them, so an error inside one would
+//! be reported at the section; such a section is decoded again here as the type its `kind`
+//! names (the schema's [`kinds`](super::schema::kinds)), to find the field. Non-finite numbers
+//! (`nan`, `inf`) are refused the same way: no config field takes them.
+
+use std::ops::Range;
 
 use serde::de::DeserializeOwned;
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
-use super::schema::{self, Fault, Key, Probe, SECTIONS};
+use super::schema::{self, Fault, Key, SECTIONS};
+use crate::value::Value;
 
 /// A config field at fault: its location (keys from the top of the config, and the line and
 /// column in the file it was read from, if any) and what is wrong with it. The message is
@@ -70,6 +77,20 @@ fn position(text: &str, at: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// A parsed TOML document, spanned.
+pub(super) type Document<'i> = Spanned<DeTable<'i>>;
+
+/// Parse `text`; a syntax error is located where the parser says (its message without the
+/// source excerpt).
+pub(super) fn parse(text: &str) -> Result<Document<'_>, FieldError> {
+    DeTable::parse(text).map_err(|e| FieldError {
+        loc: Vec::new(),
+        position: e.span().map(|s| position(text, s.start)),
+        file: None,
+        message: e.message().to_string(),
+    })
+}
+
 /// The experiments' tables of a document, with the keys that lead to them: the document
 /// itself, or each `[[experiment]]`.
 fn experiments<'a, 'i>(root: &'a DeTable<'i>) -> Vec<(Vec<Key>, &'a DeTable<'i>)> {
@@ -114,67 +135,128 @@ fn non_finite(text: &str, value: &Spanned<DeValue<'_>>, loc: &mut Vec<Key>) -> O
     }
 }
 
-/// `fault`, found inside the value at `prefix` of `text` whose span is `span`, as a located
+/// The key of the one-entry map that stands for a TOML date or time in the value tree.
+const DATETIME_KEY: &str = "$__toml_private_datetime";
+
+/// The value tree of a parsed TOML value (integers as signed, as TOML has them; a date or
+/// time as a one-entry map holding its text). An integer or float out of range is a located error.
+fn tree(text: &str, value: &Spanned<DeValue<'_>>, loc: &mut Vec<Key>) -> Result<Value, FieldError> {
+    let overflow = |what: &str, loc: &[Key]| FieldError {
+        loc: loc.to_vec(),
+        position: Some(position(text, value.span().start)),
+        file: None,
+        message: format!("{what} number overflowed"),
+    };
+    Ok(match value.get_ref() {
+        DeValue::String(s) => Value::String(s.to_string()),
+        DeValue::Integer(i) => match i64::from_str_radix(i.as_str(), i.radix()) {
+            Ok(v) => Value::I64(v),
+            Err(_) => match u64::from_str_radix(i.as_str(), i.radix()) {
+                Ok(v) => Value::U64(v),
+                Err(_) => return Err(overflow("integer", loc)),
+            },
+        },
+        DeValue::Float(f) => match f.as_str().parse::<f64>() {
+            Ok(x) if x.is_finite() || f.as_str().contains("inf") => Value::F64(x),
+            _ => return Err(overflow("floating-point", loc)),
+        },
+        DeValue::Boolean(b) => Value::Bool(*b),
+        // As the `toml` crate hands a date or time to serde: no config field takes one.
+        DeValue::Datetime(d) => Value::Map(vec![(DATETIME_KEY.to_string(), Value::String(d.to_string()))]),
+        DeValue::Array(items) => {
+            let mut out = Vec::with_capacity(items.len());
+            for (i, item) in items.iter().enumerate() {
+                loc.push(Key::Index(i));
+                out.push(tree(text, item, loc)?);
+                loc.pop();
+            }
+            Value::Seq(out)
+        }
+        DeValue::Table(table) => {
+            let mut out = Vec::with_capacity(table.len());
+            for (k, v) in table.iter() {
+                loc.push(Key::from(&**k.get_ref()));
+                out.push((k.get_ref().to_string(), tree(text, v, loc)?));
+                loc.pop();
+            }
+            Value::Map(out)
+        }
+    })
+}
+
+/// TOML text as JSON (to read the joint count or a URDF arm before decoding); `None` if it
+/// does not parse.
+pub(super) fn json_of(text: &str) -> Option<serde_json::Value> {
+    let root = DeTable::parse(text).ok()?;
+    let whole = Spanned::new(root.span(), DeValue::Table(root.into_inner()));
+    tree(text, &whole, &mut Vec::new()).ok().map(Value::into_json)
+}
+
+/// The span of `fault` under `value`: of the value at its keys (of the innermost key itself,
+/// or of the key of that value's one entry, when the fault is there), or of the innermost
+/// value on the way that the document has.
+fn span_at(value: &Spanned<DeValue<'_>>, loc: &[Key], fault: &Fault) -> Range<usize> {
+    let Some((first, rest)) = loc.split_first() else {
+        let variant = fault.variant.as_deref().and_then(|v| value.get_ref().as_table()?.get_key_value(v));
+        return variant.map_or_else(|| value.span(), |(key, _)| key.span());
+    };
+    match (value.get_ref(), first) {
+        (DeValue::Table(table), Key::Field(name)) => match table.get_key_value(name.as_str()) {
+            Some((key, _)) if rest.is_empty() && fault.at_key => key.span(),
+            Some((_, inner)) => span_at(inner, rest, fault),
+            None => value.span(),
+        },
+        (DeValue::Array(items), Key::Index(i)) => match items.get(*i) {
+            Some(inner) => span_at(inner, rest, fault),
+            None => value.span(),
+        },
+        _ => value.span(),
+    }
+}
+
+/// `fault`, found inside `value` (at keys `prefix` from the top of `text`), as a located
 /// error.
-fn located(text: &str, span: std::ops::Range<usize>, prefix: &[Key], fault: Fault) -> FieldError {
+fn located(text: &str, value: &Spanned<DeValue<'_>>, prefix: &[Key], fault: Fault) -> FieldError {
+    let at = span_at(value, &fault.loc, &fault).start;
     let mut loc = prefix.to_vec();
     loc.extend(fault.loc);
-    let at = fault.span.unwrap_or(span).start;
     FieldError { loc, position: Some(position(text, at)), file: None, message: fault.message }
 }
 
-fn decode_as<T: DeserializeOwned>(text: &str, span: std::ops::Range<usize>, table: DeTable<'_>) -> Option<FieldError> {
-    let de = toml::de::Deserializer::from(Spanned::new(span.clone(), table));
-    let err = serde_path_to_error::deserialize::<_, T>(de).err()?;
-    let loc = schema::keys_of(err.path());
-    let inner = err.into_inner();
-    Some(located(text, span, &[], Fault { loc, span: inner.span(), message: inner.message().to_string() }))
-}
-
-/// The located error of decoding `text` (as `One` experiment, or as a `Set` of
-/// `[[experiment]]` tables if it has them), if one can be found: a non-finite number, or an
-/// error inside a tagged section, or where the parser says.
-pub(super) fn refine<const N: usize, One: DeserializeOwned, Set: DeserializeOwned>(text: &str) -> Option<FieldError> {
-    let root = DeTable::parse(text).ok()?;
-    let whole = Spanned::new(root.span(), DeValue::Table(root.get_ref().clone()));
-    if let Some(found) = non_finite(text, &whole, &mut Vec::new()) {
-        return Some(found);
-    }
-    for (prefix, table) in experiments(root.get_ref()) {
+/// The located error of a tagged section of an experiment of `root` that does not decode as
+/// the type its `kind` names, if one does not.
+fn section_fault<const N: usize>(text: &str, root: &DeTable<'_>) -> Option<FieldError> {
+    for (prefix, table) in experiments(root) {
         for section in SECTIONS {
             let Some(value) = table.get(section) else { continue };
             let DeValue::Table(inner) = value.get_ref() else { continue };
             let Some(kind) = inner.get("kind").and_then(|k| k.get_ref().as_str()) else { continue };
             let Some(row) = schema::kind::<N>(section, kind) else { continue };
-            let mut inner = inner.clone();
-            inner.remove("kind");
             let mut loc = prefix.clone();
             loc.push(Key::from(section));
-            if let Some(fault) = (row.check)(Probe::Toml(value.span(), inner)) {
-                return Some(located(text, value.span(), &loc, fault));
+            let Ok(mut fields) = tree(text, value, &mut loc.clone()) else { continue };
+            fields.remove("kind");
+            if let Some(fault) = (row.check)(fields) {
+                return Some(located(text, value, &loc, fault));
             }
         }
     }
-    // Elsewhere the parser knows the position; add the field's keys.
-    let DeValue::Table(whole) = whole.into_inner() else { return None };
-    match root.get_ref().get("experiment") {
-        Some(_) => decode_as::<Set>(text, root.span(), whole),
-        None => decode_as::<One>(text, root.span(), whole),
-    }
+    None
 }
 
-/// The error of a TOML text that does not parse or decode: located by [`refine`] when it can
-/// be, else where the parser says (its message without the source excerpt).
-pub(super) fn toml_error<const N: usize, One: DeserializeOwned, Set: DeserializeOwned>(
-    text: &str,
-    e: &toml::de::Error,
-) -> FieldError {
-    refine::<N, One, Set>(text).unwrap_or_else(|| FieldError {
-        loc: Vec::new(),
-        position: e.span().map(|s| position(text, s.start)),
-        file: None,
-        message: e.message().to_string(),
-    })
+/// Decode `root` (parsed from `text`) as `T`, an experiment or a set of them of `N` joints.
+/// The error is located: a non-finite number first, then an error inside a tagged section,
+/// then wherever decoding stopped.
+pub(super) fn decode<const N: usize, T: DeserializeOwned>(text: &str, root: &Document<'_>) -> Result<T, FieldError> {
+    let whole = Spanned::new(root.span(), DeValue::Table(root.get_ref().clone()));
+    if let Some(found) = non_finite(text, &whole, &mut Vec::new()) {
+        return Err(found);
+    }
+    let decoded = crate::value::from_value::<T>(tree(text, &whole, &mut Vec::new())?);
+    if let Some(found) = section_fault::<N>(text, root.get_ref()) {
+        return Err(found);
+    }
+    decoded.map_err(|e| located(text, &whole, &[], Fault::of(e)))
 }
 
 /// Why `value`, one tagged section of an experiment config (`arm`, `trajectory` or
@@ -183,10 +265,11 @@ pub(super) fn toml_error<const N: usize, One: DeserializeOwned, Set: Deserialize
 /// again as its kind's own type ([`kinds`](super::schema::kinds)). `None` if it decodes, or
 /// its section or kind is unknown.
 pub fn section_error<const N: usize>(section: &str, value: &serde_json::Value) -> Option<FieldError> {
-    let mut fields = value.as_object()?.clone();
+    let mut fields = Value::from_json(value);
     let kind = fields.remove("kind")?;
-    let row = schema::kind::<N>(section, kind.as_str()?)?;
-    let fault = (row.check)(Probe::Json(serde_json::Value::Object(fields)))?;
+    let Value::String(kind) = kind else { return None };
+    let row = schema::kind::<N>(section, &kind)?;
+    let fault = (row.check)(fields)?;
     let mut loc = vec![Key::from(section)];
     loc.extend(fault.loc);
     Some(FieldError::at(loc, fault.message))

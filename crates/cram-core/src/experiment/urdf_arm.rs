@@ -57,7 +57,7 @@ fn spatial(chain: &UrdfChain, gravity: Vector3<f64>) -> Result<Value, Experiment
     macro_rules! at {
         ($($n:literal),+) => {
             match chain.joints.len() {
-                $($n => serde_json::to_value(chain.config::<$n>(gravity).map_err(|e| error("urdf", e))?),)+
+                $($n => crate::value::to_json(&chain.config::<$n>(gravity).map_err(|e| error("urdf", e))?),)+
                 n => return Err(error("urdf", format!("the chain from `{}` to `{}` has {n} joints; cram drives 1 to {MAX_JOINTS}", chain.base, chain.tip))),
             }
         };
@@ -134,8 +134,7 @@ pub fn expand_urdf(config: &mut Value, folder: &Path) -> Result<(), ExperimentEr
 /// ([`expand_urdf`], paths relative to `folder`), or `None` if no experiment reads a URDF (or
 /// the text is not TOML: decoding it then reports the error with its line).
 pub fn experiments_with_urdf(text: &str, folder: &Path) -> Result<Option<Vec<Value>>, ExperimentError> {
-    let Ok(table) = toml::from_str::<toml::Table>(text) else { return Ok(None) };
-    let Ok(value) = serde_json::to_value(table) else { return Ok(None) };
+    let Some(value) = super::toml_errors::json_of(text) else { return Ok(None) };
     let mut items = match value.get("experiment") {
         Some(Value::Array(items)) => items.clone(),
         _ => vec![value],
