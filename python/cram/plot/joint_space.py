@@ -90,50 +90,84 @@ def _outside_legend(fig: Any, axes: Sequence[Any]) -> None:
         fig.legend(list(handles.values()), list(handles), loc="outside right upper", fontsize="small")
 
 
-def _joint_grid(
+def _joint_rows(
     results: dict[str, Results],
     logs: dict[str, tuple[int, TrialLog]],
     axes: Any,
     draw: Any,
     title: str,
     ylabel: str,
+    *,
+    by_experiment: bool = False,
+    guide: Any = None,
+    log_scale: bool = False,
+    ylabel_extra: Any = None,
+    title_extra: Any = None,
 ) -> Any:
-    """One row per joint against time: on the axes given (one per joint), every experiment;
-    on a new figure, a column per group ([`groups()`][cram.plot.groups]), each panel on its
-    own scale, the legend right of the panels."""
+    """One row per joint against time: on the axes given (one per joint), every experiment
+    overlaid; on a new figure, a column per group ([`groups()`][cram.plot.groups]) or, with
+    ``by_experiment``, per experiment (its title the experiment's name and, if the trial did
+    not complete, how it ended), each panel on its own scale, the legend right of the panels.
+
+    ``draw(a, j, name, log, label, style)`` draws joint ``j`` of one experiment and returns the
+    values drawn (a cross marks the last of a trial that did not complete); ``guide(a, j,
+    log)`` draws what the panel's experiments share (the desired angle, a zero line) over
+    them; ``ylabel_extra(name, j)`` adds to the first line of a panel's label and
+    ``title_extra(name)`` a line to a column's title, in columns of one experiment."""
     styles = _styles(results)
     joints = _joints_of(logs)
+    columns: list[tuple[str | None, list[str], Any]]
     if axes is not None:
         fig, given = _axes_list(axes, joints, (0, 0))
-        columns: list[tuple[str | None, list[str], Any]] = [(None, list(logs), given)]
+        columns = [(None, list(logs), given)]
     else:
-        panels = _group_panels(logs, results)
-        size = (4.2 * len(panels) + 3.4, _row_height(joints) * joints + 0.9)
+        if by_experiment:
+            panels: list[tuple[str, list[str]]] = [(name, [name]) for name in logs]
+            width = 3.4 * len(panels) + 3.2
+        else:
+            panels = _group_panels(logs, results)
+            width = 4.2 * len(panels) + 3.4
+        size = (width, _row_height(joints) * joints + 0.9)
         fig, flat = _new_figure(joints, len(panels), size=size, sharex=True)
-        columns = [(g, names, flat[c :: len(panels)]) for c, (g, names) in enumerate(panels)]
-    for group, names, col in columns:
+        columns = [(head, names, flat[c :: len(panels)]) for c, (head, names) in enumerate(panels)]
+    for head, names, col in columns:
+        alone = by_experiment and head is not None  # one experiment per column
         for j, a in enumerate(col):
             drawn = [n for n in names if j < logs[n][1].theta.shape[1]]
+            extra = ""
             for name in drawn:
                 k, log = logs[name]
-                ended = draw(a, j, log, _label(name, k, logs, results), _plain(styles[name]))
+                style = _plain(styles[name])
+                if alone:  # solid lines read best, and the title names the experiment
+                    style = {**style, "linestyle": "-"}
+                    extra = ylabel_extra(name, j) if ylabel_extra is not None else ""
+                ended = draw(a, j, name, log, _label(name, k, logs, results), style)
                 outcome = _outcome(results[name], k, log)
-                if outcome is not None and ended is not None:
-                    drawn_line = a.get_lines()[-1]
-                    drawn_line.set_label(f"{drawn_line.get_label()} — {outcome}")
+                if outcome is not None:
+                    if not by_experiment:  # the legend says how the trial ended
+                        line = a.get_lines()[-1]
+                        line.set_label(f"{line.get_label()} — {outcome}")
                     _mark_end(a, log, ended)
-            if drawn:
-                draw(a, j, logs[drawn[0]][1], None, None)
-            else:
+            if not drawn:
                 _no_joint(a, j)
-            a.set_ylabel(f"joint {j + 1}\n{ylabel}")
+            elif guide is not None:
+                guide(a, j, logs[drawn[0]][1])
+            if log_scale:
+                a.set_yscale("log", nonpositive="mask")
+            a.set_ylabel(f"joint {j + 1}{extra}\n{ylabel}")
             a.grid(True, alpha=0.4)
         col[-1].set_xlabel("t [s]")
-        if group is not None:
-            col[0].set_title(group)
+        if alone:
+            assert head is not None
+            k, log = logs[head]
+            extra_title = title_extra(head) if title_extra is not None else ""
+            lines = [_label(head, k, logs, results), extra_title, _outcome(results[head], k, log)]
+            col[0].set_title("\n".join(t for t in lines if t), fontsize="medium")
+        elif head is not None:
+            col[0].set_title(head)
     if axes is None:
         _outside_legend(fig, [a for _, _, col in columns for a in col])
-    else:
+    elif any(a.get_legend_handles_labels()[0] for a in columns[0][2]):
         columns[0][2][0].legend(fontsize="small", loc="best")
     fig.suptitle(f"{title}, {_trial_title(logs)}")
     return fig
@@ -147,14 +181,15 @@ def joint_time(results: ResultsLike, trial: int, axes: Any = None) -> Any:
     results = as_study(results)
     logs = _trial_logs(results, trial)
 
-    def draw(a: Any, j: int, log: TrialLog, label: str | None, style: Any) -> np.ndarray | None:
-        if label is None:  # after the experiments: the desired angle of the column's first
-            a.plot(log.t, log.theta_d[:, j], zorder=5, **_DESIRED)
-            return None
+    def draw(a: Any, j: int, name: str, log: TrialLog, label: str, style: Any) -> np.ndarray:
         a.plot(log.t, log.theta[:, j], label=f"{label}, actual", **style)
         return log.theta[:, j]
 
-    return _joint_grid(results, logs, axes, draw, "Joint angles, desired and actual", "θ [rad]")
+    def desired(a: Any, j: int, log: TrialLog) -> None:
+        a.plot(log.t, log.theta_d[:, j], zorder=5, **_DESIRED)
+
+    title = "Joint angles, desired and actual"
+    return _joint_rows(results, logs, axes, draw, title, "θ [rad]", guide=desired)
 
 
 def joint_errors(results: ResultsLike, trial: int, axes: Any = None) -> Any:
@@ -165,75 +200,15 @@ def joint_errors(results: ResultsLike, trial: int, axes: Any = None) -> Any:
     results = as_study(results)
     logs = _trial_logs(results, trial)
 
-    def draw(a: Any, j: int, log: TrialLog, label: str | None, style: Any) -> np.ndarray | None:
-        if label is None:
-            a.axhline(0.0, color="black", linewidth=0.6)
-            return None
+    def draw(a: Any, j: int, name: str, log: TrialLog, label: str, style: Any) -> np.ndarray:
         error = (log.theta[:, j] - log.theta_d[:, j]) * 1e3
         a.plot(log.t, error, label=label, **style)
         return error
 
-    return _joint_grid(results, logs, axes, draw, "Joint angle errors", "θ − θ$_d$ [mrad]")
+    def zero(a: Any, j: int, log: TrialLog) -> None:
+        a.axhline(0.0, color="black", linewidth=0.6)
 
-
-def _per_experiment_grid(
-    results: dict[str, Results],
-    logs: dict[str, tuple[int, TrialLog]],
-    axes: Any,
-    draw: Any,
-    title: str,
-    ylabel: str,
-    log_scale: bool = False,
-    ylabel_extra: Any = lambda name, j: "",
-    title_extra: Any = lambda name: "",
-) -> Any:
-    """One row per joint against time: on the axes given (one per joint), every experiment
-    overlaid; on a new figure, a column per experiment (its title the experiment's name and,
-    if the trial did not complete, how it ended), each panel on its own scale, the legend
-    right of the panels. ``draw`` returns the values drawn (a cross marks the last of a trial
-    that did not complete); ``ylabel_extra(name, j)`` adds to the first line of a panel's
-    label, ``title_extra(name)`` a line to a column's title."""
-    styles = _styles(results)
-    joints = _joints_of(logs)
-    names = list(logs)
-    columns: list[tuple[str | None, list[str], Any]]
-    if axes is not None:
-        fig, given = _axes_list(axes, joints, (0, 0))
-        columns = [(None, names, given)]
-    else:
-        size = (3.4 * len(names) + 3.2, _row_height(joints) * joints + 0.9)
-        fig, flat = _new_figure(joints, len(names), size=size, sharex=True)
-        columns = [(n, [n], flat[c :: len(names)]) for c, n in enumerate(names)]
-    for head, members, col in columns:
-        for j, a in enumerate(col):
-            extra = ""
-            if all(j >= logs[name][1].torque.shape[1] for name in members):
-                _no_joint(a, j)
-            for name in members:
-                k, log = logs[name]
-                if j < log.torque.shape[1]:
-                    style = _plain(styles[name])
-                    if head is not None:  # one experiment per column: solid lines read best
-                        style = {**style, "linestyle": "-"}
-                    ended = draw(a, j, name, log, _label(name, k, logs, results), style)
-                    extra = ylabel_extra(name, j) if head is not None else ""
-                    if _outcome(results[name], k, log) is not None:
-                        _mark_end(a, log, ended)
-            if log_scale:
-                a.set_yscale("log", nonpositive="mask")
-            a.set_ylabel(f"joint {j + 1}{extra}\n{ylabel}")
-            a.grid(True, alpha=0.4)
-        col[-1].set_xlabel("t [s]")
-        if head is not None:
-            k, log = logs[head]
-            lines = [_label(head, k, logs, results), title_extra(head), _outcome(results[head], k, log)]
-            col[0].set_title("\n".join(t for t in lines if t), fontsize="medium")
-    if axes is None:
-        _outside_legend(fig, [a for _, _, col in columns for a in col])
-    elif any(a.get_legend_handles_labels()[0] for a in columns[0][2]):
-        columns[0][2][0].legend(fontsize="small", loc="best")
-    fig.suptitle(f"{title}, {_trial_title(logs)}")
-    return fig
+    return _joint_rows(results, logs, axes, draw, "Joint angle errors", "θ − θ$_d$ [mrad]", guide=zero)
 
 
 def joint_torques(results: ResultsLike, trial: int, axes: Any = None) -> Any:
@@ -281,13 +256,14 @@ def joint_torques(results: ResultsLike, trial: int, axes: Any = None) -> Any:
         limit = uniform(name)
         return f"torque limit ±{limit:.3g} N·m" if limit is not None and np.isfinite(limit) else ""
 
-    return _per_experiment_grid(
+    return _joint_rows(
         results,
         logs,
         axes,
         draw,
         "Motor torques",
         "u [N·m]",
+        by_experiment=True,
         ylabel_extra=joint_limit,
         title_extra=column_limit,
     )
@@ -307,6 +283,5 @@ def torque_increments(results: ResultsLike, trial: int, axes: Any = None) -> Any
         a.plot(log.t[1:], step, label=label, **{**style, "linewidth": 0.8})
         return step
 
-    return _per_experiment_grid(
-        results, logs, axes, draw, "Torque increment per control period", "|Δu| [N·m]", log_scale=True
-    )
+    title = "Torque increment per control period"
+    return _joint_rows(results, logs, axes, draw, title, "|Δu| [N·m]", by_experiment=True, log_scale=True)
