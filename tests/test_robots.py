@@ -143,3 +143,36 @@ def test_the_urdf_effort_limits_are_the_actuators_torque_limits_by_default():
     assert np.all(np.abs(limited) <= arm.effort_limits)
     assert np.any(np.abs(unlimited) > arm.effort_limits)
     np.testing.assert_array_equal(np.abs(limited), np.minimum(np.abs(unlimited), arm.effort_limits))
+
+
+def test_the_urdf_velocity_limits_are_the_motors_speed_limits_by_default():
+    """A Learner or a Controller on a UrdfArm stops pushing a motor that turns at or past its
+    joint's velocity limit (torque against the motion still passes); `velocity_limits=False`
+    turns that off, and a trial's own speed limits win."""
+    path = example_robot("panda")
+    kw = {"stiffness": 1e4, "motor_inertia": 0.5, "effort_limits": False}
+    arm = UrdfArm.from_urdf(path, **kw)
+    free = UrdfArm.from_urdf(path, velocity_limits=False, **kw)
+    np.testing.assert_array_equal(arm.speed_limit, arm.velocity_limits)
+    assert free.speed_limit is None
+    start = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    move = cram.PointToPoint(start, start + 0.2, move_time=2.0)
+
+    def actuator(learner):
+        return learner.config()["trial"]["actuator"].get("speed_limit", [])
+
+    assert actuator(cram.Learner(arm, move, cram.MotorPd())) == list(arm.velocity_limits)
+    assert actuator(cram.Learner(free, move, cram.MotorPd())) == []
+    own = cram.Learner(arm, move, cram.MotorPd(), trial={"actuator": {"speed_limit": [9.0]}})
+    assert actuator(own) == [9.0]
+
+    # Motors behind their targets, turning past their limits, alternately with and against
+    # the torque PD asks for: only the torque that opposes the motion passes.
+    rate = 1.5 * arm.velocity_limits * np.array([1, -1, 1, -1, 1, -1, 1])
+    x = np.concatenate([start, np.zeros(7), start - 0.5, rate])
+    limited = cram.MotorPd(kp=200.0, kd=0.0).build(move, arm=arm).evaluate(0.0, x)
+    unlimited = cram.MotorPd(kp=200.0, kd=0.0).build(move, arm=free).evaluate(0.0, x)
+    along = unlimited * rate > 0
+    assert along.any() and (~along).any()
+    np.testing.assert_array_equal(limited[along], 0.0)
+    np.testing.assert_array_equal(limited[~along], unlimited[~along])

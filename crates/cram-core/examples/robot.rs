@@ -58,9 +58,15 @@ fn run<const N: usize, L: FeedbackLaw<N, State = ElasticState<N>> + Clone>(
 ) {
     let trajectory = trajectory_of::<N>(a);
     let effort: Vec<f64> = a.chain.joints.iter().map(|j| j.effort).collect();
-    let limited = effort.iter().all(|e| e.is_finite());
+    let velocity: Vec<f64> = a.chain.joints.iter().map(|j| j.velocity).collect();
+    // The file's limits where every joint has one, as a URDF arm in a config gets them.
+    let all_finite = |v: &[f64]| if v.iter().all(|x| x.is_finite()) { v.to_vec() } else { vec![] };
     let mut config = TrialConfig {
-        actuator: ActuatorConfig { torque_limit: if limited { effort.clone() } else { vec![] }, rate_limit: vec![] },
+        actuator: ActuatorConfig {
+            torque_limit: all_finite(&effort),
+            speed_limit: all_finite(&velocity),
+            ..Default::default()
+        },
         ..Default::default()
     };
     config.realization.index = a.realization;

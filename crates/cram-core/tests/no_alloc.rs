@@ -50,6 +50,7 @@ fn on_real_hardware() -> ExperimentConfig {
     let trial = &mut config.trial;
     trial.actuator.torque_limit = vec![80.0];
     trial.actuator.rate_limit = vec![2e4];
+    trial.actuator.speed_limit = vec![40.0];
     trial.sensors.noise.theta = 1e-4;
     trial.sensors.noise.theta_dot = 1e-3;
     trial.sensors.quantization.phi = 1e-5;

@@ -161,6 +161,33 @@ fn torque_and_rate_limits_are_never_exceeded() {
 }
 
 #[test]
+fn a_motor_at_its_speed_limit_is_never_pushed_faster() {
+    let free = ExperimentConfig::scheme(Scheme::E);
+    let (_, log) = logged(&free, 0);
+    let peak = |log: &TrialLog, j: usize| (0..log.len).map(|k| log.phi_dot[2 * k + j].abs()).fold(0.0, f64::max);
+    let limits = [0.6 * peak(&log, 0), 0.6 * peak(&log, 1)];
+    let mut config = free.clone();
+    config.trial.actuator.speed_limit = limits.to_vec();
+    let (m, log) = logged(&config, 0);
+    let mut at_limit = 0;
+    for k in 0..log.len {
+        for (j, limit) in limits.into_iter().enumerate() {
+            let (rate, u) = (log.phi_dot[2 * k + j], log.torque[2 * k + j]);
+            if rate.abs() >= limit {
+                at_limit += 1;
+                assert!(u * rate <= 0.0, "joint {j} at period {k}: {u} N·m along {rate} rad/s");
+            }
+        }
+    }
+    assert!(at_limit > 0, "the limit acted");
+    for (j, limit) in limits.into_iter().enumerate() {
+        // The spring drives the motor on past the limit for a while; the limiter bounds how far.
+        assert!(peak(&log, j) < limit / 0.6 * 0.9, "joint {j}: {} against {limit}", peak(&log, j));
+    }
+    assert!(m.saturated_fraction > 0.0, "the limited periods are counted");
+}
+
+#[test]
 fn sensor_noise_is_reproducible_by_seed_and_differs_by_trial() {
     let mut config = ExperimentConfig::scheme(Scheme::E);
     config.trial.sensors.noise.theta_dot = 1e-3;

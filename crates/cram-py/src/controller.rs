@@ -174,12 +174,20 @@ pub fn arm_config(arm: &Bound<'_, PyAny>) -> PyResult<ArmConfigs> {
     )))
 }
 
-/// `trial` with the torque limits the arm object brings (a `robots.UrdfArm`'s effort limits,
-/// [`PyUrdfArm::torque_limit`]) as its actuator's, where it sets none of its own.
+/// `trial` with the limits the arm object brings (a `robots.UrdfArm`'s effort and velocity
+/// limits, [`PyUrdfArm::torque_limit`], [`PyUrdfArm::speed_limit`]) as its actuator's, each
+/// where it sets none of its own.
 pub fn with_arm_limits(mut trial: TrialConfig, arm: Option<&Bound<'_, PyAny>>) -> TrialConfig {
+    let Some(urdf) = arm.and_then(|a| a.cast::<PyUrdfArm>().ok()) else { return trial };
+    let urdf = urdf.get();
     if trial.actuator.torque_limit.is_empty() {
-        if let Some(limit) = arm.and_then(|a| a.cast::<PyUrdfArm>().ok()).and_then(|a| a.get().torque_limit()) {
+        if let Some(limit) = urdf.torque_limit() {
             trial.actuator.torque_limit = limit;
+        }
+    }
+    if trial.actuator.speed_limit.is_empty() {
+        if let Some(limit) = urdf.speed_limit() {
+            trial.actuator.speed_limit = limit;
         }
     }
     trial

@@ -58,6 +58,8 @@ pub struct PyUrdfArm {
     chain: UrdfChain,
     /// Whether the file's effort limits are the actuator's torque limits by default.
     effort_limits: bool,
+    /// Whether the file's velocity limits are the actuator's speed limits by default.
+    velocity_limits: bool,
 }
 
 impl PyUrdfArm {
@@ -74,6 +76,13 @@ impl PyUrdfArm {
         (self.effort_limits && efforts.iter().all(|e| e.is_finite() && *e > 0.0)).then_some(efforts)
     }
 
+    /// The speed limits the arm brings for its actuator, rad/s per joint: the file's velocity
+    /// limits, unless built with `velocity_limits=False` or some joint has none.
+    pub fn speed_limit(&self) -> Option<Vec<f64>> {
+        let velocities: Vec<f64> = self.chain.joints.iter().map(|j| j.velocity).collect();
+        (self.velocity_limits && velocities.iter().all(|v| v.is_finite() && *v > 0.0)).then_some(velocities)
+    }
+
     fn make(
         chain: UrdfChain,
         stiffness: &Bound<'_, PyAny>,
@@ -81,6 +90,7 @@ impl PyUrdfArm {
         damping: &Bound<'_, PyAny>,
         gravity: (f64, f64, f64),
         effort_limits: bool,
+        velocity_limits: bool,
     ) -> PyResult<Self> {
         let n = chain.joints.len();
         if n > MAX_JOINTS {
@@ -94,7 +104,7 @@ impl PyUrdfArm {
         let d = per_joint("damping", damping, n)?;
         let g = Vector3::new(gravity.0, gravity.1, gravity.2);
         let inner = with_joints!(n, N => build::<N>(&chain, g, &k, &j, &d).map(ElasticArms::from))?;
-        Ok(Self { inner, chain, effort_limits })
+        Ok(Self { inner, chain, effort_limits, velocity_limits })
     }
 }
 
@@ -107,9 +117,10 @@ impl PyUrdfArm {
     /// `motor_inertia` (kg·m², after the gear) and `damping` (N·m·s/rad) take one value or one
     /// per joint; `gravity` is in the base frame, m/s². With `effort_limits` (the default), the
     /// file's effort limits are the actuator's torque limits of a `Learner` or `Controller` on
-    /// this arm whose `trial` sets none ([`torque_limit`]).
+    /// this arm whose `trial` sets none ([`torque_limit`]); with `velocity_limits` (the
+    /// default), its velocity limits are their motors' speed limits ([`speed_limit`]).
     #[staticmethod]
-    #[pyo3(signature = (path, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81), effort_limits=true))]
+    #[pyo3(signature = (path, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81), effort_limits=true, velocity_limits=true))]
     #[allow(clippy::too_many_arguments)]
     fn from_urdf(
         py: Python<'_>,
@@ -121,16 +132,17 @@ impl PyUrdfArm {
         damping: Option<&Bound<'_, PyAny>>,
         gravity: (f64, f64, f64),
         effort_limits: bool,
+        velocity_limits: bool,
     ) -> PyResult<Self> {
         crate::convert::existing_file(&path)?;
         let chain = UrdfChain::from_file(&path, base, tip).map_err(|e| ConfigError::new_err(e.to_string()))?;
         let zero = 0.0f64.into_pyobject(py)?.into_any();
-        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity, effort_limits)
+        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity, effort_limits, velocity_limits)
     }
 
     /// [`from_urdf`] on URDF text instead of a file.
     #[staticmethod]
-    #[pyo3(signature = (text, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81), effort_limits=true))]
+    #[pyo3(signature = (text, base=None, tip=None, *, stiffness, motor_inertia, damping=None, gravity=(0.0, 0.0, -9.81), effort_limits=true, velocity_limits=true))]
     #[allow(clippy::too_many_arguments)]
     fn from_urdf_string(
         py: Python<'_>,
@@ -142,10 +154,11 @@ impl PyUrdfArm {
         damping: Option<&Bound<'_, PyAny>>,
         gravity: (f64, f64, f64),
         effort_limits: bool,
+        velocity_limits: bool,
     ) -> PyResult<Self> {
         let chain = UrdfChain::from_str(text, base, tip).map_err(|e| ConfigError::new_err(e.to_string()))?;
         let zero = 0.0f64.into_pyobject(py)?.into_any();
-        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity, effort_limits)
+        Self::make(chain, stiffness, motor_inertia, damping.unwrap_or(&zero), gravity, effort_limits, velocity_limits)
     }
 
     /// Number of joints.
@@ -183,6 +196,14 @@ impl PyUrdfArm {
     #[getter]
     fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array1(py, &self.chain.joints.iter().map(|j| j.velocity).collect::<Vec<_>>())
+    }
+
+    /// The actuator's speed limits this arm brings, rad/s per joint (motor side, on the link's
+    /// scale): the URDF velocity limits, or None when built with `velocity_limits=False` or
+    /// when a joint has no velocity limit.
+    #[getter(speed_limit)]
+    fn speed_limit_py<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.speed_limit().map(|l| array1(py, &l))
     }
 
     /// URDF position limits (N, 2), rad (±inf for a continuous joint).

@@ -12,6 +12,7 @@
 //! damping = 0.0            # N·m·s/rad; default: the file's <dynamics damping>
 //! gravity = [0, 0, -9.81]  # m/s², in the base frame
 //! effort_limits = true     # the file's effort limits as trial.actuator.torque_limit
+//! velocity_limits = true   # the file's velocity limits as trial.actuator.speed_limit
 //! ```
 
 use std::path::Path;
@@ -24,8 +25,18 @@ use super::{ExperimentError, FieldError, Key};
 use crate::plant::UrdfChain;
 
 /// The keys of an `[arm]` section that reads a URDF.
-const KEYS: [&str; 9] =
-    ["urdf", "kind", "base", "tip", "stiffness", "motor_inertia", "damping", "gravity", "effort_limits"];
+const KEYS: [&str; 10] = [
+    "urdf",
+    "kind",
+    "base",
+    "tip",
+    "stiffness",
+    "motor_inertia",
+    "damping",
+    "gravity",
+    "effort_limits",
+    "velocity_limits",
+];
 
 fn error(field: &str, message: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::Field(FieldError::at(vec![Key::from("arm"), Key::from(field)], message.to_string()))
@@ -69,7 +80,8 @@ fn spatial(chain: &UrdfChain, gravity: Vector3<f64>) -> Result<Value, Experiment
 /// URDF (`urdf = "…"`, a path relative to `folder`): the chain from `base` to `tip` as the
 /// spatial chain of an elastic arm with the given stiffness, motor inertia and damping, and,
 /// unless `effort_limits = false` or the config sets its own, the file's effort limits as
-/// `trial.actuator.torque_limit`. A config without `arm.urdf` is left as it is.
+/// `trial.actuator.torque_limit` (likewise `velocity_limits` and `trial.actuator.speed_limit`).
+/// A config without `arm.urdf` is left as it is.
 pub fn expand_urdf(config: &mut Value, folder: &Path) -> Result<(), ExperimentError> {
     let Some(Value::Object(arm)) = config.get("arm") else { return Ok(()) };
     let Some(file) = arm.get("urdf") else { return Ok(()) };
@@ -103,11 +115,12 @@ pub fn expand_urdf(config: &mut Value, folder: &Path) -> Result<(), ExperimentEr
     let stiffness = per_joint(&arm, "stiffness", n, None)?;
     let motor = per_joint(&arm, "motor_inertia", n, None)?;
     let damping = per_joint(&arm, "damping", n, Some(chain.joints.iter().map(|j| j.damping).collect()))?;
-    let limits = match arm.get("effort_limits") {
-        None | Some(Value::Bool(true)) => true,
-        Some(Value::Bool(false)) => false,
-        Some(other) => return Err(error("effort_limits", format!("must be true or false, got {other}"))),
+    let flag = |field: &str| match arm.get(field) {
+        None | Some(Value::Bool(true)) => Ok(true),
+        Some(Value::Bool(false)) => Ok(false),
+        Some(other) => Err(error(field, format!("must be true or false, got {other}"))),
     };
+    let (efforts_on, velocities_on) = (flag("effort_limits")?, flag("velocity_limits")?);
     let expanded = json!({
         "kind": "elastic",
         "stiffness": stiffness,
@@ -116,14 +129,18 @@ pub fn expand_urdf(config: &mut Value, folder: &Path) -> Result<(), ExperimentEr
         "spatial": spatial(&chain, gravity)?,
     });
     let efforts: Vec<f64> = chain.joints.iter().map(|j| j.effort).collect();
+    let velocities: Vec<f64> = chain.joints.iter().map(|j| j.velocity).collect();
     let Value::Object(root) = config else { return Ok(()) };
     root.insert("arm".into(), expanded);
-    if limits && efforts.iter().all(|e| e.is_finite() && *e > 0.0) {
-        let trial = root.entry("trial").or_insert_with(|| json!({}));
-        if let Value::Object(trial) = trial {
-            let actuator = trial.entry("actuator").or_insert_with(|| json!({}));
-            if let Value::Object(actuator) = actuator {
-                actuator.entry("torque_limit").or_insert_with(|| json!(efforts));
+    for (on, field, limits) in [(efforts_on, "torque_limit", efforts), (velocities_on, "speed_limit", velocities)] {
+        // A file that leaves one joint unlimited gives no default: a partial limit would surprise.
+        if on && limits.iter().all(|v| v.is_finite() && *v > 0.0) {
+            let trial = root.entry("trial").or_insert_with(|| json!({}));
+            if let Value::Object(trial) = trial {
+                let actuator = trial.entry("actuator").or_insert_with(|| json!({}));
+                if let Value::Object(actuator) = actuator {
+                    actuator.entry(field).or_insert_with(|| json!(limits));
+                }
             }
         }
     }
@@ -183,6 +200,7 @@ mod tests {
         assert_eq!(config["arm"]["damping"], json!([0.1, 0.0]), "the file's <dynamics damping>");
         assert_eq!(config["arm"]["spatial"]["masses"], json!([1.0, 1.0]));
         assert_eq!(config["trial"]["actuator"]["torque_limit"], json!([30.0, 20.0]));
+        assert_eq!(config["trial"]["actuator"]["speed_limit"], json!([2.0, 2.0]));
         let built: super::super::ExperimentConfig<2> = serde_json::from_value(config).unwrap();
         assert!(matches!(built.arm, super::super::ArmConfig::Elastic(ref a) if a.spatial.is_some()));
     }
@@ -198,10 +216,16 @@ mod tests {
         assert!(e(json!({"urdf": "nope.urdf", "stiffness": 1.0, "motor_inertia": 1.0})).contains("`arm.urdf`"));
         assert!(e(json!({"urdf": "two.urdf", "stiffness": 1.0, "motor_inertia": 1.0, "lengths": [1.0]}))
             .contains("`arm.lengths`: unknown field"));
-        let mut own =
-            json!({"arm": {"urdf": "two.urdf", "stiffness": 1.0, "motor_inertia": 1.0, "effort_limits": false}});
+        assert!(e(json!({"urdf": "two.urdf", "stiffness": 1.0, "motor_inertia": 1.0, "velocity_limits": 1}))
+            .contains("`arm.velocity_limits`: must be true or false"));
+        let mut own = json!({"arm": {"urdf": "two.urdf", "stiffness": 1.0, "motor_inertia": 1.0,
+            "effort_limits": false, "velocity_limits": false}});
         expand_urdf(&mut own, &folder("errors_name_the_field")).unwrap();
         assert!(own.get("trial").is_none());
+        let mut speed_only =
+            json!({"arm": {"urdf": "two.urdf", "stiffness": 1.0, "motor_inertia": 1.0, "effort_limits": false}});
+        expand_urdf(&mut speed_only, &folder("errors_name_the_field")).unwrap();
+        assert_eq!(speed_only["trial"]["actuator"], json!({"speed_limit": [2.0, 2.0]}));
         let mut plain = json!({"arm": {"kind": "elastic"}});
         expand_urdf(&mut plain, &folder("errors_name_the_field")).unwrap();
         assert_eq!(plain, json!({"arm": {"kind": "elastic"}}));

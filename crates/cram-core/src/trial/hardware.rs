@@ -1,5 +1,5 @@
-//! The simulated hardware between controller and plant: motors that saturate and slew at a
-//! limited rate, sensors with noise, encoder quantisation and delay, and a payload that
+//! The simulated hardware between controller and plant: motors that saturate, slew at a
+//! limited rate and stop pushing at their speed limit, sensors with noise, encoder quantisation and delay, and a payload that
 //! changes during the trial (the caught object). Every field defaults to the ideal hardware
 //! of the paper's simulation, so a config without these sections runs exactly as before.
 
@@ -22,6 +22,11 @@ pub struct ActuatorConfig {
     /// Largest |du/dt| per joint, N·m/s: one value or one per joint; empty for unlimited.
     /// Applied before the torque limit, against the torque applied in the previous period.
     pub rate_limit: Vec<f64>,
+    /// Largest motor speed |φ̇| per joint, rad/s on the link side of the gear: one value or
+    /// one per joint; empty for unlimited. A motor at or past it gets no torque that would
+    /// turn it faster (a drive's speed limiter); torque that slows it stays available.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub speed_limit: Vec<f64>,
 }
 
 /// Standard deviations of the white Gaussian noise added to each measured signal (0: none).
@@ -92,6 +97,7 @@ impl ActuatorConfig {
     pub fn validate(&self, joints: usize) -> Result<(), ValueError> {
         per_joint("actuator.torque_limit", &self.torque_limit, joints)?;
         per_joint("actuator.rate_limit", &self.rate_limit, joints)?;
+        per_joint("actuator.speed_limit", &self.speed_limit, joints)?;
         Ok(())
     }
 }
@@ -202,11 +208,17 @@ pub(crate) struct Actuator<const N: usize> {
     torque: SVector<f64, N>,
     /// Largest change per control period, N·m.
     step: SVector<f64, N>,
+    /// Motor speed past which no torque pushes further, rad/s.
+    speed: SVector<f64, N>,
 }
 
 impl<const N: usize> Actuator<N> {
     pub fn new(config: &ActuatorConfig, h: f64) -> Self {
-        Self { torque: limits(&config.torque_limit), step: limits::<N>(&config.rate_limit) * h }
+        Self {
+            torque: limits(&config.torque_limit),
+            step: limits::<N>(&config.rate_limit) * h,
+            speed: limits(&config.speed_limit),
+        }
     }
 
     /// The torque limit per joint, N·m (`f64::INFINITY` where none).
@@ -215,13 +227,28 @@ impl<const N: usize> Actuator<N> {
         &self.torque
     }
 
-    /// The torque the motors apply for the command `u`, given what they applied last period;
-    /// and whether any limit acted.
+    /// The torque the motors apply for the command `u`, given what they applied last period
+    /// and the motors' speed `motor_rate` (rad/s); and whether any limit acted.
     #[inline]
-    pub fn apply(&self, u: &SVector<f64, N>, previous: &SVector<f64, N>) -> (SVector<f64, N>, bool) {
+    pub fn apply(
+        &self,
+        u: &SVector<f64, N>,
+        previous: &SVector<f64, N>,
+        motor_rate: &SVector<f64, N>,
+    ) -> (SVector<f64, N>, bool) {
         let slewed =
             SVector::<f64, N>::from_fn(|i, _| u[i].clamp(previous[i] - self.step[i], previous[i] + self.step[i]));
-        let applied = SVector::<f64, N>::from_fn(|i, _| slewed[i].clamp(-self.torque[i], self.torque[i]));
+        let applied = SVector::<f64, N>::from_fn(|i, _| {
+            let clipped = slewed[i].clamp(-self.torque[i], self.torque[i]);
+            // At the speed limit only torque against the motion passes (unlimited: never).
+            if motor_rate[i] >= self.speed[i] && self.speed[i].is_finite() {
+                clipped.min(0.0)
+            } else if motor_rate[i] <= -self.speed[i] && self.speed[i].is_finite() {
+                clipped.max(0.0)
+            } else {
+                clipped
+            }
+        });
         let limited = applied != *u;
         (applied, limited)
     }
@@ -420,16 +447,39 @@ mod tests {
 
     #[test]
     fn actuator_slews_then_saturates() {
-        let config = ActuatorConfig { torque_limit: vec![10.0, 1.0], rate_limit: vec![1000.0] };
+        let config = ActuatorConfig { torque_limit: vec![10.0, 1.0], rate_limit: vec![1000.0], ..Default::default() };
         let actuator = Actuator::<2>::new(&config, 1e-3);
-        let (u, limited) = actuator.apply(&SVector::from([5.0, 0.5]), &SVector::from([0.0, 0.0]));
+        let still = SVector::zeros();
+        let apply =
+            |u: [f64; 2], previous: [f64; 2]| actuator.apply(&SVector::from(u), &SVector::from(previous), &still);
+        let (u, limited) = apply([5.0, 0.5], [0.0, 0.0]);
         assert_eq!(u, SVector::from([1.0, 0.5]));
         assert!(limited);
-        let (u, limited) = actuator.apply(&SVector::from([20.0, -3.0]), &SVector::from([9.5, -0.5]));
+        let (u, limited) = apply([20.0, -3.0], [9.5, -0.5]);
         assert_eq!(u, SVector::from([10.0, -1.0]));
         assert!(limited);
-        let (u, limited) = actuator.apply(&SVector::from([9.9, 0.1]), &SVector::from([9.5, 0.0]));
+        let (u, limited) = apply([9.9, 0.1], [9.5, 0.0]);
         assert_eq!(u, SVector::from([9.9, 0.1]));
         assert!(!limited);
+    }
+
+    #[test]
+    fn a_motor_at_its_speed_limit_gets_only_braking_torque() {
+        let config = ActuatorConfig { torque_limit: vec![10.0], speed_limit: vec![2.0, 3.0], ..Default::default() };
+        let actuator = Actuator::<2>::new(&config, 1e-3);
+        let apply =
+            |u: [f64; 2], rate: [f64; 2]| actuator.apply(&SVector::from(u), &SVector::zeros(), &SVector::from(rate));
+        // Below the limits: the torque passes (clipped at 10 N·m).
+        assert_eq!(apply([4.0, -20.0], [1.9, -2.9]), (SVector::from([4.0, -10.0]), true));
+        assert_eq!(apply([4.0, -5.0], [1.9, -2.9]), (SVector::from([4.0, -5.0]), false));
+        // At or past them: no torque along the motion, all the torque against it.
+        assert_eq!(apply([4.0, -5.0], [2.0, -3.5]), (SVector::from([0.0, 0.0]), true));
+        assert_eq!(apply([-4.0, 5.0], [2.5, -3.0]), (SVector::from([-4.0, 5.0]), false));
+        // Unlimited: never, even at an infinite rate.
+        let free = Actuator::<1>::new(&ActuatorConfig::default(), 1e-3);
+        let fast = SVector::from([f64::INFINITY]);
+        assert_eq!(free.apply(&SVector::from([4.0]), &SVector::zeros(), &fast), (SVector::from([4.0]), false));
+        let bad = ActuatorConfig { speed_limit: vec![1.0, 2.0, 3.0], ..Default::default() };
+        assert!(bad.validate(2).unwrap_err().to_string().contains("actuator.speed_limit"));
     }
 }

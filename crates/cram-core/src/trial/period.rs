@@ -243,16 +243,16 @@ impl<const N: usize> TrialMonitor<N> {
                 return Err(e);
             }
         };
-        let (u, limited) = self.actuator.apply(&command, &self.u_prev);
-        controller.actuated(&u, self.actuator.torque_limit());
         let motors = A::motors(x);
+        let motor_rate = motors.map_or(theta_dot, |(_, r)| r);
+        let (u, limited) = self.actuator.apply(&command, &self.u_prev, &motor_rate);
+        controller.actuated(&u, self.actuator.torque_limit());
         let (tip, tip_velocity) = tip_motion(arm.chain(), &theta, &theta_dot);
         let signals = controller.signals();
         let out = StepRecord { torque: u, command, limited, theta, theta_dot, motors, tip, tip_velocity, signals };
         if !self.is_running() {
             return Ok(out);
         }
-        let motor_rate = motors.map_or(theta_dot, |(_, r)| r);
         let joint_error = theta - d.theta;
         if let Some(message) =
             check(t, &self.bounds, A::is_finite(x), &joint_error, [&theta_dot, &motor_rate], &command, &signals)
