@@ -154,8 +154,10 @@ fn scheme_f_fitted_to_the_one_link_bench_arm_stays_inside_its_torque_limit() {
     })
     .unwrap();
     let config = NeuroadaptiveConfig::<1>::paper(Scheme::F).fitted(&arm, &trajectory, 1e-3);
-    let trial =
-        TrialConfig { actuator: ActuatorConfig { torque_limit: vec![50.0], rate_limit: vec![] }, ..Default::default() };
+    let trial = TrialConfig {
+        actuator: ActuatorConfig { torque_limit: vec![50.0], ..Default::default() },
+        ..Default::default()
+    };
     let mut learner = Learner::new(arm, Neuroadaptive::new(config).unwrap(), trajectory, trial);
     let mut errors = Vec::new();
     for k in 1..=100 {
