@@ -9,7 +9,7 @@
 //! rad (default 0.3, over 2 s, then a 1 s hold); TIP the tip link (`-` for the default);
 //! CELL_ACCEL the networks' acceleration cell size, rad/s² (0 or absent: F's fitted one);
 //! REALIZATION the realization index (default 0: the exact initial state). Scheme
-//! F's gains are fitted to the arm and the move (`NeuroadaptiveConfig::fitted`). The URDF's effort limits
+//! F's gains are fitted to the arm, the move and the effort limits (`NeuroadaptiveConfig::fitted_within`). The URDF's effort limits
 //! are the actuator's torque limits. Prints per trial: status, RMS joint error (rad), RMS tip
 //! error (m), RMS torque increment, peak |u|/effort limit, saturated fraction.
 
@@ -142,8 +142,19 @@ fn study<const N: usize>(a: &Args) {
         "model_based" => run(a, arm, ModelBased::new(ModelBasedConfig::<N>::default(), arm).unwrap()),
         s => {
             let scheme = Scheme::from_label(s).expect("pd, pd_bandwidth, model_based or A-F");
-            // Scheme F's gains fitted to this arm and move (the paper's schemes: as published).
-            let mut config = NeuroadaptiveConfig::<N>::paper(scheme).fitted(&arm, &trajectory_of::<N>(a), 1e-3);
+            // Scheme F's gains fitted to this arm, move and effort limits (the paper's schemes: as
+            // published).
+            let effort: Vec<f64> = a.chain.joints.iter().map(|j| j.effort).collect();
+            let limit = if effort.iter().all(|e| e.is_finite()) { effort } else { vec![] };
+            let trajectory = trajectory_of::<N>(a);
+            let mut config = NeuroadaptiveConfig::<N>::paper(scheme).fitted_within(&arm, &trajectory, 1e-3, &limit);
+            if scheme == Scheme::F {
+                eprintln!(
+                    "exact inversion's peak torque {:.3?} N·m, feedback gains × {:.3} for the effort limits",
+                    cram_core::controller::inversion_torque(&arm, &trajectory, 1e-3).as_slice(),
+                    cram_core::controller::torque_limit_factor(&arm, &trajectory, 1e-3, &limit)
+                );
+            }
             if let Some(size) = a.cell_accel {
                 config.networks.iter_mut().for_each(|n| n.cell_accel = size);
             }

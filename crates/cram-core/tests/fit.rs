@@ -170,3 +170,29 @@ fn scheme_f_fitted_to_the_one_link_bench_arm_stays_inside_its_torque_limit() {
     }
     assert!(errors[99] < 0.1 * errors[0], "{:?} {:?}", errors[0], errors[99]);
 }
+
+/// `examples/three-joints.toml`: the three-link arm of 0.5, 0.4, 0.3 m moving all three joints
+/// in 2 s under ±1.5 N·m motors, with scheme F's preset in place of its controllers. The move
+/// needs 2.0 N·m on joint 1 (the exact inversion), more than the limit; F fitted without reading
+/// the limit ran its first trial 66 % saturated and diverged in trial 2. Fitted to the limit its
+/// feedback gains are scaled by 1.5 / (2.5 · 2.0) = 0.30, and it completes and learns with the
+/// torque clipped in under a tenth of the periods.
+#[test]
+fn scheme_f_fitted_to_the_three_joints_example_holds_under_its_torque_limit() {
+    use cram_core::experiment::ExperimentSet;
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/three-joints.toml")).unwrap();
+    let mut config = ExperimentSet::<3>::from_toml(&text).unwrap().remove(0);
+    assert_eq!(config.trial.actuator.torque_limit, vec![1.5]);
+    config.controller = ControllerConfig::Neuroadaptive(NeuroadaptiveConfig::<3>::paper(Scheme::F));
+    let mut learner = config.build().unwrap();
+    let mut errors = Vec::new();
+    for k in 1..=10 {
+        let m = learner.run_trial(None).clone();
+        assert_eq!(m.status, TrialStatus::Completed, "trial {k}: {:?}", m.status);
+        assert!(m.saturated_fraction < 0.12, "trial {k}: {}", m.saturated_fraction);
+        assert!(m.rms_torque_increment < 0.2, "trial {k}: {}", m.rms_torque_increment);
+        errors.push(m.rms_joint_error);
+    }
+    assert!(errors[9] < errors[0], "{errors:?}");
+}

@@ -32,7 +32,11 @@
 //!   spring rate over the reference: the accelerations it measures carry its vibration;
 //! - each network's cell sizes are at least the trajectory's extent along that input: the
 //!   angle range, the largest rate, the largest acceleration of any joint (so the index
-//!   spans about as many cells as the catching task's does).
+//!   spans about as many cells as the catching task's does);
+//! - under an actuator torque limit `L_i` (`NeuroadaptiveConfig::fitted_within`), on an arm
+//!   whose fastest spring mode is past the paper arm's, Λ, G1, G2, G3 are multiplied by [`torque_limit_factor`], `min(1, min_i L_i / (2.5·u_i))` with `u_i`
+//!   the trajectory's [`inversion_torque`]: the feedback's first-trial torque, which grows with
+//!   its gains, stays near the limit instead of being clipped far past it.
 //!
 //! Every factor is exactly 1 (and every `max` keeps the written value) on the catching task,
 //! so the paper's results keep every bit.
@@ -74,8 +78,10 @@ pub enum Fit {
     /// `M⁻¹K·G1` is faster per unit gain than the paper's arm's fastest spring mode (4 rad/s)²,
     /// and the first cap at most `1/(2·τ·λ_max)` off the catching task (`τ` the difference
     /// filter, `λ_max` the arm's fastest spring mode); cell sizes at least the trajectory's angle
-    /// range, peak rate and peak acceleration. The same values on the paper's arm and catching
-    /// task.
+    /// range, peak rate and peak acceleration; under a torque limit, on an arm whose fastest
+    /// spring mode is past the paper arm's, the feedback gains also ×
+    /// `min(1, L/(2.5·u_inv))`, `u_inv` the exact inversion's peak torque along the trajectory.
+    /// The same values on the paper's arm and catching task.
     Trajectory,
 }
 
@@ -180,6 +186,78 @@ pub fn robust_link_cap<const N: usize>(
         Some(rate) if lag > 0.0 => 1.0 / (2.0 * lag * rate),
         _ => f64::INFINITY,
     }
+}
+
+/// How many times the exact inversion's peak torque the fitted feedback may ask for in a first
+/// trial before the actuator's torque limit clips it into instability: the fit scales Λ, G1,
+/// G2, G3 down so that `FEEDBACK_TORQUE_MARGIN · peak |u_inv|` fits inside the limit
+/// ([`torque_limit_factor`]). Measured on the three-link arm of 0.5, 0.4, 0.3 m: F's first trial,
+/// unlimited, peaks at 2.3× the exact inversion's torque (4.6 against 2.0 N·m).
+pub const FEEDBACK_TORQUE_MARGIN: f64 = 2.5;
+
+/// Peak `|u|` per joint, N·m, of the exact inversion of `arm` along `trajectory`: the motor
+/// torque `u = J·φ̈ + K(φ − θ)` with the motor angle `φ = θ + K⁻¹(M θ̈ + f)` (`f` the bias
+/// forces; joint damping left out), `φ̈` by central second differences at the control period
+/// (coarser for trajectories of more than 2^20 periods). What any controller that tracks the
+/// trajectory closely must deliver. Zero for a trajectory of fewer than three samples; NaN
+/// where the arm or trajectory gives non-finite values.
+pub fn inversion_torque<const N: usize, T: Trajectory<N>>(
+    arm: &crate::plant::ElasticArm<N>,
+    trajectory: &T,
+    period: f64,
+) -> nalgebra::SVector<f64, N> {
+    let duration = trajectory.duration();
+    let periods = if period > 0.0 && duration.is_finite() { (duration / period).ceil().max(0.0) } else { 0.0 };
+    let periods = if periods.is_finite() { periods as usize } else { 0 };
+    let stride = periods.div_ceil(MAX_SAMPLES).max(1);
+    let dt = period * stride as f64;
+    let params = arm.params();
+    let sample = |t: f64| {
+        let d = trajectory.sample(t);
+        let (m, f) = arm.chain().mass_and_bias(&d.theta, &d.theta_dot);
+        let link = m * d.theta_ddot + f;
+        (d.theta + link.component_div(&params.stiffness), link)
+    };
+    let mut peak = nalgebra::SVector::<f64, N>::zeros();
+    let mut window: [Option<(nalgebra::SVector<f64, N>, nalgebra::SVector<f64, N>)>; 2] = [None, None];
+    for k in (0..=periods).step_by(stride) {
+        let (phi, link) = sample(k as f64 * period);
+        if let [Some((phi0, _)), Some((phi1, link1))] = window {
+            let phi_ddot = (phi - phi1 * 2.0 + phi0) / (dt * dt);
+            let u = params.motor_inertias.component_mul(&phi_ddot) + link1;
+            peak = peak.zip_map(&u, |p, u| if u.is_nan() || p.is_nan() { f64::NAN } else { p.max(u.abs()) });
+        }
+        window = [window[1], Some((phi, link))];
+    }
+    peak
+}
+
+/// The factor (at most 1) the fit multiplies the feedback gains Λ, G1, G2, G3 by under the
+/// actuator's torque limit `torque_limit` (empty: none; one value: every joint; else one per
+/// joint): `min_i L_i / (FEEDBACK_TORQUE_MARGIN · peak |u_inv,i|)` with `u_inv` of
+/// [`inversion_torque`], 1 where that is above 1, where there is no limit, or where the
+/// inversion torque is zero or not finite. The feedback's torque in a first trial grows with
+/// its gains; clipped far past the limit, the motor loops under the link loop lose their
+/// authority and the arm's spring modes run away.
+pub fn torque_limit_factor<const N: usize, T: Trajectory<N>>(
+    arm: &crate::plant::ElasticArm<N>,
+    trajectory: &T,
+    period: f64,
+    torque_limit: &[f64],
+) -> f64 {
+    if torque_limit.is_empty() || !(torque_limit.len() == 1 || torque_limit.len() == N) {
+        return 1.0;
+    }
+    let need = inversion_torque(arm, trajectory, period);
+    let mut factor = 1.0f64;
+    for i in 0..N {
+        let limit = if torque_limit.len() == 1 { torque_limit[0] } else { torque_limit[i] };
+        let ratio = limit / (FEEDBACK_TORQUE_MARGIN * need[i]);
+        if ratio.is_finite() && ratio > 0.0 {
+            factor = factor.min(ratio);
+        }
+    }
+    factor
 }
 
 #[cfg(test)]
@@ -324,6 +402,72 @@ mod tests {
             assert!(net.cell_accel > 10.0);
         }
         assert_eq!(config.fitted(&soft, &task, 1e-3), NeuroadaptiveConfig { fit: Fit::AsWritten, ..config });
+    }
+
+    /// The exact inversion's torque: holding still it is the gravity torque; on the
+    /// three-joints example's move 2.0 N·m on joint 1, which its ±1.5 N·m limit turns into a
+    /// gain factor of 1.5 / (2.5 · 1.99) = 0.30 on Λ, G1, G2, G3; no limit, a limit with room, or
+    /// the catching task leave every fitted value as it was.
+    #[test]
+    fn the_torque_limit_scales_the_feedback_by_the_inversion_torque() {
+        use crate::plant::LinkConfig;
+        let rod = ElasticArm::new(ElasticArmConfig::<1> {
+            links: LinkConfig {
+                link_masses: nalgebra::Vector1::new(1.0),
+                tip_masses: nalgebra::Vector1::new(0.0),
+                lengths: nalgebra::Vector1::new(1.0),
+                gravity: 9.81,
+            },
+            motor_inertias: nalgebra::Vector1::new(0.5),
+            stiffness: nalgebra::Vector1::new(100.0),
+            damping: nalgebra::Vector1::zeros(),
+            spatial: None,
+        })
+        .unwrap();
+        let at = nalgebra::Vector1::new(0.4);
+        let hold = PointToPoint::new(PointToPointConfig { start: at, goal: at, move_time: 1.0, ..Default::default() })
+            .unwrap();
+        let need = inversion_torque(&rod, &hold, 1e-3)[0];
+        let gravity = rod.chain().gravity_torque(&at)[0].abs();
+        assert!(gravity > 1.0 && (need - gravity).abs() < 1e-9 * gravity, "{need} {gravity}");
+        let arm = ElasticArm::new(ElasticArmConfig::<3> {
+            links: LinkConfig { lengths: nalgebra::Vector3::new(0.5, 0.4, 0.3), ..Default::default() },
+            ..Default::default()
+        })
+        .unwrap();
+        let task = PointToPoint::new(PointToPointConfig {
+            start: nalgebra::Vector3::new(-0.3, 0.6, 0.4),
+            goal: nalgebra::Vector3::new(0.0, 0.4, 0.6),
+            move_time: 2.0,
+            hold_time: 1.0,
+            ..Default::default()
+        })
+        .unwrap();
+        let need = inversion_torque(&arm, &task, 1e-3);
+        assert!((need[0] - 1.99).abs() < 0.01 && need[0] > need[1] && need[1] > need[2], "{need:?}");
+        let factor = torque_limit_factor(&arm, &task, 1e-3, &[1.5]);
+        assert!((factor - 1.5 / (FEEDBACK_TORQUE_MARGIN * need[0])).abs() < 1e-15, "{factor}");
+        assert!((factor - 0.30).abs() < 0.005, "{factor}");
+        let config = NeuroadaptiveConfig::<3>::paper(Scheme::F);
+        let free = config.fitted(&arm, &task, 1e-3);
+        let limited = config.fitted_within(&arm, &task, 1e-3, &[1.5]);
+        assert_eq!(limited.lambda, free.lambda * factor);
+        assert_eq!(limited.g1, free.g1 * factor);
+        assert_eq!(limited.g2, free.g2 * factor);
+        assert_eq!(limited.g3, free.g3 * factor);
+        assert_eq!(limited.robust_gain_limit, free.robust_gain_limit);
+        assert_eq!(limited.networks, free.networks);
+        assert_eq!(torque_limit_factor(&arm, &task, 1e-3, &[]), 1.0);
+        assert_eq!(config.fitted_within(&arm, &task, 1e-3, &[50.0, 50.0, 50.0]), free);
+        // The paper's arm (spring modes below the reference) keeps its fitted values under a
+        // limit, though 40 N·m is below 2.5 times the catching task's inversion torque.
+        let catching = CatchingTask::paper();
+        let paper = NeuroadaptiveConfig::<2>::paper(Scheme::F);
+        assert!(torque_limit_factor(&ElasticArm::paper(), &catching, 1e-3, &[40.0]) < 1.0);
+        assert_eq!(
+            paper.fitted_within(&ElasticArm::paper(), &catching, 1e-3, &[40.0]),
+            paper.fitted(&ElasticArm::paper(), &catching, 1e-3)
+        );
     }
 
     /// G1 keeps the coupled link loop at the paper arm's fastest spring mode: the paper's arm

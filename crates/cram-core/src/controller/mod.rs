@@ -13,8 +13,8 @@ mod rigid;
 mod scheme;
 
 pub use fit::{
-    link_loop_rate, robust_link_cap, spring_mode_rate_squared, Fit, TrajectoryExtent, REFERENCE_MODE_RATE,
-    REFERENCE_RATE, REFERENCE_SPRING_RATE,
+    inversion_torque, link_loop_rate, robust_link_cap, spring_mode_rate_squared, torque_limit_factor, Fit,
+    TrajectoryExtent, FEEDBACK_TORQUE_MARGIN, REFERENCE_MODE_RATE, REFERENCE_RATE, REFERENCE_SPRING_RATE,
 };
 pub use model_based::{ModelBased, ModelBasedConfig};
 #[cfg(test)]

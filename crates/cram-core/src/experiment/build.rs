@@ -102,7 +102,12 @@ impl<const N: usize> ExperimentConfig<N> {
                 let controller = match &self.controller {
                     ControllerConfig::Neuroadaptive(c) => {
                         // Scheme F's gains and cells follow the trajectory (`Fit`).
-                        ElasticLaw::Neuroadaptive(Neuroadaptive::new(c.fitted(&arm, &trajectory, self.trial.period))?)
+                        ElasticLaw::Neuroadaptive(Neuroadaptive::new(c.fitted_within(
+                            &arm,
+                            &trajectory,
+                            self.trial.period,
+                            &self.trial.actuator.torque_limit,
+                        ))?)
                     }
                     ControllerConfig::ModelBased(c) => {
                         let model = match c.model {

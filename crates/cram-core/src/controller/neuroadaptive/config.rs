@@ -6,8 +6,8 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 use crate::controller::{
-    link_loop_rate, robust_link_cap, spring_mode_rate_squared, ControllerError, Fit, Modifications, Scheme,
-    TrajectoryExtent, REFERENCE_MODE_RATE, REFERENCE_SPRING_RATE,
+    link_loop_rate, robust_link_cap, spring_mode_rate_squared, torque_limit_factor, ControllerError, Fit,
+    Modifications, Scheme, TrajectoryExtent, REFERENCE_MODE_RATE, REFERENCE_SPRING_RATE,
 };
 use crate::network::{BasisKind, CramConfig, OffsetScheme};
 use crate::plant::ElasticArm;
@@ -204,6 +204,24 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
     /// range and peak rate, `cell_accel` widened by `1/√(min_i f_i)` and at least the peak
     /// acceleration. On the paper's arm and catching task every value stays as written.
     pub fn fitted<T: Trajectory<N>>(&self, arm: &ElasticArm<N>, trajectory: &T, period: f64) -> Self {
+        self.fitted_within(arm, trajectory, period, &[])
+    }
+
+    /// [`fitted`](Self::fitted) for an actuator with the torque limit `torque_limit` (empty:
+    /// none; one value: every joint; else one per joint, as `ActuatorConfig::torque_limit`):
+    /// with [`Fit::Trajectory`], on an arm whose fastest spring mode `λ_max(M⁻¹K)` is past
+    /// [`REFERENCE_MODE_RATE`]², the feedback gains Λ, G1, G2, G3 are also multiplied by
+    /// [`torque_limit_factor`] (at most 1; 1 without a limit or where the limit exceeds
+    /// [`FEEDBACK_TORQUE_MARGIN`](crate::controller::FEEDBACK_TORQUE_MARGIN) times the
+    /// trajectory's [`inversion_torque`](crate::controller::inversion_torque)). The paper's arm
+    /// (slower spring modes, and F measured to cope with clipping there) keeps `fitted`'s values.
+    pub fn fitted_within<T: Trajectory<N>>(
+        &self,
+        arm: &ElasticArm<N>,
+        trajectory: &T,
+        period: f64,
+        torque_limit: &[f64],
+    ) -> Self {
         let mut c = self.clone();
         if self.fit == Fit::AsWritten {
             return c;
@@ -235,6 +253,18 @@ impl<const N: usize> NeuroadaptiveConfig<N> {
             net.cell_theta = net.cell_theta.max(extent.range);
             net.cell_rate = net.cell_rate.max(extent.peak_rate);
             net.cell_accel = (net.cell_accel * widen).max(extent.peak_acceleration);
+        }
+        // Under a torque limit the task's own torque leaves too little headroom for, the
+        // feedback is scaled down so that its first-trial torque stays near the limit
+        // (`docs/controllers.md`); 1 without a limit.
+        // Only on arms whose fastest spring mode is past the paper arm's (the mode the clipped
+        // motor loops let run away): the paper's arm copes with clipping as written.
+        let budget = if coupled { torque_limit_factor(arm, trajectory, period, torque_limit) } else { 1.0 };
+        if budget < 1.0 {
+            c.lambda *= budget;
+            c.g1 *= budget;
+            c.g2 *= budget;
+            c.g3 *= budget;
         }
         c.fit = Fit::AsWritten;
         c
