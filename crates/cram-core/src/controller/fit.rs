@@ -249,15 +249,9 @@ pub fn torque_limit_factor<const N: usize, T: Trajectory<N>>(
         return 1.0;
     }
     let need = inversion_torque(arm, trajectory, period);
-    let mut factor = 1.0f64;
-    for i in 0..N {
-        let limit = if torque_limit.len() == 1 { torque_limit[0] } else { torque_limit[i] };
-        let ratio = limit / (FEEDBACK_TORQUE_MARGIN * need[i]);
-        if ratio.is_finite() && ratio > 0.0 {
-            factor = factor.min(ratio);
-        }
-    }
-    factor
+    let limit = crate::trial::per_joint_limits::<N>(torque_limit);
+    let ratios = limit.zip_map(&need, |l, u| l / (FEEDBACK_TORQUE_MARGIN * u));
+    ratios.iter().filter(|r| r.is_finite() && **r > 0.0).fold(1.0, |factor, &r| factor.min(r))
 }
 
 #[cfg(test)]

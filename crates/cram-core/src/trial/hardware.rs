@@ -193,8 +193,9 @@ fn per_joint(field: &'static str, values: &[f64], joints: usize) -> Result<(), V
     Ok(())
 }
 
-/// A per-joint list as a vector, `f64::INFINITY` where unlimited.
-fn limits<const N: usize>(values: &[f64]) -> SVector<f64, N> {
+/// A per-joint list (empty, one value, or one per joint) as a vector, `f64::INFINITY` where
+/// unlimited.
+pub(crate) fn limits<const N: usize>(values: &[f64]) -> SVector<f64, N> {
     match values {
         [] => SVector::repeat(f64::INFINITY),
         [v] => SVector::repeat(*v),

@@ -16,6 +16,7 @@ mod period;
 pub use arm::Arm;
 pub use controller::Controller;
 pub use estimator::{EstimatorConfig, HighGainConfig, KalmanConfig, LevantConfig, ModelObserverConfig};
+pub(crate) use hardware::limits as per_joint_limits;
 pub use hardware::{
     ActuatorConfig, PayloadConfig, PayloadTime, Quantization, RealizationConfig, SensorConfig, Signal, SignalNoise,
     MAX_DELAY,
